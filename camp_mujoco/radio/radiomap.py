@@ -1,0 +1,377 @@
+"""The radio map of a warehouse: per-cell RSRP on the layout grid and the maps derived from it.
+
+:meth:`RadioMap.build` computes, for every gNB cell ``c`` and grid cell centre ``p`` (at the
+UE antenna height ``RadioConfig.ue_height``):
+
+1. ``d3d`` = 3-D distance antenna -> ``p`` [m], clamped below at the model's minimum
+   distance (1 m) so that map cells right under an antenna get the 1 m value instead of an
+   error (the public ``path_loss_db`` raises instead; distances above the model's maximum
+   still raise ``PathLossRangeError``);
+2. ``k`` = number of obstacles the straight 3-D ray crosses (``Layout.count_crossings``),
+   LOS iff ``k == 0``;
+3. ``PL`` = TR 38.901 LOS or NLOS path loss + ``penetration_loss_db * k``;
+4. ``SF = sigma_state * F_state`` with ``F_LOS``, ``F_NLOS`` two independent unit correlated
+   fields per cell (decorrelation distance of that state, see ``shadowing``), if
+   ``RadioConfig.shadowing``;
+5. ``RSRP = P_tx / RE + G_tx + G_rx - PL - SF`` [dBm per resource element], stored float32.
+
+The serving cell, handover region and probability, SINR and throughput follow from the RSRP
+by :func:`camp_mujoco.radio.derived.derive_maps` (definitions there).
+
+Lookups at continuous positions (:meth:`RadioMap.rsrp_at`, :meth:`RadioMap.sample`) are
+bilinear between cell centres and clamped at the grid edge (points beyond the outermost
+centres, or outside the hall, take the edge values). Measured cost on the development
+machine: about 10 us per call for N = 1 and 60 us for N = 1000 (see the README of the
+radio tests / the module's benchmark note in ``tests/radio/test_radiomap.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+import camp_mujoco
+from camp_mujoco.radio.config import BaseStation, RadioConfig
+from camp_mujoco.radio.derived import derive_maps
+from camp_mujoco.radio.errors import RadioMapError
+from camp_mujoco.radio.pathloss import (
+    decorrelation_distance_m,
+    distance_range_m,
+    path_loss_db,
+    shadow_fading_sigma_db,
+)
+from camp_mujoco.radio.shadowing import cell_field_key, correlated_field, field_generator
+from camp_mujoco.world.layout import Layout
+
+__all__ = ["RadioMap", "SAMPLED_MAPS", "validate_fields"]
+
+#: Float maps accepted by :meth:`RadioMap.sample`.
+SAMPLED_MAPS = ("serving_rsrp_dbm", "sinr_db", "throughput_mbps", "handover_probability")
+
+#: field -> (dtype kind, dtype or None, shape spec); shape letters C, Y, X.
+_FIELD_SPEC: dict[str, tuple[np.dtype, str]] = {
+    "x": (np.dtype(np.float64), "X"),
+    "y": (np.dtype(np.float64), "Y"),
+    "rsrp_dbm": (np.dtype(np.float32), "CYX"),
+    "los": (np.dtype(bool), "CYX"),
+    "serving_cell": (np.dtype(np.int32), "YX"),
+    "handover_region": (np.dtype(bool), "YX"),
+    "handover_probability": (np.dtype(np.float32), "YX"),
+    "sinr_db": (np.dtype(np.float32), "YX"),
+    "throughput_mbps": (np.dtype(np.float32), "YX"),
+}
+_ARRAY_FIELDS = tuple(_FIELD_SPEC)
+_CROSSING_CHUNK = 4096  # targets per count_crossings call (bounds its N x M x 3 temporaries)
+
+
+def validate_fields(fields: Mapping[str, object], source: str = "RadioMap") -> None:
+    """Check names, dtypes, shapes and finiteness of radio-map fields.
+
+    Raises:
+        RadioMapError: naming ``source``, the field and the offending dtype/shape/value.
+    """
+    for name in (*_ARRAY_FIELDS, "cell_names"):
+        if name not in fields:
+            raise RadioMapError(f"{source}: missing field {name!r}")
+    names = tuple(fields["cell_names"])
+    if not names or not all(isinstance(n, str) for n in names):
+        raise RadioMapError(f"{source}: field 'cell_names' must be a non-empty sequence of str, "
+                            f"got {names!r}")
+    if len(set(names)) != len(names):
+        raise RadioMapError(f"{source}: field 'cell_names' has duplicates: {names!r}")
+    x, y = fields["x"], fields["y"]
+    for name in ("x", "y"):
+        a = fields[name]
+        if not isinstance(a, np.ndarray) or a.ndim != 1 or a.shape[0] < 2:
+            raise RadioMapError(f"{source}: field {name!r} must be a 1-D array of >= 2 cell "
+                                f"centres, got shape {getattr(a, 'shape', None)}")
+    dims = {"C": len(names), "Y": y.shape[0], "X": x.shape[0]}
+    for name, (dtype, spec) in _FIELD_SPEC.items():
+        a = fields[name]
+        if not isinstance(a, np.ndarray):
+            raise RadioMapError(f"{source}: field {name!r} is not an array ({type(a).__name__})")
+        if a.dtype != dtype:
+            raise RadioMapError(f"{source}: field {name!r} has dtype {a.dtype}, expected {dtype}")
+        shape = tuple(dims[s] for s in spec)
+        if a.shape != shape:
+            raise RadioMapError(f"{source}: field {name!r} has shape {a.shape}, expected {shape} "
+                                f"(C={dims['C']}, ny={dims['Y']}, nx={dims['X']})")
+        if a.dtype.kind == "f" and not np.isfinite(a).all():
+            bad = a[~np.isfinite(a)].flat[0]
+            idx = tuple(int(i[0]) for i in np.nonzero(~np.isfinite(a)))
+            raise RadioMapError(f"{source}: field {name!r} has non-finite value {bad} at index "
+                                f"{idx}")
+    for name, a in (("x", x), ("y", y)):
+        step = np.diff(a)
+        if not (step > 0).all() or not np.allclose(step, step[0], rtol=1e-9, atol=1e-12):
+            raise RadioMapError(f"{source}: field {name!r} must be uniformly increasing")
+    if not np.isclose(x[1] - x[0], y[1] - y[0], rtol=1e-9):
+        raise RadioMapError(f"{source}: fields 'x' and 'y' have different spacings "
+                            f"{x[1] - x[0]} and {y[1] - y[0]}")
+    sc = fields["serving_cell"]
+    bad_sc = (sc < 0) | (sc >= dims["C"])
+    if bad_sc.any():
+        raise RadioMapError(f"{source}: field 'serving_cell' has value {int(sc[bad_sc][0])} "
+                            f"outside 0..{dims['C'] - 1}")
+    if not isinstance(fields.get("metadata", {}), Mapping):
+        raise RadioMapError(f"{source}: field 'metadata' must be a mapping")
+
+
+@dataclass(frozen=True, eq=False)
+class RadioMap:
+    """Per-cell RSRP on the layout grid plus the derived serving/handover/SINR/rate maps.
+
+    Grids are indexed ``[iy, ix]`` like ``Layout``; ``C`` is the number of cells.
+
+    Attributes:
+        x: (nx,) cell-centre x coordinates [m], uniform spacing.
+        y: (ny,) cell-centre y coordinates [m], same spacing.
+        cell_names: the C cell names, in the order of the first axis of ``rsrp_dbm``.
+        rsrp_dbm: (C, ny, nx) float32 RSRP per resource element [dBm].
+        los: (C, ny, nx) bool, line of sight from the cell's antenna (all False if unknown,
+            e.g. for imported measurements without antenna positions).
+        serving_cell: (ny, nx) int32 index of the strongest cell.
+        handover_region: (ny, nx) bool A3 ambiguity band (see ``derived``).
+        handover_probability: (ny, nx) float32 soft version of it, in [0, 1].
+        sinr_db: (ny, nx) float32 serving-cell SINR [dB] (full load).
+        throughput_mbps: (ny, nx) float32 truncated-Shannon rate [Mbit/s].
+        metadata: provenance and parameters (str, float or int values): ``scenario_hash``,
+            ``version``, ``source`` ("model" or "csv"), ``model``, ``seed``,
+            ``hysteresis_db``, ``a3_offset_db``, ``time_to_trigger_s``,
+            ``measurement_noise_db``, ``noise_figure_db``, ...
+
+    Arrays are made read-only on construction.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    cell_names: tuple[str, ...]
+    rsrp_dbm: np.ndarray
+    los: np.ndarray
+    serving_cell: np.ndarray
+    handover_region: np.ndarray
+    handover_probability: np.ndarray
+    sinr_db: np.ndarray
+    throughput_mbps: np.ndarray
+    metadata: dict[str, str | float | int] = field(default_factory=dict)
+    _lut: dict = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cell_names", tuple(self.cell_names))
+        object.__setattr__(self, "metadata", dict(self.metadata))
+        validate_fields({n: getattr(self, n) for n in (*_ARRAY_FIELDS, "cell_names",
+                                                       "metadata")})
+        for name in _ARRAY_FIELDS:
+            getattr(self, name).setflags(write=False)
+        ny, nx = self.shape
+        res = float(self.x[1] - self.x[0])
+        rsrp = np.ascontiguousarray(np.moveaxis(self.rsrp_dbm, 0, -1), dtype=np.float64)
+        floats = np.stack([self.serving_rsrp_dbm, self.sinr_db, self.throughput_mbps,
+                           self.handover_probability], axis=-1).astype(np.float64)
+        object.__setattr__(self, "_lut", {
+            "x0": float(self.x[0]), "y0": float(self.y[0]), "inv": 1.0 / res,
+            "nx": nx, "ny": ny,
+            "rsrp": rsrp.reshape(ny * nx, -1),
+            "floats": np.ascontiguousarray(floats.reshape(ny * nx, -1)),
+        })
+
+    # ---------------------------------------------------------------- properties
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Grid shape ``(ny, nx)``."""
+        return (self.y.shape[0], self.x.shape[0])
+
+    @property
+    def n_cells(self) -> int:
+        return len(self.cell_names)
+
+    @property
+    def resolution(self) -> float:
+        """Cell side [m]."""
+        return float(self.x[1] - self.x[0])
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(xmin, xmax, ymin, ymax)`` of the grid edges [m] (for imshow)."""
+        h = 0.5 * self.resolution
+        return (float(self.x[0] - h), float(self.x[-1] + h), float(self.y[0] - h),
+                float(self.y[-1] + h))
+
+    @property
+    def serving_rsrp_dbm(self) -> np.ndarray:
+        """(ny, nx) float32 RSRP of the strongest cell [dBm]."""
+        return self.rsrp_dbm.max(axis=0)
+
+    # ------------------------------------------------------------------ lookups
+    def _bilinear(self, table: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        lut = self._lut
+        nx, ny = lut["nx"], lut["ny"]
+        xy = np.asarray(xy, dtype=np.float64)
+        if xy.size == 2:  # fast scalar path (the env's inner loop): Python floats, one gather
+            px, py = xy.reshape(2).tolist()
+            fx = min(max((px - lut["x0"]) * lut["inv"], 0.0), nx - 1.0)
+            fy = min(max((py - lut["y0"]) * lut["inv"], 0.0), ny - 1.0)
+            ix = min(int(fx), nx - 2)
+            iy = min(int(fy), ny - 2)
+            tx, ty = fx - ix, fy - iy
+            i = iy * nx + ix
+            w = np.array([(1.0 - tx) * (1.0 - ty), tx * (1.0 - ty), (1.0 - tx) * ty, tx * ty])
+            return (w @ table[[i, i + 1, i + nx, i + nx + 1]])[None, :]
+        if xy.ndim == 1:
+            xy = xy.reshape(1, 2)
+        fx = np.clip((xy[:, 0] - lut["x0"]) * lut["inv"], 0.0, nx - 1)
+        fy = np.clip((xy[:, 1] - lut["y0"]) * lut["inv"], 0.0, ny - 1)
+        ix = np.minimum(fx.astype(np.intp), nx - 2)
+        iy = np.minimum(fy.astype(np.intp), ny - 2)
+        tx = (fx - ix)[:, None]
+        ty = (fy - iy)[:, None]
+        i = iy * nx + ix
+        a = table[i]
+        b = table[i + 1]
+        c = table[i + nx]
+        d = table[i + nx + 1]
+        return (a + (b - a) * tx) * (1.0 - ty) + (c + (d - c) * tx) * ty
+
+    def rsrp_at(self, xy: np.ndarray) -> np.ndarray:
+        """Per-cell RSRP [dBm] at positions ``xy`` (N, 2) or (2,) [m]: (N, C) float64.
+
+        Bilinear between cell centres, clamped at the grid edge."""
+        return self._bilinear(self._lut["rsrp"], xy)
+
+    def sample(self, name: str, xy: np.ndarray) -> np.ndarray:
+        """A float map (one of ``SAMPLED_MAPS``) at positions ``xy`` (N, 2): (N,) float64.
+
+        Bilinear, clamped at the grid edge. ``serving_rsrp_dbm`` interpolates the max-RSRP
+        map (not the max of interpolated per-cell values)."""
+        try:
+            k = SAMPLED_MAPS.index(name)
+        except ValueError:
+            raise KeyError(f"unknown map {name!r}; expected one of {SAMPLED_MAPS}") from None
+        return self._bilinear(self._lut["floats"][:, k:k + 1], xy)[:, 0]
+
+    def serving_cell_at(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) int index of the strongest cell at ``xy`` (argmax of :meth:`rsrp_at`)."""
+        return np.argmax(self.rsrp_at(xy), axis=1)
+
+    # ------------------------------------------------------------------ summary
+    def summary(self) -> dict[str, object]:
+        """Headline numbers of the map (over all grid cells, obstacles included)."""
+        s = self.serving_rsrp_dbm.astype(np.float64)
+        p5, p50, p95 = np.percentile(s, [5, 50, 95])
+        return {
+            "shape": self.shape,
+            "resolution_m": self.resolution,
+            "extent_m": self.extent,
+            "n_cells": self.n_cells,
+            "cells": self.cell_names,
+            "rsrp_p5_dbm": float(p5),
+            "rsrp_p50_dbm": float(p50),
+            "rsrp_p95_dbm": float(p95),
+            "handover_area_share": float(self.handover_region.mean()),
+            "share_below_minus100_dbm": float((s < -100.0).mean()),
+            "mean_throughput_mbps": float(self.throughput_mbps.astype(np.float64).mean()),
+        }
+
+    # -------------------------------------------------------------------- build
+    @classmethod
+    def from_rsrp(cls, x: np.ndarray, y: np.ndarray, cell_names: Sequence[str],
+                  rsrp_dbm: np.ndarray, los: np.ndarray, config: RadioConfig,
+                  subcarrier_spacing_hz: Sequence[float] | np.ndarray,
+                  bandwidth_mhz: Sequence[float] | np.ndarray,
+                  metadata: Mapping[str, str | float | int] | None = None) -> RadioMap:
+        """Assemble a map from per-cell RSRP (C, ny, nx) [dBm], deriving all other maps with
+        ``derive_maps`` and the handover/noise parameters of ``config``."""
+        rsrp = np.asarray(rsrp_dbm, dtype=np.float32)
+        derived = derive_maps(
+            rsrp, hysteresis_db=config.hysteresis_db, a3_offset_db=config.a3_offset_db,
+            measurement_noise_db=config.measurement_noise_db,
+            noise_figure_db=config.noise_figure_db,
+            subcarrier_spacing_hz=subcarrier_spacing_hz, bandwidth_mhz=bandwidth_mhz)
+        meta: dict[str, str | float | int] = {
+            "version": camp_mujoco.__version__,
+            "hysteresis_db": float(config.hysteresis_db),
+            "a3_offset_db": float(config.a3_offset_db),
+            "time_to_trigger_s": float(config.time_to_trigger_s),
+            "measurement_noise_db": float(config.measurement_noise_db),
+            "noise_figure_db": float(config.noise_figure_db),
+        }
+        meta.update(metadata or {})
+        return cls(x=np.asarray(x, dtype=np.float64).copy(),
+                   y=np.asarray(y, dtype=np.float64).copy(),
+                   cell_names=tuple(cell_names), rsrp_dbm=rsrp,
+                   los=np.asarray(los, dtype=bool), metadata=meta, **derived)
+
+    @classmethod
+    def build(cls, layout: Layout, base_stations: Sequence[BaseStation], config: RadioConfig,
+              seed: int, scenario_hash: str = "") -> RadioMap:
+        """Compute the radio map of ``base_stations`` in ``layout`` (see module docstring).
+
+        Args:
+            layout: the hall; its grid (``shape``, ``resolution``) is the map grid.
+            base_stations: the gNB cells (unique names, at least one).
+            config: propagation, shadowing and handover parameters.
+            seed: non-negative int seeding the shadowing fields (see ``shadowing``).
+            scenario_hash: provenance string stored in ``metadata``.
+
+        Raises:
+            PathLossRangeError: a cell centre farther than the model's maximum distance or a
+                carrier outside 0.5..100 GHz.
+            ValueError: no base station, duplicate names, negative seed.
+        """
+        bss = tuple(base_stations)
+        if not bss:
+            raise ValueError("at least one base station is needed")
+        names = [b.name for b in bss]
+        if len(set(names)) != len(names):
+            raise ValueError(f"duplicate base-station names: {names}")
+        if int(seed) != seed or seed < 0:
+            raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+        ny, nx = layout.shape
+        res = float(layout.resolution)
+        centres = layout.cell_centers().reshape(-1, 2)
+        targets = np.column_stack([centres, np.full(len(centres), float(config.ue_height))])
+        d_min = distance_range_m(config.model)[0]
+
+        rsrp = np.empty((len(bss), ny, nx), dtype=np.float32)
+        los = np.empty((len(bss), ny, nx), dtype=bool)
+        for c, bs in enumerate(bss):
+            src = np.asarray(bs.position, dtype=float)
+            d3d = np.maximum(np.linalg.norm(targets - src, axis=1), d_min)
+            k = np.concatenate([layout.count_crossings(src, targets[i:i + _CROSSING_CHUNK])
+                                for i in range(0, len(targets), _CROSSING_CHUNK)])
+            is_los = k == 0
+            pl = path_loss_db(config.model, d3d, bs.carrier_ghz, is_los)
+            pl = pl + config.penetration_loss_db * k
+            sf = np.zeros(len(targets))
+            if config.shadowing:
+                for state in (True, False):
+                    mask = is_los if state else ~is_los
+                    if not mask.any():
+                        continue  # fields are independent: skipping one changes no other
+                    d_cor = (config.decorrelation_m if config.decorrelation_m is not None
+                             else decorrelation_distance_m(config.model, state))
+                    f = correlated_field((ny, nx), res, d_cor,
+                                         field_generator(seed, cell_field_key(bs.name, state)))
+                    sigma = float(shadow_fading_sigma_db(config.model, state))
+                    sf[mask] = sigma * f.reshape(-1)[mask]
+            gains = bs.antenna_gain_dbi + config.ue_antenna_gain_dbi
+            rsrp[c] = (bs.tx_power_per_re_dbm + gains - pl - sf).reshape(ny, nx)
+            los[c] = is_los.reshape(ny, nx)
+
+        meta = {
+            "source": "model",
+            "scenario_hash": str(scenario_hash),
+            "model": config.model,
+            "seed": int(seed),
+            "ue_height_m": float(config.ue_height),
+            "penetration_loss_db": float(config.penetration_loss_db),
+            "shadowing": int(bool(config.shadowing)),
+            "decorrelation_m": (float(config.decorrelation_m)
+                                if config.decorrelation_m is not None else "standard"),
+            "resolution_m": res,
+        }
+        return cls.from_rsrp(layout.x_centers, layout.y_centers, names, rsrp, los, config,
+                             subcarrier_spacing_hz=[b.subcarrier_spacing_hz for b in bss],
+                             bandwidth_mhz=[b.bandwidth_mhz for b in bss], metadata=meta)
