@@ -1,0 +1,80 @@
+import numpy as np
+import pytest
+
+from camp_mujoco.world import Box, Goal, Layout, Rect
+
+
+@pytest.fixture
+def layout():
+    rack = Box(4.0, 2.0, 5.0, 6.0, height=3.0, name="rack")
+    return Layout(width=10.0, depth=8.0, resolution=0.1, obstacles=(rack,),
+                  start_region=Rect(0.5, 0.5, 2.0, 2.0), goal=Goal(9.0, 7.0, 0.5),
+                  robot_radius=0.3)
+
+
+def test_grid_axes_are_cell_centres(layout):
+    assert layout.shape == (80, 100)
+    np.testing.assert_allclose(layout.x_centers[:2], [0.05, 0.15])
+    np.testing.assert_allclose(layout.y_centers[-1], 7.95)
+    np.testing.assert_array_equal(layout.to_cell([[0.05, 0.05], [9.99, 7.99], [4.55, 3.0]]),
+                                  [[0, 0], [79, 99], [30, 45]])
+
+
+def test_clearance_by_hand(layout):
+    # inside the rack 0.5 m from its west face; 1 m west of it; 1 m from the south wall
+    # and 1.5 m from the west wall; 0.5 m diagonally off the rack corner (5, 6)
+    pts = [[4.5, 4.0], [3.0, 4.0], [1.5, 1.0], [5.3, 6.4]]
+    np.testing.assert_allclose(layout.clearance(pts), [-0.5, 1.0, 1.0, 0.5])
+
+
+def test_in_collision_disc_against_rack_and_walls(layout):
+    pts = [[3.69, 4.0], [3.71, 4.0], [0.29, 4.0], [0.31, 4.0], [9.8, 7.8]]
+    np.testing.assert_array_equal(layout.in_collision(pts), [False, True, True, False, True])
+
+
+def test_occupancy_inflated_by_radius(layout):
+    raw = layout.occupancy(inflate=False)
+    inflated = layout.occupancy(inflate=True)
+    assert raw.sum() == 10 * 40  # 1 m x 4 m rack at 0.1 m cells
+    assert (inflated >= raw).all() and inflated.sum() > raw.sum()
+    # a cell centre 0.25 m west of the rack is blocked for a 0.3 m robot, 0.35 m is free
+    iy, ix = layout.to_cell([[3.75, 4.0]])[0]
+    assert inflated[iy, ix]
+    iy, ix = layout.to_cell([[3.65, 4.0]])[0]
+    assert not inflated[iy, ix]
+
+
+def test_segment_collision(layout):
+    assert layout.segment_in_collision([2.0, 4.0], [7.0, 4.0])
+    assert not layout.segment_in_collision([2.0, 7.0], [7.0, 7.0])
+
+
+def test_sample_free_is_seeded_and_collision_free(layout):
+    a = layout.sample_free(np.random.default_rng(3), 50)
+    b = layout.sample_free(np.random.default_rng(3), 50)
+    np.testing.assert_array_equal(a, b)
+    assert not layout.in_collision(a).any()
+    assert layout.start_region.contains(a).all()
+
+
+def test_sample_free_raises_when_region_is_blocked(layout):
+    with pytest.raises(ValueError, match="no collision-free position"):
+        layout.sample_free(np.random.default_rng(0), 1, region=Rect(4.2, 3.0, 4.8, 5.0),
+                           max_tries=5)
+
+
+def test_ray_crossings_respect_box_height(layout):
+    src = [1.0, 4.0, 2.0]
+    targets = [[9.0, 4.0, 1.0],    # through the 3 m rack
+               [9.0, 4.0, 6.0],    # over the rack (x = 4..5) the ray is 3.5-4.0 m high: clears the 3 m top
+               [1.0, 7.5, 1.0],    # parallel to the rack, never crosses it
+               [3.9, 4.0, 1.0]]    # stops short of the rack
+    np.testing.assert_array_equal(layout.count_crossings(src, targets), [1, 0, 0, 0])
+    np.testing.assert_array_equal(layout.line_of_sight(src, targets), [False, True, True, True])
+
+
+def test_ray_parallel_to_an_axis_inside_slab():
+    two = (Box(2, 0, 3, 10, height=5, name="a"), Box(5, 0, 6, 10, height=5, name="b"))
+    layout = Layout(10, 10, 0.5, two, Rect(0, 0, 1, 1), Goal(9, 9, 0.5), 0.3)
+    # horizontal ray at constant y and z crosses both racks
+    assert layout.count_crossings([0.5, 5.0, 1.0], [[9.5, 5.0, 1.0]])[0] == 2
