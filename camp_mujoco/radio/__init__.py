@@ -13,6 +13,13 @@ Public API::
 from camp_mujoco.radio.config import PATH_LOSS_MODELS, BaseStation, RadioConfig
 from camp_mujoco.radio.derived import a3_margin_db, derive_maps
 from camp_mujoco.radio.errors import CsvError, PathLossRangeError, RadioMapError
+from camp_mujoco.radio.handover import A3HandoverTracker
+from camp_mujoco.radio.io import (
+    SCHEMA_VERSION,
+    import_measurements_csv,
+    load_radio_map,
+    save_radio_map,
+)
 from camp_mujoco.radio.pathloss import (
     FREQUENCY_RANGE_GHZ,
     decorrelation_distance_m,
@@ -29,6 +36,8 @@ __all__ = [
     "PATH_LOSS_MODELS", "BaseStation", "RadioConfig",
     "a3_margin_db", "derive_maps",
     "CsvError", "PathLossRangeError", "RadioMapError",
+    "A3HandoverTracker",
+    "SCHEMA_VERSION", "import_measurements_csv", "load_radio_map", "save_radio_map",
     "FREQUENCY_RANGE_GHZ", "decorrelation_distance_m", "distance_range_m", "path_loss_db",
     "path_loss_los_db", "path_loss_nlos_db", "shadow_fading_sigma_db",
     "SAMPLED_MAPS", "RadioMap",
