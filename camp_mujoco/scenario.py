@@ -150,10 +150,10 @@ class Scenario:
     def radio_map(self):  # -> RadioMap (imported lazily: the radio package is heavier)
         """The radio map: loaded from `radio_map_path` when it matches this file's hash,
         built from the file otherwise (a stale or missing map is never used silently)."""
-        from camp_mujoco.radio.io import load_radio_map
-
         stored = self.radio_map_path
         if stored.is_file():
+            from camp_mujoco.radio.io import load_radio_map
+
             radio_map = load_radio_map(stored)
             if radio_map.metadata.get("scenario_hash") == self.hash:
                 return radio_map
