@@ -1,0 +1,45 @@
+"""The committed radio maps are exactly what their TOML files produce."""
+
+import numpy as np
+import pytest
+
+from camp_mujoco.radio.io import load_radio_map
+from camp_mujoco.scenario import list_scenarios, load_scenario
+
+ARRAYS = ("x", "y", "rsrp_dbm", "los", "serving_cell", "handover_region",
+          "handover_probability", "sinr_db", "throughput_mbps")
+
+
+@pytest.mark.parametrize("name", list_scenarios())
+def test_committed_radio_map_regenerates_bit_for_bit(name):
+    scenario = load_scenario(name)
+    stored = load_radio_map(scenario.radio_map_path)
+    rebuilt = scenario.build_radio_map()
+    assert stored.metadata["scenario_hash"] == scenario.hash
+    assert stored.cell_names == tuple(s.name for s in scenario.base_stations)
+    for field in ARRAYS:
+        a, b = getattr(stored, field), getattr(rebuilt, field)
+        assert a.dtype == b.dtype and a.shape == b.shape, field
+        assert np.array_equal(a, b), f"{name}: {field} differs from a fresh build"
+
+
+def test_stale_map_is_rebuilt_not_used(tmp_path):
+    src = load_scenario("open_hall")
+    text = src.path.read_text().replace("seed = 11", "seed = 12")
+    edited = tmp_path / "open_hall.toml"
+    edited.write_text(text)
+    # a map built from the old file sits beside the edited one
+    (tmp_path / "open_hall.radio.npz").write_bytes(src.radio_map_path.read_bytes())
+    scenario = load_scenario(edited)
+    assert scenario.hash != src.hash
+    assert scenario.radio_map.metadata["scenario_hash"] == scenario.hash
+    assert not np.array_equal(scenario.radio_map.rsrp_dbm, src.radio_map.rsrp_dbm)
+
+
+def test_radio_maps_are_plausible():
+    for name in list_scenarios():
+        m = load_scenario(name).radio_map
+        assert m.rsrp_dbm.min() > -140 and m.rsrp_dbm.max() < -40, name
+        assert 0 < m.handover_region.mean() < 0.5, name
+    dead = load_scenario("dead_zone").radio_map.summary()
+    assert dead["share_below_minus100_dbm"] > 0.1  # the dead zone exists
