@@ -1,0 +1,28 @@
+"""Learning core: quantizers (grid, SVQ, SOM, ODA), divergences, normalisation and the hybrid
+Q-learning agent. Imports nothing of the rest of camp_mujoco and nothing of MuJoCo; works on
+any Gymnasium environment with a 1-D Box observation and a Discrete action."""
+
+from .divergences import GeneralizedI, Mahalanobis, SquaredEuclidean, make_divergence
+from .errors import AgentConfigError, CheckpointError, ObservationError
+from .hybrid_q import HybridQAgent
+from .normalization import OnlineCovariance, WelfordNormalizer
+from .quantizers import (
+    GridQuantizer,
+    Merge,
+    ODAQuantizer,
+    Prune,
+    Quantizer,
+    SOMQuantizer,
+    Split,
+    SVQQuantizer,
+    apply_events,
+    make_quantizer,
+)
+from .replay import ReplayBuffer
+
+__all__ = [
+    "HybridQAgent", "make_quantizer", "Quantizer", "GridQuantizer", "SVQQuantizer",
+    "SOMQuantizer", "ODAQuantizer", "Split", "Merge", "Prune", "apply_events",
+    "SquaredEuclidean", "GeneralizedI", "Mahalanobis", "make_divergence", "WelfordNormalizer",
+    "OnlineCovariance", "ReplayBuffer", "AgentConfigError", "CheckpointError", "ObservationError",
+]

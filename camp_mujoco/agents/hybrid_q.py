@@ -1,0 +1,293 @@
+"""Hybrid Q-learning over a vector quantizer (thesis Alg. 1, two-timescale SA, eq. 2.6).
+
+The fast component is tabular Q-learning on codevector indices; the slow one moves the
+codevectors. Rewards are maximised (Gymnasium convention; the thesis writes costs and min).
+
+Per transition (``observe``):
+
+1. k = assign(phi(obs)), k' = assign(phi(next_obs)); phi standardises with Welford's running
+   mean / variance when ``normalize`` (Alg. 4-5; the statistics take in every ``obs``).
+2. ``Q[k, a] += alpha (r + gamma (1 - terminated) max_a' Q[k', a'] - Q[k, a])``;
+   ``visit_counts[k, a] += 1``. Truncated episodes bootstrap (pass ``terminated=False``).
+3. With ``replay_batch > 0`` the transition is stored and ``replay_batch`` stored transitions,
+   drawn uniformly, get the same update with indices recomputed by the current quantizer.
+4. Every ``vq_every`` transitions the quantizer is updated (slow timescale) with phi(obs), or
+   with ``vq_replay_batch`` stored states when that is > 0; the split / merge / prune events
+   it returns are applied to ``q_table`` and ``visit_counts`` (rules in ``quantizers.base``).
+
+Schedules, e = number of finished episodes (``end_episode``):
+
+    epsilon_e = max(epsilon_min, epsilon * epsilon_decay ** e)
+    alpha_e   = max(alpha_min,   alpha   * alpha_decay   ** e)
+    beta_e    = vq_step * vq_step_decay ** e      (SVQ / SOM step size; ODA has its own)
+
+Two timescales need beta/alpha -> 0: for quantizers that take the agent's step size (SVQ,
+SOM) the constructor requires ``vq_step_decay < 1`` and either ``vq_step_decay < alpha_decay``
+or ``alpha_min > 0``. ODA's step size 1/(1 + bb_init + n bb_step) decays within each level and
+the codebook freezes when annealing ends, after which beta = 0.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from gymnasium import spaces
+
+from .checkpoint import json_array, load_npz, read_json, rng_from_json, rng_to_json, save_npz
+from .errors import (
+    AgentConfigError,
+    CheckpointError,
+    ObservationError,
+    check_in_unit_interval,
+    check_int,
+    check_nonnegative,
+)
+from .normalization import WelfordNormalizer
+from .quantizers import Quantizer, apply_events, make_quantizer
+from .replay import ReplayBuffer
+
+__all__ = ["HybridQAgent"]
+
+_FORMAT = "camp_mujoco.agents.HybridQAgent/1"
+
+
+class HybridQAgent:
+    """Tabular Q-learning on the indices of an online quantizer.
+
+    Parameters
+    ----------
+    observation_space : gymnasium.spaces.Box
+        Flat Box of dimension d; must equal the quantizer's ``dim``.
+    action_space : gymnasium.spaces.Discrete
+        n actions (``start`` offset honoured).
+    quantizer : Quantizer
+        Any quantizer from ``make_quantizer``; the agent reseeds it from ``seed``.
+    gamma : float in [0, 1]         discount (default 0.99)
+    alpha, alpha_decay, alpha_min   Q learning rate and its per-episode decay (0.5, 0.999, 0.0)
+    epsilon, epsilon_decay, epsilon_min   exploration (1.0, 0.995, 0.01)
+    vq_every : int >= 0             quantizer update every n transitions; 0 disables
+    vq_step, vq_step_decay          SVQ / SOM step size beta and its per-episode decay
+    normalize : bool                Welford standardisation before quantizing
+    replay_capacity : int >= 0      replay buffer size (0: no buffer)
+    replay_batch : int >= 0         replayed Q updates per transition
+    vq_replay_batch : int >= 0      states drawn from the buffer per quantizer update
+    q_init : float                  initial Q value of every (row, action)
+    seed : int                      one seed for the agent and its quantizer
+    """
+
+    def __init__(self, observation_space, action_space, quantizer: Quantizer, *, gamma=0.99,
+                 alpha=0.5, alpha_decay=0.999, alpha_min=0.0, epsilon=1.0, epsilon_decay=0.995,
+                 epsilon_min=0.01, vq_every=1, vq_step=0.05, vq_step_decay=0.99, normalize=False,
+                 replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0, seed=0):
+        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+            raise AgentConfigError(f"observation_space must be a 1-D gymnasium Box, got {observation_space!r}")
+        if not isinstance(action_space, spaces.Discrete):
+            raise AgentConfigError(f"action_space must be gymnasium Discrete, got {action_space!r}")
+        if not isinstance(quantizer, Quantizer):
+            raise AgentConfigError(f"quantizer must be a Quantizer (see make_quantizer), got {quantizer!r}")
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.obs_dim = int(observation_space.shape[0])
+        self.n_actions = int(action_space.n)
+        self.action_start = int(action_space.start)
+        if quantizer.dim != self.obs_dim:
+            raise AgentConfigError(f"quantizer dim {quantizer.dim} != observation dimension {self.obs_dim}")
+        self.quantizer = quantizer
+        self.gamma = check_in_unit_interval("gamma", gamma, allow_zero=True)
+        self.alpha0 = check_in_unit_interval("alpha", alpha)
+        self.alpha_decay = check_in_unit_interval("alpha_decay", alpha_decay)
+        self.alpha_min = check_in_unit_interval("alpha_min", alpha_min, allow_zero=True)
+        self.epsilon0 = check_in_unit_interval("epsilon", epsilon, allow_zero=True)
+        self.epsilon_decay = check_in_unit_interval("epsilon_decay", epsilon_decay)
+        self.epsilon_min = check_in_unit_interval("epsilon_min", epsilon_min, allow_zero=True)
+        self.vq_every = check_int("vq_every", vq_every, minimum=0)
+        self.vq_step0 = check_in_unit_interval("vq_step", vq_step)
+        self.vq_step_decay = check_in_unit_interval("vq_step_decay", vq_step_decay)
+        if quantizer.name in ("svq", "som") and self.vq_every > 0:
+            slow = self.vq_step_decay < 1.0 and (self.vq_step_decay < self.alpha_decay or self.alpha_min > 0)
+            if not slow:
+                raise AgentConfigError(
+                    "two-timescale condition beta/alpha -> 0 fails: need vq_step_decay < 1 and "
+                    f"(vq_step_decay < alpha_decay or alpha_min > 0), got vq_step_decay={vq_step_decay!r}, "
+                    f"alpha_decay={alpha_decay!r}, alpha_min={alpha_min!r}"
+                )
+        self.normalize = bool(normalize)
+        self.replay_capacity = check_int("replay_capacity", replay_capacity, minimum=0)
+        self.replay_batch = check_int("replay_batch", replay_batch, minimum=0)
+        self.vq_replay_batch = check_int("vq_replay_batch", vq_replay_batch, minimum=0)
+        if (self.replay_batch or self.vq_replay_batch) and self.replay_capacity == 0:
+            raise AgentConfigError("replay_batch / vq_replay_batch > 0 need replay_capacity > 0")
+        if not np.isfinite(q_init):
+            raise AgentConfigError(f"q_init must be finite, got {q_init!r}")
+        self.q_init = float(q_init)
+        self.seed = check_int("seed", seed, minimum=0)
+
+        agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
+        self.rng = np.random.default_rng(agent_ss)
+        self.quantizer.set_rng(np.random.default_rng(quant_ss))
+        self.normalizer = WelfordNormalizer(self.obs_dim) if self.normalize else None
+        self.replay = ReplayBuffer(self.replay_capacity, self.obs_dim) if self.replay_capacity else None
+        self.q_table = np.full((quantizer.K, self.n_actions), self.q_init)
+        self.visit_counts = np.zeros((quantizer.K, self.n_actions))
+        self.epsilon = self.epsilon0
+        self.alpha = self.alpha0
+        self.vq_step = self.vq_step0
+        self.episodes = 0
+        self.steps = 0
+
+    # ------------------------------------------------------------------ internals
+    def _check_obs(self, obs, what="obs") -> np.ndarray:
+        x = np.asarray(obs, dtype=float)
+        if x.shape != (self.obs_dim,):
+            raise ObservationError(f"{what} must have shape ({self.obs_dim},), got {x.shape}")
+        if not np.isfinite(x).all():
+            raise ObservationError(f"{what} contains NaN or inf: {x.tolist()}")
+        return x
+
+    def _features(self, x: np.ndarray) -> np.ndarray:
+        return self.normalizer.transform(x) if self.normalizer is not None else x
+
+    def _index(self, x: np.ndarray) -> int:
+        return self.quantizer._assign_one(self._features(x))
+
+    def _indices(self, x: np.ndarray) -> np.ndarray:
+        return self.quantizer._assign_many(self._features(x))
+
+    def _td(self, k: int, a: int, r: float, k2: int, terminated: bool) -> float:
+        target = r if terminated else r + self.gamma * float(self.q_table[k2].max())
+        td = target - self.q_table[k, a]
+        self.q_table[k, a] += self.alpha * td
+        self.visit_counts[k, a] += 1.0
+        return float(td)
+
+    def _apply(self, events) -> None:
+        if events:
+            self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events)
+        if self.q_table.shape[0] != self.quantizer.K:  # pragma: no cover - invariant
+            raise RuntimeError(f"Q-table has {self.q_table.shape[0]} rows but quantizer K={self.quantizer.K}")
+
+    # ------------------------------------------------------------------ API
+    def greedy_action(self, obs) -> int:
+        """argmax_a Q(assign(obs), a) (first maximum on ties)."""
+        k = self._index(self._check_obs(obs))
+        return int(np.argmax(self.q_table[k])) + self.action_start
+
+    def act(self, obs, explore: bool = True) -> int:
+        """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy."""
+        if explore and self.rng.random() < self.epsilon:
+            self._check_obs(obs)
+            return int(self.rng.integers(self.n_actions)) + self.action_start
+        return self.greedy_action(obs)
+
+    def observe(self, obs, action, reward, next_obs, terminated) -> float:
+        """Learn from one transition (see module docstring); returns the TD error."""
+        x = self._check_obs(obs, "obs")
+        x2 = self._check_obs(next_obs, "next_obs")
+        a = int(action) - self.action_start
+        if not 0 <= a < self.n_actions:
+            raise ObservationError(f"action must be in the action space, got {action!r}")
+        if not np.isfinite(reward):
+            raise ObservationError(f"reward must be finite, got {reward!r}")
+        terminated = bool(terminated)
+        if self.normalizer is not None:
+            self.normalizer.update(x)
+        td = self._td(self._index(x), a, float(reward), self._index(x2), terminated)
+        if self.replay is not None:
+            self.replay.add(x, a, reward, x2, terminated)
+            if self.replay_batch and len(self.replay) >= self.replay_batch:
+                idx = self.replay.sample_indices(self.replay_batch, self.rng)
+                ks = self._indices(self.replay.obs[idx])
+                k2s = self._indices(self.replay.next_obs[idx])
+                for i, k, k2 in zip(idx, ks, k2s):
+                    self._td(int(k), int(self.replay.action[i]), float(self.replay.reward[i]), int(k2),
+                             bool(self.replay.terminated[i]))
+        self.steps += 1
+        if self.vq_every and self.steps % self.vq_every == 0:
+            if self.vq_replay_batch and self.replay is not None and len(self.replay) >= self.vq_replay_batch:
+                idx = self.replay.sample_indices(self.vq_replay_batch, self.rng)
+                states = self._features(self.replay.obs[idx])
+            else:
+                states = self._features(x)
+            self._apply(self.quantizer.update(states, step_size=self.vq_step))
+        return td
+
+    def end_episode(self) -> None:
+        """Advance the per-episode schedules of epsilon, alpha and beta (module docstring)."""
+        self.episodes += 1
+        e = self.episodes
+        self.epsilon = max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** e)
+        self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
+        self.vq_step = self.vq_step0 * self.vq_step_decay ** e
+
+    # ------------------------------------------------------------------ persistence
+    def get_params(self) -> dict:
+        return {
+            "gamma": self.gamma, "alpha": self.alpha0, "alpha_decay": self.alpha_decay,
+            "alpha_min": self.alpha_min, "epsilon": self.epsilon0, "epsilon_decay": self.epsilon_decay,
+            "epsilon_min": self.epsilon_min, "vq_every": self.vq_every, "vq_step": self.vq_step0,
+            "vq_step_decay": self.vq_step_decay, "normalize": self.normalize,
+            "replay_capacity": self.replay_capacity, "replay_batch": self.replay_batch,
+            "vq_replay_batch": self.vq_replay_batch, "q_init": self.q_init, "seed": self.seed,
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the whole agent (config, tables, quantizer, buffers, RNG states) to .npz."""
+        box = self.observation_space
+        config = {
+            "format": _FORMAT,
+            "agent": self.get_params(),
+            "quantizer": {"name": self.quantizer.name, "params": self.quantizer.get_params()},
+            "observation_space": {"low": box.low.tolist(), "high": box.high.tolist(), "dtype": str(box.dtype)},
+            "action_space": {"n": self.n_actions, "start": self.action_start},
+        }
+        counters = {"epsilon": self.epsilon, "alpha": self.alpha, "vq_step": self.vq_step,
+                    "episodes": self.episodes, "steps": self.steps}
+        arrays = {
+            "config": json_array(config), "counters": json_array(counters),
+            "rng": json_array(rng_to_json(self.rng)),
+            "quantizer_rng": json_array(rng_to_json(self.quantizer.rng)),
+            "q_table": self.q_table, "visit_counts": self.visit_counts,
+        }
+        arrays.update({f"quantizer/{k}": v for k, v in self.quantizer.get_state().items()})
+        if self.normalizer is not None:
+            arrays.update({f"normalizer/{k}": v for k, v in self.normalizer.get_state().items()})
+        if self.replay is not None:
+            arrays.update({f"replay/{k}": v for k, v in self.replay.get_state().items()})
+        return save_npz(path, arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "HybridQAgent":
+        """Rebuild an agent saved by ``save``; continuing it equals never having stopped."""
+        arrays = load_npz(path)
+        config = read_json(arrays, "config", path)
+        if not isinstance(config, dict) or config.get("format") != _FORMAT:
+            raise CheckpointError(f"{path}: not a HybridQAgent checkpoint (format {config.get('format') if isinstance(config, dict) else None!r})")
+        try:
+            obs = config["observation_space"]
+            box = spaces.Box(np.array(obs["low"], dtype=obs["dtype"]), np.array(obs["high"], dtype=obs["dtype"]),
+                             dtype=obs["dtype"])
+            act = spaces.Discrete(config["action_space"]["n"], start=config["action_space"]["start"])
+            quant = make_quantizer(config["quantizer"]["name"], **config["quantizer"]["params"])
+            agent = cls(box, act, quant, **config["agent"])
+            sub = lambda prefix: {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
+            quant.set_state(sub("quantizer/"))
+            if agent.normalizer is not None:
+                agent.normalizer.set_state(sub("normalizer/"))
+            if agent.replay is not None:
+                agent.replay.set_state(sub("replay/"))
+            agent.rng = rng_from_json(read_json(arrays, "rng", path))
+            quant.set_rng(rng_from_json(read_json(arrays, "quantizer_rng", path)))
+            counters = read_json(arrays, "counters", path)
+            agent.epsilon, agent.alpha, agent.vq_step = counters["epsilon"], counters["alpha"], counters["vq_step"]
+            agent.episodes, agent.steps = int(counters["episodes"]), int(counters["steps"])
+            agent.q_table = np.asarray(arrays["q_table"], dtype=float).copy()
+            agent.visit_counts = np.asarray(arrays["visit_counts"], dtype=float).copy()
+        except CheckpointError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"{path}: inconsistent checkpoint ({type(exc).__name__}: {exc})") from None
+        if agent.q_table.shape != (quant.K, agent.n_actions) or agent.visit_counts.shape != agent.q_table.shape:
+            raise CheckpointError(f"{path}: q_table shape {agent.q_table.shape} does not match K={quant.K}")
+        return agent

@@ -1,0 +1,80 @@
+"""Uniform grid ("ad hoc") discretisation: fixed codevectors, no updates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import AgentConfigError
+from .base import Event, Quantizer
+
+__all__ = ["GridQuantizer", "grid_points"]
+
+
+def _as_vector(name: str, value, dim: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(dim, float(arr))
+    if arr.shape != (dim,) or not np.all(np.isfinite(arr)):
+        raise AgentConfigError(f"{name} must be a finite scalar or length-{dim} sequence, got {value!r}")
+    return arr
+
+
+def _validate_box(low, high, bins, dim=None):
+    low = np.asarray(low, dtype=float)
+    dim = low.size if dim is None else dim
+    low = _as_vector("low", low, dim)
+    high = _as_vector("high", high, dim)
+    if np.any(high <= low):
+        raise AgentConfigError(f"high must exceed low in every dimension, got low={low.tolist()}, high={high.tolist()}")
+    b = np.asarray(bins)
+    if b.ndim == 0:
+        b = np.full(dim, b)
+    if b.shape != (dim,) or not np.issubdtype(b.dtype, np.integer) or np.any(b < 1):
+        raise AgentConfigError(f"bins must be an integer >= 1 or {dim} such integers, got {bins!r}")
+    return low, high, b.astype(int)
+
+
+def grid_points(low, high, bins) -> np.ndarray:
+    """Centres of a uniform grid, shape (prod(bins), d), C order (last dimension fastest)."""
+    low, high, bins = _validate_box(low, high, bins)
+    axes = [lo + (np.arange(n) + 0.5) * (hi - lo) / n for lo, hi, n in zip(low, high, bins)]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1)
+
+
+class GridQuantizer(Quantizer):
+    """Uniform bins between ``low`` and ``high`` (state units) with ``bins`` cells per dimension.
+
+    K = prod(bins). A state's index is its cell in C order (last dimension fastest); states
+    outside the box fall into the nearest edge cell. ``codevectors`` are the cell centres, so
+    ``assign`` equals nearest-centre assignment. ``update`` never changes anything (thesis
+    §4.1.2: lines 6-8 of Alg. 1 are skipped).
+    """
+
+    name = "grid"
+
+    def __init__(self, low, high, bins, seed=0):
+        low_arr = np.asarray(low, dtype=float)
+        dim = low_arr.size if low_arr.ndim else np.asarray(high, dtype=float).size
+        super().__init__(max(dim, 1), seed)
+        self.low, self.high, self.bins = _validate_box(low, high, bins, self.dim)
+        self.mu = grid_points(self.low, self.high, self.bins)
+        self._inv_width = self.bins / (self.high - self.low)
+        self._strides = np.array([int(np.prod(self.bins[i + 1:])) for i in range(self.dim)])
+
+    def _cells(self, x):
+        cell = np.floor((x - self.low) * self._inv_width).astype(int)
+        return np.clip(cell, 0, self.bins - 1) @ self._strides
+
+    def _assign_one(self, x):
+        return int(self._cells(x))
+
+    def _assign_many(self, x):
+        return self._cells(x)
+
+    def update(self, x, step_size=None) -> list[Event]:
+        self._check_x(x)
+        return []
+
+    def get_params(self) -> dict:
+        return {"low": self.low.tolist(), "high": self.high.tolist(), "bins": self.bins.tolist()}

@@ -1,0 +1,303 @@
+"""Online deterministic annealing (ODA; Mavridis & Baras; thesis §2.3.2 and Alg. 6).
+
+State per codevector k: ``rho_k`` (estimate of p(mu_k)), ``sigma_k`` (estimate of
+E[X p(mu_k|X)], shape (d,)) and ``mu_k = sigma_k / rho_k``. For each sample x at temperature T:
+
+    p(mu_k | x) = rho_k exp(-d(x, mu_k) / T) / sum_j rho_j exp(-d(x, mu_j) / T)   (Gibbs, eq. 2.17)
+    rho_k   <- rho_k   + beta_n (p(mu_k|x)     - rho_k)                          (eq. 2.20)
+    sigma_k <- sigma_k + beta_n (x p(mu_k|x)   - sigma_k)                        (eq. 2.19)
+    mu_k    <- sigma_k / rho_k
+
+with ``beta_n = 1 / (1 + bb_init + n * bb_step)``, n = samples since the level started
+(thesis defaults bb_init = bb_step = 0.9: ``beta`` and ``beta_step``).
+
+Annealing: at the start of each temperature level every codevector is duplicated and the
+copy perturbed by ``perturb * sqrt(T) * scale * u``, u ~ U[-1, 1]^d (``scale`` is the
+per-dimension standard deviation for Mahalanobis, 1 otherwise; rho is halved between the two).
+The level converges when ``max_k d(mu_k_before, mu_k_after) < conv_tol * T * (1 + bb_init) /
+(1 + bb)`` has held ``conv_count`` times (not necessarily in a row, as in the reference), or
+after ``max_level_steps`` samples if that is set. Then codevectors closer than
+``merge_threshold * T`` are merged (the pair that did not bifurcate), codevectors with
+``rho < prune_threshold`` are pruned, and T <- gamma T (the first levels use
+``gamma_schedule``, then ``gamma``). Training ends (codevectors frozen, ``done`` True) after
+the level at T <= T_min, or once K == K_max at the end of a level.
+
+Temperatures are real temperatures in divergence units. The reference package and the
+thesis use lambda in (0, 1) with T = lambda / (1 - lambda): thesis T_max = 0.9 is T = 9 here.
+
+K_max: to keep K <= K_max at all times only the ``K_max - K`` codevectors with the largest
+rho are split when 2K would exceed K_max (the reference lets K overshoot and then reverts to
+the previous level).
+
+Update forms (``update_mode``):
+
+* ``"sequential"``: Alg. 6 literally; codevector k's Gibbs probability uses the rho and mu
+  of codevectors 0..k-1 already updated with this sample. The reference recomputes all K
+  divergences for every k (O(K^2 d) per sample); we keep the K unnormalised Gibbs weights and
+  their sum and change only entry k after k moves, which gives the same numbers in O(K d),
+  but in a Python loop over k.
+* ``"batch"`` (thesis extension (3)): all K probabilities are computed from the codevectors
+  before the sample and all codevectors move at once; O(K d) numpy vector operations with no
+  Python loop over k. It is not the same iteration: in the sequential form a codevector that
+  moved towards x raises its own weight and lowers the others' within the same sample. The
+  thesis (Fig. 5.8) saw the batch form merge codevectors back together late in training.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..divergences import make_divergence
+from ..errors import AgentConfigError, check_in_unit_interval, check_int, check_nonnegative, check_positive
+from .base import Event, Merge, Prune, Quantizer, Split
+
+__all__ = ["ODAQuantizer"]
+
+
+class ODAQuantizer(Quantizer):
+    """Online deterministic annealing quantizer; see the module docstring for the algorithm.
+
+    Parameters (units: T and thresholds are in divergence units, i.e. state units squared)
+    ----------
+    dim : int               state dimension d
+    K_max : int >= 1        maximum number of codevectors
+    T_max, T_min : float    start and final temperature, T_max > T_min > 0 (default 9.0, 1e-3)
+    gamma : float in (0,1)  cooling factor T <- gamma T (default 0.8)
+    gamma_schedule : list   cooling factors of the first levels (default [])
+    divergence : str        "euclidean" | "i_divergence" | "mahalanobis"
+    divergence_params : dict  keyword arguments of the divergence
+    perturb : float >= 0    perturbation size relative to sqrt(T) (default 0.1)
+    merge_threshold : float  merge when d(mu_i, mu_j) < merge_threshold * T (default 0.5)
+    prune_threshold : float  prune when rho_k < prune_threshold (default 1e-4)
+    conv_tol, conv_count    convergence test, see module docstring (default 0.01, 5)
+    bb_init, bb_step        SA step size beta_n = 1/(1 + bb_init + n bb_step) (0.9, 0.9)
+    max_level_steps : int or None  force the end of a level after this many samples
+    update_mode : "batch" | "sequential"
+    init_codevector : (d,) or None  the single codevector before any data; default: the
+        first sample seen
+    """
+
+    name = "oda"
+
+    def __init__(self, dim, K_max=64, T_max=9.0, T_min=1e-3, gamma=0.8, gamma_schedule=(),
+                 divergence="euclidean", divergence_params=None, perturb=0.1, merge_threshold=0.5,
+                 prune_threshold=1e-4, conv_tol=0.01, conv_count=5, bb_init=0.9, bb_step=0.9,
+                 max_level_steps=None, update_mode="batch", init_codevector=None, seed=0):
+        super().__init__(dim, seed)
+        self.K_max = check_int("K_max", K_max, minimum=1)
+        self.T_max = check_positive("T_max", T_max)
+        self.T_min = check_positive("T_min", T_min)
+        if self.T_min >= self.T_max:
+            raise AgentConfigError(f"T_min must be < T_max, got T_min={T_min!r}, T_max={T_max!r}")
+        self.gamma = check_in_unit_interval("gamma", gamma)
+        if self.gamma >= 1.0:
+            raise AgentConfigError(f"gamma must lie in (0, 1), got {gamma!r}")
+        self.gamma_schedule = [check_in_unit_interval(f"gamma_schedule[{i}]", g) for i, g in enumerate(gamma_schedule)]
+        self.divergence_name = divergence
+        self.divergence_params = dict(divergence_params or {})
+        self.divergence = make_divergence(divergence, self.dim, **self.divergence_params)
+        self.perturb = check_nonnegative("perturb", perturb)
+        self.merge_threshold = check_nonnegative("merge_threshold", merge_threshold)
+        self.prune_threshold = check_nonnegative("prune_threshold", prune_threshold)
+        self.conv_tol = check_positive("conv_tol", conv_tol)
+        self.conv_count = check_int("conv_count", conv_count, minimum=1)
+        self.bb_init = check_nonnegative("bb_init", bb_init)
+        self.bb_step = check_positive("bb_step", bb_step)
+        self.max_level_steps = None if max_level_steps is None else check_int("max_level_steps", max_level_steps, minimum=1)
+        if update_mode not in ("batch", "sequential"):
+            raise AgentConfigError(f"update_mode must be 'batch' or 'sequential', got {update_mode!r}")
+        self.update_mode = update_mode
+        if init_codevector is None:
+            self.init_codevector = None
+            mu0 = np.zeros((1, self.dim))
+        else:
+            mu0 = np.asarray(init_codevector, dtype=float).reshape(1, -1)
+            if mu0.shape != (1, self.dim) or not np.all(np.isfinite(mu0)):
+                raise AgentConfigError(f"init_codevector must be a finite length-{self.dim} vector, got {init_codevector!r}")
+            self.init_codevector = mu0[0].tolist()
+        self.mu = mu0
+        self.rho = np.ones(1)
+        self.sigma = mu0.copy()
+        self.T = self.T_max
+        self.level = 0            # converged temperature levels so far
+        self.n_level = 0          # samples seen in the current level
+        self.bb = self.bb_init
+        self.conv_hits = 0
+        self.perturbed = False
+        self.done = False
+        self.initialized = init_codevector is not None
+        self.n_samples = 0
+        self.history: list[tuple[int, float, int]] = []  # (samples, T, K) at each level end
+
+    # ------------------------------------------------------------------ helpers
+    def gibbs(self, x: np.ndarray) -> np.ndarray:
+        """Association probabilities p(mu_k | x), shape (K,), at the current T (eq. 2.17)."""
+        d = self.divergence(np.asarray(x, dtype=float)[None, :], self.mu)
+        g = self.rho * np.exp((d.min() - d) / self.T)
+        return g / g.sum()
+
+    def _perturb(self) -> list[Event]:
+        n_new = min(self.K, self.K_max - self.K)
+        events: list[Event] = []
+        if n_new > 0:
+            order = np.argsort(-self.rho, kind="stable")[:n_new]
+            parents = np.sort(order)
+            scale = self.perturb * np.sqrt(self.T) * self.divergence.scale(self.dim)
+            noise = self.rng.uniform(-1.0, 1.0, size=(n_new, self.dim)) * scale
+            k0 = self.K
+            self.rho[parents] *= 0.5
+            child_mu = self.mu[parents] + noise
+            if self.divergence_name == "i_divergence":
+                child_mu = np.maximum(child_mu, self.divergence.floor)
+            self.mu = np.vstack([self.mu, child_mu])
+            self.rho = np.concatenate([self.rho, self.rho[parents]])
+            self.sigma = self.mu * self.rho[:, None]
+            events = [Split(int(p), k0 + i) for i, p in enumerate(parents)]
+        self.perturbed = True
+        self.n_level = 0
+        self.bb = self.bb_init
+        self.conv_hits = 0
+        return events
+
+    def _sa_batch(self, x: np.ndarray, beta: float) -> np.ndarray:
+        mu_old = self.mu
+        diff = mu_old - x
+        d = (diff * diff).sum(axis=1) if self.divergence_name == "euclidean" else self.divergence(x[None, :], mu_old)
+        g = self.rho * np.exp((d.min() - d) * (1.0 / self.T))
+        p = g / g.sum()
+        self.rho += beta * (p - self.rho)
+        self.sigma += beta * (p[:, None] * x - self.sigma)
+        self.mu = self.sigma / self.rho[:, None]
+        return self.mu
+
+    def _sa_sequential(self, x: np.ndarray, beta: float) -> np.ndarray:
+        div = self.divergence
+        mu = self.mu.copy()
+        d = div(x[None, :], mu)
+        shift = d.min()
+        inv_t = 1.0 / self.T
+        g = self.rho * np.exp((shift - d) * inv_t)
+        z = g.sum()
+        for k in range(mu.shape[0]):
+            p = g[k] / z
+            self.rho[k] += beta * (p - self.rho[k])
+            self.sigma[k] += beta * (p * x - self.sigma[k])
+            mu[k] = self.sigma[k] / self.rho[k]
+            gk = self.rho[k] * np.exp((shift - float(div(x, mu[k]))) * inv_t)
+            z += gk - g[k]
+            g[k] = gk
+        self.mu = mu
+        return mu
+
+    def _end_level(self) -> list[Event]:
+        events: list[Event] = []
+        thr = self.merge_threshold * self.T
+        i = 0
+        while i < self.K:
+            for j in range(self.K - 1, i, -1):
+                if float(self.divergence(self.mu[i], self.mu[j])) < thr:
+                    self.rho[i] += self.rho[j]
+                    self._delete(j)
+                    events.append(Merge(i, j))
+            i += 1
+        self.sigma = self.mu * self.rho[:, None]
+        k = 0
+        while k < self.K:
+            if self.K > 1 and self.rho[k] < self.prune_threshold:
+                self._delete(k)
+                self.sigma = self.mu * self.rho[:, None]
+                events.append(Prune(k))
+            else:
+                k += 1
+        self.level += 1
+        self.history.append((self.n_samples, self.T, self.K))
+        if self.T <= self.T_min or self.K >= self.K_max:
+            self.done = True
+        else:
+            idx = self.level - 1
+            g = self.gamma_schedule[idx] if idx < len(self.gamma_schedule) else self.gamma
+            self.T = max(g * self.T, self.T_min)
+        self.perturbed = False
+        return events
+
+    def _delete(self, j: int) -> None:
+        self.mu = np.delete(self.mu, j, axis=0)
+        self.rho = np.delete(self.rho, j)
+        self.sigma = np.delete(self.sigma, j, axis=0)
+
+    # ------------------------------------------------------------------ API
+    def update(self, x, step_size=None) -> list[Event]:
+        """One ODA step per state in x (d,) or (n, d), in order. ``step_size`` is ignored
+        (ODA has its own SA schedule beta_n); returns the split / merge / prune events."""
+        x = np.atleast_2d(self._check_x(x))
+        events: list[Event] = []
+        for row in x:
+            if self.done:
+                break
+            if self.divergence_name == "i_divergence" and np.any(row <= 0):
+                raise AgentConfigError("the generalised I-divergence needs positive states")
+            self.n_samples += 1
+            self.divergence.observe(row)
+            if not self.initialized:
+                self.mu = row[None, :].copy()
+                self.sigma = self.mu * self.rho[:, None]
+                self.initialized = True
+            if not self.perturbed:
+                events.extend(self._perturb())
+            mu_old = self.mu
+            beta = 1.0 / (1.0 + self.bb)
+            mu_new = self._sa_batch(row, beta) if self.update_mode == "batch" else self._sa_sequential(row, beta)
+            self.bb += self.bb_step
+            self.n_level += 1
+            if self.divergence_name == "euclidean":
+                dm = mu_new - mu_old
+                move = float((dm * dm).sum(axis=1).max())
+            else:
+                move = float(self.divergence(mu_old, mu_new).max())
+            if move < self.conv_tol * self.T * (1.0 + self.bb_init) / (1.0 + self.bb):
+                self.conv_hits += 1
+            if self.conv_hits >= self.conv_count or (
+                self.max_level_steps is not None and self.n_level >= self.max_level_steps
+            ):
+                events.extend(self._end_level())
+        return events
+
+    def distortion(self, x: np.ndarray) -> float:
+        """Mean hard distortion ``mean_n min_k d(x_n, mu_k)`` over states x (n, d)."""
+        x = np.atleast_2d(self._check_x(x))
+        return float(self.divergence.pairwise(x, self.mu).min(axis=1).mean())
+
+    def get_params(self) -> dict:
+        return {
+            "dim": self.dim, "K_max": self.K_max, "T_max": self.T_max, "T_min": self.T_min,
+            "gamma": self.gamma, "gamma_schedule": list(self.gamma_schedule),
+            "divergence": self.divergence_name, "divergence_params": self.divergence_params,
+            "perturb": self.perturb, "merge_threshold": self.merge_threshold,
+            "prune_threshold": self.prune_threshold, "conv_tol": self.conv_tol,
+            "conv_count": self.conv_count, "bb_init": self.bb_init, "bb_step": self.bb_step,
+            "max_level_steps": self.max_level_steps, "update_mode": self.update_mode,
+            "init_codevector": self.init_codevector,
+        }
+
+    _SCALARS = ("T", "level", "n_level", "bb", "conv_hits", "perturbed", "done", "initialized", "n_samples")
+
+    def get_state(self):
+        state = {"mu": self.mu.copy(), "rho": self.rho.copy(), "sigma": self.sigma.copy(),
+                 "history": np.array(self.history, dtype=float).reshape(-1, 3)}
+        for name in self._SCALARS:
+            state[name] = np.array(getattr(self, name))
+        for k, v in self.divergence.get_state().items():
+            state[f"div_{k}"] = v
+        return state
+
+    def set_state(self, state):
+        super().set_state(state)
+        self.rho = np.asarray(state["rho"], dtype=float).copy()
+        self.sigma = np.asarray(state["sigma"], dtype=float).copy()
+        if self.rho.shape != (self.K,) or self.sigma.shape != self.mu.shape:
+            raise AgentConfigError("oda state: rho / sigma do not match mu")
+        self.history = [(int(a), float(b), int(c)) for a, b, c in np.asarray(state["history"])]
+        for name in self._SCALARS:
+            cur = getattr(self, name)
+            setattr(self, name, type(cur)(np.asarray(state[name]).item()))
+        self.divergence.set_state({k[4:]: v for k, v in state.items() if k.startswith("div_")})

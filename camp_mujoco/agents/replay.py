@@ -1,0 +1,59 @@
+"""A fixed-capacity ring buffer of transitions with seeded uniform sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import check_int
+
+__all__ = ["ReplayBuffer"]
+
+
+class ReplayBuffer:
+    """Stores (obs (d,), action, reward, next_obs (d,), terminated); oldest overwritten first.
+
+    Observations are stored raw (un-normalised): indices are recomputed with the current
+    quantizer whenever a transition is replayed, because the state aggregation moves.
+    """
+
+    def __init__(self, capacity: int, dim: int):
+        self.capacity = check_int("replay_capacity", capacity, minimum=1)
+        self.dim = check_int("dim", dim, minimum=1)
+        self.obs = np.zeros((self.capacity, self.dim))
+        self.next_obs = np.zeros((self.capacity, self.dim))
+        self.action = np.zeros(self.capacity, dtype=np.int64)
+        self.reward = np.zeros(self.capacity)
+        self.terminated = np.zeros(self.capacity, dtype=bool)
+        self.size = 0
+        self.pos = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs, action, reward, next_obs, terminated) -> None:
+        i = self.pos
+        self.obs[i] = obs
+        self.next_obs[i] = next_obs
+        self.action[i] = action
+        self.reward[i] = reward
+        self.terminated[i] = terminated
+        self.pos = (self.pos + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample_indices(self, batch: int, rng: np.random.Generator) -> np.ndarray:
+        """``batch`` indices drawn uniformly with replacement from the stored transitions."""
+        return rng.integers(0, self.size, size=batch)
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {"obs": self.obs.copy(), "next_obs": self.next_obs.copy(), "action": self.action.copy(),
+                "reward": self.reward.copy(), "terminated": self.terminated.copy(),
+                "size": np.array(self.size), "pos": np.array(self.pos)}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        for name in ("obs", "next_obs", "action", "reward", "terminated"):
+            arr = np.asarray(state[name])
+            if arr.shape != getattr(self, name).shape:
+                raise ValueError(f"replay {name} has shape {arr.shape}, expected {getattr(self, name).shape}")
+            setattr(self, name, arr.astype(getattr(self, name).dtype).copy())
+        self.size = int(state["size"])
+        self.pos = int(state["pos"])
