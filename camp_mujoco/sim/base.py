@@ -1,0 +1,139 @@
+"""The small interface both simulation backends implement."""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from camp_mujoco.robot.params import RobotConfigError, RobotParams
+from camp_mujoco.robot.tracker import HeadingTracker, validate_decision
+from camp_mujoco.world.layout import Layout
+
+__all__ = ["Backend", "DecisionResult", "Pose"]
+
+Pose = tuple[float, float, float]  #: (x [m], y [m], yaw [rad], yaw wrapped to [-pi, pi))
+
+
+@dataclass(frozen=True)
+class DecisionResult:
+    """What one heading decision did.
+
+    Sample ``k`` of the per-tick arrays is the state at the end of control tick ``k``
+    (``T`` = ``params.ticks_per_decision`` ticks, fewer if the decision ended in a collision).
+
+    Attributes:
+        pose: ground-truth pose at the end of the decision (x, y, yaw).
+        positions: (T, 2) ground-truth positions [m] at each control tick.
+        yaws: (T,) ground-truth headings [rad].
+        times: (T,) simulation time since the last `reset` [s].
+        speeds: (T,) ground-truth forward speed [m/s] (body-frame x velocity).
+        yaw_rates: (T,) ground-truth yaw rate [rad/s].
+        duration_s: time the decision took [s] (the fixed decision duration unless it
+            ended early in a collision).
+        distance_m: path length driven during the decision [m].
+        collided: the robot touched a wall or shelf; the decision stopped at that tick
+            and the robot was brought to rest there (it never passes through).
+        odometry_pose: dead-reckoned pose from wheel encoders + gyro (MuJoCo), or None.
+        v_ref, omega_ref: (T,) the tracker's Ruckig references [m/s], [rad/s].
+    """
+
+    pose: Pose
+    positions: np.ndarray
+    yaws: np.ndarray
+    times: np.ndarray
+    speeds: np.ndarray
+    yaw_rates: np.ndarray
+    duration_s: float
+    distance_m: float
+    collided: bool
+    odometry_pose: Pose | None
+    v_ref: np.ndarray
+    omega_ref: np.ndarray
+
+
+class Backend(ABC):
+    """Reset to a pose, apply heading decisions, report pose and collisions.
+
+    Every backend runs the same `HeadingTracker` (same Ruckig profiles) for the same
+    `RobotParams`; only the plant differs.
+    """
+
+    name: str = "backend"
+
+    def __init__(self, layout: Layout, params: RobotParams | None = None,
+                 seed: int | None = None) -> None:
+        if not isinstance(layout, Layout):
+            raise TypeError(f"layout must be a camp_mujoco.world.Layout, got {type(layout)!r}")
+        self.layout = layout
+        self.params = RobotParams() if params is None else params
+        if not isinstance(self.params, RobotParams):
+            raise TypeError(f"params must be a RobotParams, got {type(self.params)!r}")
+        self.seed = seed  # the backends are deterministic; kept for API symmetry
+        self.tracker = HeadingTracker(self.params)
+        self.time = 0.0
+        self._pose: Pose | None = None
+        self._closed = False
+
+    # ----------------------------------------------------------------- API
+    @property
+    def pose(self) -> Pose:
+        """Current ground-truth pose (x, y, yaw)."""
+        if self._pose is None:
+            raise RuntimeError(f"{type(self).__name__}: call reset(x, y, yaw) first")
+        return self._pose
+
+    def reset(self, x: float, y: float, yaw: float = 0.0) -> Pose:
+        """Place the robot at rest at a pose; raises `RobotConfigError` if the pose is not
+        finite or a disc of ``layout.robot_radius`` there is in collision."""
+        x, y, yaw = self._check_pose(x, y, yaw)
+        self.tracker.reset()
+        self.time = 0.0
+        self._reset(x, y, yaw)
+        self._pose = (x, y, yaw)
+        return self._pose
+
+    def step_decision(self, heading_rad: float, step_length_m: float) -> DecisionResult:
+        """Run one decision: turn toward ``heading_rad`` and drive ``step_length_m``."""
+        if self._closed:
+            raise RuntimeError(f"{type(self).__name__} is closed")
+        if self._pose is None:
+            raise RuntimeError(f"{type(self).__name__}: call reset(x, y, yaw) first")
+        heading, step = validate_decision(heading_rad, step_length_m)
+        self.tracker.start_decision(heading, step)
+        res = self._run_decision()
+        self._pose = res.pose
+        return res
+
+    def close(self) -> None:
+        """Release resources (idempotent)."""
+        self._closed = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------ helpers
+    def _check_pose(self, x: float, y: float, yaw: float) -> Pose:
+        try:
+            x, y, yaw = float(x), float(y), float(yaw)
+        except (TypeError, ValueError):
+            raise RobotConfigError(f"pose must be numbers, got ({x!r}, {y!r}, {yaw!r})") from None
+        if not all(math.isfinite(v) for v in (x, y, yaw)):
+            raise RobotConfigError(f"pose must be finite, got ({x!r}, {y!r}, {yaw!r})")
+        if bool(self.layout.in_collision(np.array([[x, y]]))[0]):
+            c = float(self.layout.clearance(np.array([[x, y]]))[0])
+            raise RobotConfigError(
+                f"start pose ({x:.3f}, {y:.3f}) is in collision: clearance {c:.3f} m < robot "
+                f"radius {self.layout.robot_radius:.3f} m (inside or touching a shelf/wall)")
+        return x, y, (yaw + math.pi) % (2 * math.pi) - math.pi
+
+    @abstractmethod
+    def _reset(self, x: float, y: float, yaw: float) -> None: ...
+
+    @abstractmethod
+    def _run_decision(self) -> DecisionResult: ...
