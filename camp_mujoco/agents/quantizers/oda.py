@@ -161,12 +161,18 @@ class ODAQuantizer(Quantizer):
 
     def _sa_batch(self, x: np.ndarray, beta: float) -> np.ndarray:
         mu_old = self.mu
-        diff = mu_old - x
-        d = (diff * diff).sum(axis=1) if self.divergence_name == "euclidean" else self.divergence(x[None, :], mu_old)
-        g = self.rho * np.exp((d.min() - d) * (1.0 / self.T))
-        p = g / g.sum()
-        self.rho += beta * (p - self.rho)
-        self.sigma += beta * (p[:, None] * x - self.sigma)
+        if self.divergence_name == "euclidean":
+            diff = mu_old - x
+            d = np.einsum("ij,ij->i", diff, diff)
+        else:
+            d = self.divergence(x[None, :], mu_old)
+        g = np.exp((d.min() - d) * (1.0 / self.T))
+        g *= self.rho
+        bp = g * (beta / g.sum())            # beta * p(mu_k | x)
+        self.rho *= 1.0 - beta
+        self.rho += bp
+        self.sigma *= 1.0 - beta
+        self.sigma += bp[:, None] * x
         self.mu = self.sigma / self.rho[:, None]
         return self.mu
 
@@ -251,7 +257,7 @@ class ODAQuantizer(Quantizer):
             self.n_level += 1
             if self.divergence_name == "euclidean":
                 dm = mu_new - mu_old
-                move = float((dm * dm).sum(axis=1).max())
+                move = float(np.einsum("ij,ij->i", dm, dm).max())
             else:
                 move = float(self.divergence(mu_old, mu_new).max())
             if move < self.conv_tol * self.T * (1.0 + self.bb_init) / (1.0 + self.bb):
