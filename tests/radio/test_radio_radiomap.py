@@ -21,7 +21,7 @@ from camp_mujoco.radio import (
 )
 from camp_mujoco.world.layout import Box
 
-from conftest import RACK, make_layout
+from radio_helpers import RACK, make_layout
 
 lg = math.log10
 

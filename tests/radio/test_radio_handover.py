@@ -1,0 +1,101 @@
+"""A3 handover tracker: time-to-trigger, timer reset, hysteresis against ping-pong."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from camp_mujoco.radio import A3HandoverTracker, BaseStation, RadioConfig, RadioMap
+
+from radio_helpers import make_layout
+
+GOOD_B = [-80.0, -76.0]  # B - Hys(3) = -79 > -80 + 0: entering condition holds
+EQUAL = [-80.0, -78.0]   # B better by 2 dB < Hys: condition does not hold
+
+
+def tracker(ttt=0.256, hys=3.0, off=0.0, n=2) -> A3HandoverTracker:
+    t = A3HandoverTracker(hysteresis_db=hys, offset_db=off, time_to_trigger_s=ttt, n_cells=n)
+    t.reset(np.array([-70.0, -90.0] + [-100.0] * (n - 2)))
+    assert t.serving == 0
+    return t
+
+
+def test_no_handover_before_ttt_then_handover():
+    t = tracker()
+    assert not t.update(GOOD_B, 0.1) and not t.update(GOOD_B, 0.1)  # held 0.2 s < 0.256 s
+    assert t.serving == 0 and t.timers_s[1] == pytest.approx(0.2)
+    assert t.update(GOOD_B, 0.1)  # held 0.3 s >= TTT
+    assert t.serving == 1 and t.n_handovers == 1 and (t.timers_s == 0).all()
+    assert not t.update(GOOD_B, 0.1)  # now served by the better cell: nothing more
+
+
+def test_exactly_ttt_triggers():
+    t = tracker(ttt=0.3)
+    assert [t.update(GOOD_B, 0.1) for _ in range(3)] == [False, False, True]
+
+
+def test_timer_resets_when_condition_breaks():
+    t = tracker()
+    t.update(GOOD_B, 0.1)
+    t.update(GOOD_B, 0.1)
+    assert not t.update(EQUAL, 0.1)  # breaks: timer back to 0
+    assert t.timers_s[1] == 0.0
+    assert not t.update(GOOD_B, 0.1) and not t.update(GOOD_B, 0.1)
+    assert t.serving == 0
+    assert t.update(GOOD_B, 0.1) and t.serving == 1
+
+
+def test_ttt_zero_is_immediate_and_offset_counts():
+    t = tracker(ttt=0.0)
+    assert t.update(GOOD_B, 0.01)
+    t = tracker(ttt=0.0, off=2.0)  # needs B - 3 > A + 2
+    assert not t.update(GOOD_B, 0.01) and t.update([-80.0, -74.9], 0.01)
+
+
+def test_hysteresis_prevents_ping_pong():
+    rng = np.random.default_rng(0)
+    # two cells that fluctuate around each other by up to +-2.5 dB
+    samples = [np.array([-80.0, -80.0 + d]) for d in rng.uniform(-2.5, 2.5, 500)]
+    with_hys = tracker(ttt=0.0, hys=3.0)
+    without = tracker(ttt=0.0, hys=0.0)
+    n_with = sum(with_hys.update(s, 0.01) for s in samples)
+    n_without = sum(without.update(s, 0.01) for s in samples)
+    assert n_with == 0 and n_without > 50
+
+
+def test_strongest_ready_neighbour_wins():
+    t = tracker(ttt=0.0, n=3)
+    assert t.update([-80.0, -70.0, -65.0], 0.1) and t.serving == 2
+
+
+def test_reset_and_input_checks():
+    t = A3HandoverTracker(3.0, 0.0, 0.256, 2)
+    with pytest.raises(RuntimeError):
+        t.update([-80.0, -70.0], 0.1)
+    assert t.reset([-80.0, -70.0]) == 1
+    assert t.reset([-80.0, -70.0], serving=0) == 0
+    with pytest.raises(ValueError):
+        t.reset([-80.0, -70.0], serving=2)
+    with pytest.raises(ValueError):
+        t.update([-80.0], 0.1)
+    with pytest.raises(ValueError):
+        t.update([-80.0, np.nan], 0.1)
+    with pytest.raises(ValueError):
+        A3HandoverTracker(-1.0, 0.0, 0.1, 2)
+
+
+def test_handover_along_a_path_happens_past_the_region():
+    layout = make_layout(40.0, 4.0, 0.5)
+    bss = [BaseStation("w", 1.0, 2.0, 3.0), BaseStation("e", 39.0, 2.0, 3.0)]
+    cfg = RadioConfig(hysteresis_db=3.0, shadowing=False)
+    rm = RadioMap.build(layout, bss, cfg, seed=0)
+    t = A3HandoverTracker(cfg.hysteresis_db, cfg.a3_offset_db, 0.0, 2)
+    path = np.column_stack([np.linspace(2.0, 38.0, 721), np.full(721, 2.0)])
+    t.reset(rm.rsrp_at(path[0])[0])
+    where = [p for p in path if t.update(rm.rsrp_at(p)[0], 0.05)]
+    assert len(where) == 1  # exactly one handover, west -> east
+    x = where[0][0]
+    assert x > 20.0  # beyond the equal-RSRP border at x = 20 ...
+    assert rm.sample("handover_probability", where[0])[0] < 0.5  # ... outside the band
+    inside = path[(rm.sample("handover_probability", path) > 0.5) & (path[:, 0] > 20.0)]
+    assert inside[:, 0].max() < x <= inside[:, 0].max() + 0.2
