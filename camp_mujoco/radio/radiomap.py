@@ -20,9 +20,9 @@ by :func:`camp_mujoco.radio.derived.derive_maps` (definitions there).
 
 Lookups at continuous positions (:meth:`RadioMap.rsrp_at`, :meth:`RadioMap.sample`) are
 bilinear between cell centres and clamped at the grid edge (points beyond the outermost
-centres, or outside the hall, take the edge values). Measured cost on the development
-machine: about 10 us per call for N = 1 and 60 us for N = 1000 (see the README of the
-radio tests / the module's benchmark note in ``tests/radio/test_radiomap.py``).
+centres, or outside the hall, take the edge values). A single point takes a scalar fast
+path. Measured on the (shared, 2-core) development machine: ``rsrp_at`` about 9 us per call
+for N = 1 and 180 us for N = 1000 (two cells); ``sample`` about 9 us and 65 us.
 """
 
 from __future__ import annotations
@@ -119,6 +119,25 @@ def validate_fields(fields: Mapping[str, object], source: str = "RadioMap") -> N
         raise RadioMapError(f"{source}: field 'metadata' must be a mapping")
 
 
+def _clean_metadata(metadata: Mapping[str, object]) -> dict[str, str | float | int]:
+    """Copy of ``metadata`` with numpy scalars unwrapped and bools as 0/1 ints; anything but
+    str keys and str/int/float values raises RadioMapError (the npz stores it as JSON)."""
+    if not isinstance(metadata, Mapping):
+        raise RadioMapError(f"RadioMap: field 'metadata' must be a mapping, got "
+                            f"{type(metadata).__name__}")
+    out: dict[str, str | float | int] = {}
+    for k, v in metadata.items():
+        if isinstance(v, np.generic):
+            v = v.item()
+        if isinstance(v, bool):
+            v = int(v)
+        if not isinstance(k, str) or not isinstance(v, (str, int, float)):
+            raise RadioMapError(f"RadioMap: field 'metadata' entry {k!r}: {v!r} is not "
+                                f"str -> str | int | float")
+        out[k] = v
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class RadioMap:
     """Per-cell RSRP on the layout grid plus the derived serving/handover/SINR/rate maps.
@@ -160,7 +179,7 @@ class RadioMap:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "cell_names", tuple(self.cell_names))
-        object.__setattr__(self, "metadata", dict(self.metadata))
+        object.__setattr__(self, "metadata", _clean_metadata(self.metadata))
         validate_fields({n: getattr(self, n) for n in (*_ARRAY_FIELDS, "cell_names",
                                                        "metadata")})
         for name in _ARRAY_FIELDS:

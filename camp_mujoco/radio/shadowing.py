@@ -40,7 +40,7 @@ __all__ = ["correlated_field", "field_generator", "cell_field_key"]
 DEFAULT_PAD = 3.0
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=8)
 def _sqrt_spectrum(shape: tuple[int, int], resolution: float, d_cor: float, pad: float
                    ) -> np.ndarray:
     """sqrt(lam / (M_y M_x)) of the embedded covariance, shape (M_y, M_x), read-only."""

@@ -17,11 +17,12 @@ from camp_mujoco.radio import (
     PathLossRangeError,
     RadioConfig,
     RadioMap,
+    RadioMapError,
     path_loss_db,
 )
 from camp_mujoco.world.layout import Box
 
-from radio_helpers import RACK, make_layout
+from radio_helpers import make_layout
 
 lg = math.log10
 
@@ -58,6 +59,19 @@ def test_fields_shapes_dtypes_and_metadata(built, rack_layout):
 def test_arrays_are_read_only(built):
     with pytest.raises(ValueError):
         built.rsrp_dbm[0, 0, 0] = 0.0
+
+
+def test_metadata_is_normalised_or_rejected(built):
+    fields = {n: getattr(built, n) for n in ("x", "y", "cell_names", "rsrp_dbm", "los",
+                                             "serving_cell", "handover_region",
+                                             "handover_probability", "sinr_db",
+                                             "throughput_mbps")}
+    rm = RadioMap(**fields, metadata={"a": np.float32(1.5), "b": True})
+    assert rm.metadata == {"a": 1.5, "b": 1} and type(rm.metadata["a"]) is float
+    with pytest.raises(RadioMapError, match="metadata"):
+        RadioMap(**fields, metadata={"a": [1, 2]})
+    with pytest.raises(RadioMapError, match="'rsrp_dbm' has dtype float64"):
+        RadioMap(**{**fields, "rsrp_dbm": fields["rsrp_dbm"].astype(np.float64)})
 
 
 def test_rsrp_range_and_serving_cell(built):
@@ -103,9 +117,8 @@ def test_los_near_gnb_stronger_than_nlos_behind_rack(rack_layout, two_cells):
     los, nlos = ring & rm.los[0], ring & ~rm.los[0]
     assert los.sum() > 10 and nlos.sum() > 10  # the rack shadows part of the ring
     assert rm.rsrp_dbm[0][los].min() > rm.rsrp_dbm[0][nlos].max()
-    # NLOS cells are exactly those whose ray crosses the rack
-    blocked = RACK.contains(np.array([5.5, 10.0]))  # sanity of the geometry used
-    assert blocked and not rm.los[0, 20, 14]
+    # straight east of the gNB, beyond the rack (x = 7.25 m), the ray is blocked
+    assert not rm.los[0, 20, 14] and rm.los[0, 20, 8]
 
 
 def test_shadowing_std_in_built_maps_matches_sigma():
