@@ -11,4 +11,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+from camp_mujoco.envs import ENV_IDS, register_envs  # noqa: E402  (after MUJOCO_GL)
+
+register_envs()
+
+__all__ = ["ENV_IDS", "__version__"]

@@ -1,0 +1,415 @@
+"""CampNav: reach the goal in a 5G warehouse while keeping the link strong and stable."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights, combine, reward_terms
+from camp_mujoco.radio.handover import A3HandoverTracker
+from camp_mujoco.radio.link import noise_per_re_dbm, serving_link
+from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.scenario import Scenario, load_scenario
+from camp_mujoco.sim import make_backend
+
+__all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES"]
+
+#: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
+HEADINGS_RAD = np.arange(8) * (math.pi / 4)
+HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
+
+_RESET_OPTIONS = {"start"}
+_RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
+
+
+class CampNavEnv(gym.Env):
+    """Communication-aware navigation in a warehouse, on the fast kinematic backend.
+
+    ## Description
+
+    A Husky-like skid-steer robot must drive from a random start to a fixed goal in a
+    warehouse with shelf racks, while the 5G link matters: the reward favours strong
+    serving-cell RSRP and penalises handovers between cells (thesis §3.3.1, §4.2, eq. 4.1
+    and 4.2). The radio map is unknown to the agent: it only sees what it measures. Each
+    decision picks one of 8 compass headings; a Ruckig-smoothed heading tracker drives the
+    robot for one fixed decision period (``RobotParams.decision_duration_s``, 1.0 s by
+    default: 50 control ticks at 50 Hz) toward that heading, aiming at ``step_length``
+    metres (at 1.0 m/s top speed and 1.0 m/s^2 acceleration a step from rest covers about
+    0.4 m, a step continuing straight on about 1.0 m). This class runs the kinematic
+    backend (unicycle with the same tracker and limits, collisions on the geometry); the
+    subclass `CampNavMujocoEnv` runs MuJoCo physics.
+
+    ## Action Space
+
+    ``Discrete(8)``: heading ``a * 45 deg`` counter-clockwise from east
+    (0 E, 1 NE, 2 N, 3 NW, 4 W, 5 SW, 6 S, 7 SE).
+
+    ## Observation Space
+
+    ``Box(float32)``; the thesis state is the position alone:
+
+    | index | observation | unit | bounds | present |
+    |---|---|---|---|---|
+    | 0 | x, east | m | [0, hall width] | always |
+    | 1 | y, north | m | [0, hall depth] | always |
+    | next | heading (yaw) | rad | [-pi, pi] | ``observe_heading=True`` |
+    | next | RSRP of the serving cell, measured at the robot | dBm | [-160, -30] | ``observe_radio=True`` |
+    | next | serving cell index | - | [0, n_cells - 1] | ``observe_radio=True`` |
+
+    ## Rewards
+
+    ``reward = w_delay * R_delay + w_signal * R_signal + w_handover * R_handover`` (eq. 4.2),
+    see `camp_mujoco.envs.reward` for the exact terms:
+
+    - ``R_delay`` (eq. 4.1): +100 on reaching the goal, -100 on collision, otherwise
+      ``-(d_after - d_before) / step_length - epsilon`` (progress toward the goal is
+      positive; ``epsilon`` = 0.05 per decision is the time cost).
+    - ``R_signal = 0.1 * (q^2 - 1)`` with ``q`` the serving RSRP averaged along the decision's
+      path, normalised over -120..-60 dBm: in [-0.1, 0].
+    - ``R_handover = -10`` per serving-cell change decided by the A3 rule (hysteresis,
+      offset, time-to-trigger of the scenario) along the path, tick by tick.
+
+    ``info`` carries each unweighted term (``reward_delay``, ``reward_signal``,
+    ``reward_handover``) and ``reward`` equals their weighted sum.
+
+    ## Info
+
+    ``rsrp_dbm`` (C,) per cell at the robot [dBm]; ``serving_cell`` (A3-tracked) and
+    ``serving_cell_name``; ``serving_rsrp_dbm``; ``handover`` (bool) and ``handovers`` (this
+    decision), ``handover_count`` (episode); ``sinr_db``; ``throughput_mbps``;
+    ``distance_m`` (travelled this episode); ``goal_distance_m``; ``collided``;
+    ``is_success``; ``time_s`` (simulated); ``pose`` (x, y, yaw).
+
+    ## Starting State
+
+    The robot rests at a position drawn uniformly from the scenario's collision-free start
+    region, with a uniform random yaw, both from ``reset(seed=...)``'s generator. Pass
+    ``options={"start": (x, y, yaw)}`` to start at a given pose instead (evaluation starts).
+    The serving cell at the start is the strongest one.
+
+    ## Episode End
+
+    Terminated when the robot comes within the goal tolerance (at any control tick of a
+    decision) or touches a shelf or wall (the robot stops there; it never passes through).
+    Truncated by the registry's ``max_episode_steps`` (1000 decisions, as in the thesis).
+
+    ## Arguments
+
+    | parameter | type | default | meaning |
+    |---|---|---|---|
+    | ``scenario`` | str or Path | ``"default"`` | shipped scenario name or TOML path |
+    | ``render_mode`` | str or None | None | ``"rgb_array"`` or None |
+    | ``step_length`` | float | 1.0 | target distance of one decision [m], > 0 |
+    | ``reward_weights`` | RewardWeights, (3,) or dict | (1, 1, 1) | (alpha, beta, gamma) of eq. 4.2 |
+    | ``reward_params`` | RewardParams or dict | defaults | constants of the reward terms |
+    | ``observe_heading`` | bool | False | append the yaw to the observation |
+    | ``observe_radio`` | bool | False | append the serving RSRP and cell index |
+    | ``robot_params`` | RobotParams or None | defaults | robot limits and tracker timing |
+    | ``render_view`` | str or None | ``"map"`` | ``"map"`` (top-down OpenCV view); MuJoCo env also ``"follow"``, ``"top_down"``, ``"follow+map"`` |
+    | ``render_width``, ``render_height`` | int | 640, 480 | frame size [px] |
+
+    ## Version History
+
+    - v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
+    backend_name = "kinematic"
+    render_views: tuple[str, ...] = ("map",)
+    default_render_view = "map"
+
+    def __init__(self, scenario: str | Any = "default", *, render_mode: str | None = None,
+                 step_length: float = 1.0,
+                 reward_weights: RewardWeights | tuple | dict = FULL_REWARD,
+                 reward_params: RewardParams | dict | None = None,
+                 observe_heading: bool = False, observe_radio: bool = False,
+                 robot_params: RobotParams | None = None, render_view: str | None = None,
+                 render_width: int = 640, render_height: int = 480):
+        self._init_kwargs = dict(
+            scenario=scenario, render_mode=render_mode, step_length=step_length,
+            reward_weights=reward_weights, reward_params=reward_params,
+            observe_heading=observe_heading, observe_radio=observe_radio,
+            robot_params=robot_params, render_view=render_view, render_width=render_width,
+            render_height=render_height)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
+        step_length = float(step_length)
+        if not math.isfinite(step_length) or step_length <= 0:
+            raise ValueError(f"step_length must be a finite number > 0 [m], got {step_length!r}")
+        view = self.default_render_view if render_view is None else render_view
+        if view not in self.render_views:
+            raise ValueError(f"render_view must be one of {self.render_views} for "
+                             f"{type(self).__name__}, got {render_view!r}")
+        for name, value in (("render_width", render_width), ("render_height", render_height)):
+            if isinstance(value, bool) or not isinstance(value, int) or not 16 <= value <= 4096:
+                raise ValueError(f"{name} must be an int in [16, 4096], got {value!r}")
+
+        self.scenario: Scenario = (scenario if isinstance(scenario, Scenario)
+                                   else load_scenario(scenario))
+        self.layout = self.scenario.layout
+        self.radio_map = self.scenario.radio_map
+        self.render_mode = render_mode
+        self.render_view = view
+        self.render_size = (render_width, render_height)
+        self.step_length = step_length
+        self.reward_weights = _as_weights(reward_weights)
+        self.reward_params = _as_reward_params(reward_params)
+        self.observe_heading = bool(observe_heading)
+        self.observe_radio = bool(observe_radio)
+
+        self.backend = make_backend(self.backend_name, self.layout,
+                                    base_stations=self.scenario.base_stations,
+                                    radio_map=self.radio_map, params=robot_params)
+        self.robot_params = self.backend.params
+        self.metadata = dict(self.metadata,
+                             render_fps=1.0 / self.robot_params.decision_duration_s)
+
+        stations = self.scenario.base_stations
+        radio = self.scenario.radio_config
+        self._noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
+        self._bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
+        self._handover = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
+                                           radio.time_to_trigger_s, len(stations))
+        self.action_space = spaces.Discrete(len(HEADINGS_RAD))
+        self.observation_space = self._make_observation_space()
+
+        self._canvas = None
+        self._episode: dict | None = None
+
+    # --------------------------------------------------------------- spaces
+    def _make_observation_space(self) -> spaces.Box:
+        low = [0.0, 0.0]
+        high = [self.layout.width, self.layout.depth]
+        if self.observe_heading:
+            low.append(-math.pi)
+            high.append(math.pi)
+        if self.observe_radio:
+            low += [_RSRP_OBS_RANGE_DBM[0], 0.0]
+            high += [_RSRP_OBS_RANGE_DBM[1], float(self.radio_map.n_cells - 1)]
+        return spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
+                          dtype=np.float32)
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = {} if options is None else dict(options)
+        unknown = set(options) - _RESET_OPTIONS
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: "
+                             f"{sorted(_RESET_OPTIONS)}")
+        if "start" in options:
+            start = tuple(float(v) for v in options["start"])
+            if len(start) == 2:
+                start = (*start, 0.0)
+            if len(start) != 3:
+                raise ValueError(f"options['start'] must be (x, y) or (x, y, yaw), got "
+                                 f"{options['start']!r}")
+        else:
+            x, y = self.layout.sample_free(self.np_random, 1)[0]
+            start = (float(x), float(y), float(self.np_random.uniform(-math.pi, math.pi)))
+        self._begin_episode(start)
+        return self._get_obs(), self._get_info(handovers=0, terms=None)
+
+    def _begin_episode(self, start: tuple[float, float, float]) -> None:
+        pose = self.backend.reset(*start)
+        rsrp = self.radio_map.rsrp_at(np.array([pose[:2]]))[0]
+        self._handover.reset(rsrp)
+        self._episode = {
+            "start": tuple(pose), "actions": [], "time_s": 0.0, "distance_m": 0.0,
+            "rsrp": rsrp, "trail": [np.array(pose[:2])], "return": 0.0,
+            "reached": False, "collided": False,
+        }
+
+    def step(self, action):
+        if self._episode is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be an int in [0, 7], got {action!r}")
+        if self._episode["reached"] or self._episode["collided"]:
+            raise RuntimeError("the episode has terminated; call reset()")
+        action = int(action)
+        episode = self._episode
+        episode["actions"].append(action)
+        goal = self.layout.goal
+        x0, y0, _ = self.backend.pose
+        d_before = math.hypot(goal.x - x0, goal.y - y0)
+
+        result = self.backend.step_decision(float(HEADINGS_RAD[action]), self.step_length)
+        path = result.positions
+        times = result.times
+        to_goal = np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y)
+        hits = np.flatnonzero(to_goal <= goal.tolerance)
+        reached = hits.size > 0
+        collided = result.collided and not reached
+        if reached:  # the episode ends at the first tick inside the goal
+            path, times = path[: hits[0] + 1], times[: hits[0] + 1]
+
+        handovers, mean_rsrp, rsrp = self._radio_along(path, times)
+        d_after = float(to_goal[hits[0]]) if reached else float(
+            math.hypot(goal.x - result.pose[0], goal.y - result.pose[1]))
+        terms = reward_terms(distance_before=d_before, distance_after=d_after,
+                             step_length=self.step_length, reached_goal=reached,
+                             collided=collided, mean_rsrp_dbm=mean_rsrp, handovers=handovers,
+                             params=self.reward_params)
+        reward = combine(terms, self.reward_weights)
+
+        steps = np.diff(np.vstack([episode["trail"][-1], path]), axis=0)
+        episode["distance_m"] += float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+        episode["time_s"] = float(times[-1])
+        episode["rsrp"] = rsrp
+        episode["trail"].extend(path)
+        episode["return"] += reward
+        episode["reached"], episode["collided"] = reached, collided
+        self._last_reward = reward
+        obs = self._get_obs()
+        info = self._get_info(handovers=handovers, terms=terms)
+        return obs, reward, bool(reached or collided), False, info
+
+    def _radio_along(self, path: np.ndarray, times: np.ndarray) -> tuple[int, float, np.ndarray]:
+        """Run the A3 rule tick by tick along ``path`` (T, 2) at ``times`` (T,) [s].
+
+        Returns (handovers, mean serving RSRP along the path [dBm], RSRP (C,) at the end)."""
+        rsrp = self.radio_map.rsrp_at(path)  # (T, C)
+        prev_t = self._episode["time_s"]
+        tracker = self._handover
+        handovers = 0
+        serving = np.empty(len(path), dtype=int)
+        for k in range(len(path)):
+            handovers += tracker.update(rsrp[k], float(times[k] - prev_t))
+            prev_t = times[k]
+            serving[k] = tracker.serving
+        mean_rsrp = float(rsrp[np.arange(len(path)), serving].mean())
+        return handovers, mean_rsrp, rsrp[-1]
+
+    # --------------------------------------------------------- obs and info
+    def _get_obs(self) -> np.ndarray:
+        x, y, yaw = self.backend.pose
+        obs = [x, y]
+        if self.observe_heading:
+            obs.append(yaw)
+        if self.observe_radio:
+            serving = self._handover.serving
+            obs += [float(np.clip(self._episode["rsrp"][serving], *_RSRP_OBS_RANGE_DBM)),
+                    float(serving)]
+        obs = np.array(obs, dtype=np.float32)
+        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+
+    def _get_info(self, handovers: int, terms: dict | None) -> dict:
+        episode = self._episode
+        serving = self._handover.serving
+        rsrp = episode["rsrp"]
+        sinr_db, rate = serving_link(rsrp, serving, self._noise_dbm, self._bandwidth_mhz)
+        x, y, yaw = self.backend.pose
+        goal = self.layout.goal
+        info = {
+            "rsrp_dbm": rsrp.astype(float).copy(),
+            "serving_cell": int(serving),
+            "serving_cell_name": self.radio_map.cell_names[serving],
+            "serving_rsrp_dbm": float(rsrp[serving]),
+            "handover": handovers > 0,
+            "handovers": int(handovers),
+            "handover_count": int(self._handover.n_handovers),
+            "sinr_db": float(sinr_db),
+            "throughput_mbps": float(rate),
+            "distance_m": float(episode["distance_m"]),
+            "goal_distance_m": float(math.hypot(goal.x - x, goal.y - y)),
+            "collided": bool(episode["collided"]),
+            "is_success": bool(episode["reached"]),
+            "time_s": float(episode["time_s"]),
+            "pose": (float(x), float(y), float(yaw)),
+        }
+        if terms is not None:
+            info.update({f"reward_{k}": v for k, v in terms.items()})
+        return info
+
+    # --------------------------------------------------------------- render
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; returning None")
+            return None
+        if self._episode is None:
+            raise RuntimeError("call reset() before render()")
+        from camp_mujoco.envs.rendering import render_frame
+
+        return render_frame(self)
+
+    def close(self):
+        if getattr(self, "backend", None) is not None:
+            self.backend.close()
+        super().close()
+
+    # --------------------------------------------------------------- pickle
+    def __getstate__(self) -> dict:
+        """Constructor arguments + the episode so far; unpickling replays it exactly
+        (both backends are deterministic), then restores the generator state."""
+        episode = self._episode
+        return {
+            "kwargs": self._init_kwargs,
+            "np_random": self.np_random.bit_generator.state,
+            "np_random_seed": getattr(self, "_np_random_seed", None),
+            "episode": None if episode is None else (episode["start"], list(episode["actions"])),
+        }
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state["kwargs"])
+        if state["episode"] is not None:
+            start, actions = state["episode"]
+            self._begin_episode(start)
+            for action in actions:
+                self.step(action)
+        self.np_random.bit_generator.state = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
+
+
+class CampNavMujocoEnv(CampNavEnv):
+    """CampNav on MuJoCo physics: the Husky model in the generated warehouse scene.
+
+    Everything of `CampNavEnv` holds (spaces, reward, episode end, arguments); the robot is
+    the MJCF Husky (``models/husky/``) driven through its wheel velocity actuators by the
+    same Ruckig heading tracker, collisions come from MuJoCo contacts, and ``render()``
+    shows the off-screen camera over the RSRP-textured floor. ``render_view``: ``"follow"``
+    (default), ``"top_down"`` (MuJoCo cameras), ``"map"`` (OpenCV top-down view) or
+    ``"follow+map"`` (both side by side).
+
+    ## Version History
+
+    - v0: initial version.
+    """
+
+    backend_name = "mujoco"
+    render_views = ("follow", "top_down", "map", "follow+map")
+    default_render_view = "follow"
+
+
+def _as_weights(value) -> RewardWeights:
+    if isinstance(value, RewardWeights):
+        return value
+    if isinstance(value, dict):
+        unknown = set(value) - {"delay", "signal", "handover"}
+        if unknown:
+            raise ValueError(f"unknown reward_weights keys {sorted(unknown)}; allowed: "
+                             "delay, signal, handover")
+        return RewardWeights(**value)
+    values = tuple(value)
+    if len(values) != 3:
+        raise ValueError(f"reward_weights must be (delay, signal, handover), got {value!r}")
+    return RewardWeights(*map(float, values))
+
+
+def _as_reward_params(value) -> RewardParams:
+    if value is None:
+        return RewardParams()
+    if isinstance(value, RewardParams):
+        return value
+    if isinstance(value, dict):
+        unknown = set(value) - set(RewardParams.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown reward_params keys {sorted(unknown)}; allowed: "
+                             f"{sorted(RewardParams.__dataclass_fields__)}")
+        return RewardParams(**value)
+    raise ValueError(f"reward_params must be a RewardParams, a dict or None, got {value!r}")
