@@ -1,0 +1,20 @@
+"""`radio.link` (per-serving-cell SINR/rate used by the env) agrees with the derived maps."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from camp_mujoco.radio import RadioMap
+from camp_mujoco.radio.link import noise_per_re_dbm, serving_link
+
+
+def test_serving_link_with_best_cell_equals_the_maps(rack_layout, two_cells, config):
+    rm = RadioMap.build(rack_layout, two_cells, config, seed=4)
+    r = np.moveaxis(rm.rsrp_dbm.astype(np.float64), 0, -1)  # (ny, nx, C)
+    noise = noise_per_re_dbm(two_cells, config.noise_figure_db)
+    sinr, rate = serving_link(r, rm.serving_cell, noise, np.array([100.0, 100.0]))
+    np.testing.assert_allclose(sinr, rm.sinr_db, atol=1e-4)
+    np.testing.assert_allclose(rate, rm.throughput_mbps, rtol=1e-5, atol=1e-3)
+    # the weaker cell as server gives a lower SINR everywhere
+    worse, _ = serving_link(r, 1 - rm.serving_cell, noise, np.array([100.0, 100.0]))
+    assert (worse <= sinr + 1e-9).all()
