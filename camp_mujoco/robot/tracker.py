@@ -168,6 +168,18 @@ class HeadingTracker:
         return TickCommand(wl, wr, 0.5 * r * (wl + wr), r * (wr - wl) / (2.0 * hb),
                            v_ref, w_ref, a_ref)
 
+    def get_state(self) -> tuple:
+        """Opaque copy of the internal state (Ruckig references, decision)."""
+        inp = self._inp
+        return (tuple(inp.current_velocity), tuple(inp.current_acceleration),
+                self.heading, self.step_length)
+
+    def set_state(self, state: tuple) -> None:
+        """Restore a state from `get_state` (possibly of another tracker)."""
+        vel, acc, self.heading, self.step_length = state
+        self._inp.current_velocity = list(vel)
+        self._inp.current_acceleration = list(acc)
+
     @property
     def reference(self) -> tuple[float, float, float]:
         """Current Ruckig state ``(v_ref, omega_ref, a_ref)``."""

@@ -44,6 +44,18 @@ class KinematicBackend(Backend):
         self._v = 0.0
         self._w = 0.0
 
+    def set_state(self, pose, v: float, omega: float, tracker_state: tuple | None = None
+                  ) -> None:
+        """Teleport to a moving state (used to compare one decision against MuJoCo):
+        pose (x, y, yaw), body speed ``v`` [m/s], yaw rate ``omega`` [rad/s], and a
+        `HeadingTracker.get_state` snapshot."""
+        x, y, yaw = (float(c) for c in pose)
+        self._reset(x, y, yaw)
+        self._v, self._w = float(v), float(omega)
+        self._pose = (x, y, yaw)
+        if tracker_state is not None:
+            self.tracker.set_state(tracker_state)
+
     def _occupied(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         ix = np.floor(xs * self._inv_res).astype(np.intp)
         iy = np.floor(ys * self._inv_res).astype(np.intp)
