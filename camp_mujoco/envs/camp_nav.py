@@ -275,14 +275,8 @@ class CampNavEnv(gym.Env):
 
         Returns (handovers, mean serving RSRP along the path [dBm], RSRP (C,) at the end)."""
         rsrp = self.radio_map.rsrp_at(path)  # (T, C)
-        prev_t = self._episode["time_s"]
-        tracker = self._handover
-        handovers = 0
-        serving = np.empty(len(path), dtype=int)
-        for k in range(len(path)):
-            handovers += tracker.update(rsrp[k], float(times[k] - prev_t))
-            prev_t = times[k]
-            serving[k] = tracker.serving
+        dt = np.diff(times, prepend=self._episode["time_s"])
+        handovers, serving = self._handover.update_path(rsrp, dt)
         mean_rsrp = float(rsrp[np.arange(len(path)), serving].mean())
         return handovers, mean_rsrp, rsrp[-1]
 

@@ -92,3 +92,38 @@ class A3HandoverTracker:
         self.timers_s[:] = 0.0
         self.n_handovers += 1
         return True
+
+    def update_path(self, rsrp: np.ndarray, dt_s: np.ndarray) -> tuple[int, np.ndarray]:
+        """`update` for every sample of a path, in order.
+
+        Args:
+            rsrp: (T, C) RSRP along the path [dBm].
+            dt_s: (T,) time each sample stands for [s] (the interval before it).
+
+        Returns:
+            (number of handovers, (T,) serving cell after each sample). Equal to calling
+            `update` T times; when no neighbour meets the entering condition anywhere on
+            the path (the common case) it costs one vectorised comparison.
+        """
+        if self.serving is None:
+            raise RuntimeError("call reset() before update_path()")
+        r = np.asarray(rsrp, dtype=float)
+        dt = np.asarray(dt_s, dtype=float).reshape(-1)
+        if r.ndim != 2 or r.shape != (len(dt), self.n_cells) or not np.isfinite(r).all():
+            raise ValueError(f"rsrp must be finite with shape ({len(dt)}, {self.n_cells}), "
+                             f"got {r.shape}")
+        if (dt < 0).any():
+            raise ValueError(f"dt_s must be >= 0, got {dt.min()}")
+        p = self.serving
+        entering = r - self.hysteresis_db > r[:, p:p + 1] + self.offset_db
+        entering[:, p] = False
+        if not entering.any():
+            self.timers_s[:] = 0.0
+            return 0, np.full(len(r), p, dtype=int)
+        serving = np.empty(len(r), dtype=int)
+        before = self.n_handovers
+        for k in range(len(r)):
+            self.update(r[k], float(dt[k]))
+            serving[k] = self.serving
+        return self.n_handovers - before, serving
+

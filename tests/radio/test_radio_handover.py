@@ -99,3 +99,31 @@ def test_handover_along_a_path_happens_past_the_region():
     assert rm.sample("handover_probability", where[0])[0] < 0.5  # ... outside the band
     inside = path[(rm.sample("handover_probability", path) > 0.5) & (path[:, 0] > 20.0)]
     assert inside[:, 0].max() < x <= inside[:, 0].max() + 0.2
+
+
+def test_update_path_equals_repeated_update():
+    from camp_mujoco.radio.handover import A3HandoverTracker
+
+    rng = np.random.default_rng(5)
+    # a crossing from cell 0 to cell 1 with noise, at 20 ms ticks, plus a stretch of no event
+    t = np.linspace(0.0, 1.0, 120)
+    rsrp = np.stack([-80 - 20 * t, -100 + 20 * t], axis=1) + rng.normal(0, 1.5, (120, 2))
+    dt = np.full(120, 0.02)
+    one = A3HandoverTracker(3.0, 0.0, 0.1, 2)
+    many = A3HandoverTracker(3.0, 0.0, 0.1, 2)
+    one.reset(rsrp[0])
+    many.reset(rsrp[0])
+    serving_one = []
+    for k in range(120):
+        one.update(rsrp[k], 0.02)
+        serving_one.append(one.serving)
+    count, serving_many = many.update_path(rsrp, dt)
+    assert count == one.n_handovers >= 1
+    np.testing.assert_array_equal(serving_many, serving_one)
+    np.testing.assert_array_equal(many.timers_s, one.timers_s)
+    # no entering condition anywhere: fast path, timers cleared
+    quiet = np.full((10, 2), -90.0)
+    quiet[:, many.serving] = -70.0  # the serving cell stays far stronger
+    count, serving = many.update_path(quiet, np.full(10, 0.02))
+    assert count == 0 and (serving == many.serving).all()
+    assert (many.timers_s == 0).all()
