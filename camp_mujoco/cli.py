@@ -38,12 +38,19 @@ def _scenario_summary(scenario) -> dict:
     return summary
 
 
+def _format(value) -> str:
+    if isinstance(value, float):
+        text = f"{value:.3f}".rstrip("0").rstrip(".")
+        return "0" if text == "-0" else text
+    if isinstance(value, (tuple, list)):
+        return ", ".join(_format(v) for v in value)
+    return str(value)
+
+
 def _print_summary(summary: dict) -> None:
     width = max(len(k) for k in summary)
     for key, value in summary.items():
-        if isinstance(value, float):
-            value = f"{value:.3f}".rstrip("0").rstrip(".")
-        print(f"{key:<{width}}  {value}")
+        print(f"{key:<{width}}  {_format(value)}")
 
 
 def _cmd_scenario_list(args) -> int:

@@ -39,7 +39,6 @@ import csv
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
 from pathlib import Path
@@ -52,6 +51,7 @@ from scipy.spatial import QhullError
 from camp_mujoco.radio.config import BaseStation, RadioConfig
 from camp_mujoco.radio.errors import CsvError, RadioMapError
 from camp_mujoco.radio.radiomap import RadioMap, validate_fields
+from camp_mujoco.io.atomic import atomic_path
 from camp_mujoco.world.layout import Layout
 
 __all__ = ["SCHEMA_VERSION", "save_radio_map", "load_radio_map", "import_measurements_csv",
@@ -76,19 +76,9 @@ def save_radio_map(radio_map: RadioMap, path: str | os.PathLike) -> Path:
     arrays["metadata_json"] = np.array([json.dumps(radio_map.metadata, sort_keys=True)],
                                        dtype=str)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
     return path
 
 

@@ -1,0 +1,76 @@
+"""The camp command: scenario list/show/render/build and the main job."""
+
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from camp_mujoco.cli import main
+from camp_mujoco.radio.io import load_radio_map
+from camp_mujoco.scenario import load_scenario
+
+
+def test_scenario_list(capsys):
+    assert main(["scenario", "list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("thesis", "open_hall", "dense_aisles", "long_hall", "dead_zone", "three_cell"):
+        assert name in out
+    assert "* thesis" in out
+
+
+def test_scenario_show_reports_summary(capsys):
+    assert main(["scenario", "show", "dead_zone"]) == 0
+    out = capsys.readouterr().out
+    for key in ("hall_m", "cells", "rsrp_p5_dbm", "rsrp_p50_dbm", "rsrp_p95_dbm",
+                "handover_area_share", "share_below_minus100_dbm"):
+        assert key in out
+    summary = load_scenario("dead_zone").radio_map.summary()
+    assert f"{summary['rsrp_p50_dbm']:.3f}".rstrip("0") in out
+
+
+def test_scenario_render_writes_png(tmp_path, capsys):
+    out = tmp_path / "map.png"
+    assert main(["scenario", "render", "three_cell", "-o", str(out)]) == 0
+    image = cv2.imread(str(out))
+    assert image is not None and image.shape[0] > 400 and image.shape[1] > 400
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 100  # a heatmap, not a blank
+
+
+def test_scenario_build_from_a_user_file(tmp_path, capsys):
+    src = load_scenario("open_hall").path
+    user = tmp_path / "mine.toml"
+    user.write_text(src.read_text())
+    assert main(["scenario", "build", str(user)]) == 0
+    stored = load_radio_map(tmp_path / "mine.radio.npz")
+    assert stored.metadata["scenario_hash"] == load_scenario(user).hash
+
+
+def test_bad_scenario_is_one_line_error_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(load_scenario("open_hall").path.read_text().replace("radius = 0.6",
+                                                                       "radius = 0"))
+    assert main(["scenario", "show", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "robot.radius" in err and str(bad) in err and "Traceback" not in err
+
+
+def test_unwritable_render_output_is_clear_error(tmp_path, capsys):
+    assert main(["scenario", "render", "thesis", "-o", str(tmp_path / "no" / "x.png")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_main_job_runs_from_the_console_script(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "camp_mujoco", "run", "--out",
+                             str(tmp_path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "scenario 'thesis'" in result.stdout
+    assert (tmp_path / "thesis_radio_map.png").is_file()
+
+
+def test_help_lists_every_command(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "run" in out and "scenario" in out
