@@ -51,7 +51,7 @@ def main() -> None:
         f"Command: `python benchmarks/calibrate_husky.py`; mujoco {mujoco.__version__}, "
         f"CPU {cpu_model()}; runtime {time.perf_counter() - t0:.1f} s.",
         "",
-        "## Effective track multiplier (open loop, 3 s holds, mean gyro yaw rate over the last 1.5 s)",
+        "## Effective track multiplier (open loop, 5 s holds, mean gyro yaw rate over the last 2.5 s)",
         "",
         "| v [m/s] | omega cmd [rad/s] | ratio, ideal track (m = 1) | ratio, calibrated (m = "
         f"{r.track_multiplier}) |",

@@ -4,10 +4,10 @@ Run ``python benchmarks/calibrate_husky.py`` (it calls `run_calibration` and pri
 Markdown report). Three measurements, all in an empty 40 m x 40 m hall:
 
 1. *Open-loop yaw-rate ratio*: wheel speeds from the inverse kinematics with a given track
-   multiplier for a set of ``(v, omega)`` commands (in-place spins and arcs), held 3 s;
-   the ratio is the mean gyro yaw rate over the last 1.5 s divided by the commanded rate.
+   multiplier for a set of ``(v, omega)`` commands (in-place spins and arcs), held 5 s;
+   the ratio is the mean gyro yaw rate over the last 2.5 s divided by the commanded rate.
 2. *Track multiplier*: fixed-point iteration ``m <- m * mean(omega_cmd / omega_achieved)``
-   starting from 1 (ideal diff-drive) until the mean ratio is within 0.5 % of 1.
+   starting from 1 (ideal diff-drive) until the mean ratio is within 1 % of 1.
 3. *Kinematic lags*: first-order lags of (v, omega) for the kinematic backend, by grid
    search on per-decision agreement with MuJoCo (`identify_kinematic_lags`).
 4. *Heading step response*: the closed-loop tracker (gyro heading loop) from rest, a
@@ -41,7 +41,7 @@ def empty_hall(size: float = 40.0) -> Layout:
 
 
 def open_loop_yaw_ratio(params: RobotParams, commands=CALIBRATION_COMMANDS,
-                        hold_s: float = 3.0) -> np.ndarray:
+                        hold_s: float = 5.0) -> np.ndarray:
     """Achieved / commanded yaw rate for each (v, omega) command (open loop, MuJoCo)."""
     from camp_mujoco.sim.mujoco_backend import MujocoBackend
 
@@ -67,7 +67,7 @@ def open_loop_yaw_ratio(params: RobotParams, commands=CALIBRATION_COMMANDS,
     return np.array(ratios)
 
 
-def calibrate_track_multiplier(params: RobotParams, tol: float = 0.005, max_iter: int = 8,
+def calibrate_track_multiplier(params: RobotParams, tol: float = 0.01, max_iter: int = 8,
                                commands=CALIBRATION_COMMANDS) -> tuple[float, list[dict]]:
     """Fixed-point search of the effective track multiplier; returns (m, history)."""
     m = 1.0
@@ -123,8 +123,8 @@ def heading_step_response(params: RobotParams, backend: str = "mujoco", step_deg
 
 
 def identify_kinematic_lags(params: RobotParams, n_sequences: int = 6, decisions: int = 10,
-                            seed: int = 1, lag_v=(0.0, 0.05, 0.1, 0.15),
-                            lag_omega=(0.0, 0.015, 0.03, 0.045, 0.06)) -> dict:
+                            seed: int = 1, lag_v=(0.0, 0.05, 0.1, 0.15, 0.2, 0.25),
+                            lag_omega=(0.0, 0.02, 0.04, 0.06, 0.08, 0.1)) -> dict:
     """Grid search of the kinematic backend's first-order lags [s] minimising the mean
     per-decision end position error [m] + heading error [rad] x 0.5 m against MuJoCo on
     random decision sequences. Returns {"lag_v_s", "lag_omega_s", "table"}."""

@@ -69,7 +69,7 @@ class RobotParams:
     length: float = 0.99
     width: float = 0.67
     robot_radius: float = 0.6
-    track_multiplier: float = 2.269
+    track_multiplier: float = 2.249
     # limits
     max_speed: float = 1.0
     max_accel: float = 1.0

@@ -25,7 +25,7 @@ BACKENDS = ("kinematic", "mujoco")
 
 #: First-order lags [s] of (v, omega) identified from the MuJoCo closed loop; the kinematic
 #: backend uses them by default (see benchmarks/calibrate_husky.py).
-KINEMATIC_LAG = {"lag_v_s": 0.1, "lag_omega_s": 0.03}
+KINEMATIC_LAG = {"lag_v_s": 0.1, "lag_omega_s": 0.06}
 
 
 def make_backend(name: str, layout, *, base_stations=(), radio_map=None,

@@ -82,6 +82,8 @@ class MujocoBackend(Backend):
     def _reset(self, x, y, yaw) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        d.ctrl[:] = 0.0
+        d.act[:] = 0.0
         a = self._root_qpos
         d.qpos[a:a + 2] = (x, y)
         d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
@@ -89,10 +91,7 @@ class MujocoBackend(Backend):
         mujoco.mj_step(m, d, 50)
         d.qvel[:] = 0.0
         d.qpos[a:a + 2] = (x, y)
-        q = d.qpos[a + 3:a + 7]
-        yaw_now = _yaw_of_quat(q)
-        d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)) if \
-            abs(yaw_now - yaw) > 0 else q
+        d.qpos[a + 3:a + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         d.time = 0.0
         d.warning.number[:] = 0
         mujoco.mj_forward(m, d)
@@ -163,6 +162,7 @@ class MujocoBackend(Backend):
         if collided:
             qvel[:] = 0.0
             ctrl[:] = 0.0
+            d.act[:] = 0.0  # wheel command filters
             mujoco.mj_forward(m, d)
             self.tracker.reset()
             self._gyro_prev = 0.0

@@ -18,8 +18,14 @@
       </default>
       <default class="wheel">
         <joint type="hinge" axis="0 1 0" damping="0.05" armature="1.0" frictionloss="0"/>
-        <!-- kv [N m s/rad]: velocity servo gain; forcerange [N m]: wheel torque limit. -->
-        <velocity kv="400" forcerange="-40 40" ctrlrange="-7 7"/>
+        <!--
+          Velocity servo: force = kv * (u - qvel), kv = 400 N m s/rad, where u is the wheel
+          speed command [rad/s] passed through a first-order filter (time constant 20 ms,
+          one control tick, as a motor driver ramps its set-point); forcerange [N m] is the
+          wheel torque limit. Same as <velocity kv="400"> plus dyntype="filterexact".
+        -->
+        <general dyntype="filterexact" dynprm="0.02" gaintype="fixed" gainprm="400"
+                 biastype="affine" biasprm="0 0 -400" forcerange="-40 40" ctrlrange="-7 7"/>
         <default class="wheel_visual">
           <geom type="cylinder" size="0.1651 0.05715" euler="1.5708 0 0" contype="0"
                 conaffinity="0" group="2" density="0" material="tyre"/>
@@ -88,10 +94,10 @@
   </worldbody>
 
   <actuator>
-    <velocity name="left_front_wheel" joint="left_front_wheel" class="wheel"/>
-    <velocity name="left_rear_wheel" joint="left_rear_wheel" class="wheel"/>
-    <velocity name="right_front_wheel" joint="right_front_wheel" class="wheel"/>
-    <velocity name="right_rear_wheel" joint="right_rear_wheel" class="wheel"/>
+    <general name="left_front_wheel" joint="left_front_wheel" class="wheel"/>
+    <general name="left_rear_wheel" joint="left_rear_wheel" class="wheel"/>
+    <general name="right_front_wheel" joint="right_front_wheel" class="wheel"/>
+    <general name="right_rear_wheel" joint="right_rear_wheel" class="wheel"/>
   </actuator>
 
   <sensor>

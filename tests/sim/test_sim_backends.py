@@ -1,0 +1,191 @@
+"""Both backends: limits on the logged trajectory, heading step response, collisions,
+bad input, odometry, rendering, agreement."""
+
+import math
+
+import numpy as np
+import pytest
+
+from camp_mujoco.robot.params import RobotConfigError, RobotParams
+from camp_mujoco.sim import make_backend
+from camp_mujoco.world.layout import Box, Goal, Layout, Rect
+
+BACKENDS = ["kinematic", "mujoco"]
+P = RobotParams()
+
+
+@pytest.fixture(scope="module")
+def layout():
+    return Layout(width=20, depth=15, resolution=0.1,
+                  obstacles=(Box(10, 4, 11, 11, height=3, name="rack"),),
+                  start_region=Rect(1, 1, 3, 3), goal=Goal(18, 13, 1.0), robot_radius=0.6)
+
+
+@pytest.fixture(scope="module")
+def hall():
+    return Layout(width=40, depth=40, resolution=0.2, obstacles=(),
+                  start_region=Rect(1, 1, 39, 39), goal=Goal(38, 38, 1.0), robot_radius=0.6)
+
+
+def _run(backend, headings, step=1.0):
+    rs = [backend.step_decision(h, step) for h in headings]
+    cat = lambda f: np.concatenate([getattr(r, f) for r in rs])  # noqa: E731
+    return rs, cat("times"), cat("speeds"), cat("yaws"), cat("v_ref")
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_straight_driving_reaches_speed_within_limits(name, hall):
+    with make_backend(name, hall) as b:
+        b.reset(5, 20, 0)
+        rs, t, v, yaw, vref = _run(b, [0.0] * 5)
+    dt = P.control_dt
+    v = np.concatenate([[0.0], v])
+    # reaches the commanded (max) speed within 5 % and stays there
+    assert np.all(np.abs(v[-50:] - P.max_speed) < 0.05 * P.max_speed)
+    # never exceeds max speed / acceleration / jerk on the logged (ground-truth) trajectory
+    acc = np.diff(v) / dt
+    jerk = np.diff(acc) / dt
+    tol = 1e-9 if name == "kinematic" else 0.02
+    assert v.max() <= P.max_speed * (1 + tol) + 1e-9
+    assert np.abs(acc).max() <= P.max_accel * (1 + 10 * tol) + 1e-9
+    assert np.abs(jerk).max() <= P.max_jerk * (1 + 10 * tol) + 1e-6
+    # Ruckig reference is within the limits exactly
+    vr = np.concatenate([[0.0], vref])
+    assert vr.max() <= P.max_speed + 1e-9
+    assert np.abs(np.diff(vr) / dt).max() <= P.max_accel + 1e-9
+    assert np.abs(np.diff(np.diff(vr) / dt) / dt).max() <= P.max_jerk + 1e-6
+    # straight
+    assert np.abs(yaw).max() < 0.01
+    assert all(r.distance_m == pytest.approx(1.0, abs=0.02) for r in rs[2:])
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_heading_step_90_deg_settles(name, hall):
+    """Documented: settles within +-2 deg in 1.6 s, overshoot < 3 deg (README)."""
+    with make_backend(name, hall) as b:
+        b.reset(20, 20, 0)
+        rs, t, v, yaw, _ = _run(b, [math.pi / 2] * 3)
+    err = np.degrees(math.pi / 2 - np.unwrap(yaw))
+    settled = t >= 1.6
+    assert np.abs(err[settled]).max() < 2.0
+    assert -err.min() < 3.0  # overshoot
+    assert np.abs(np.degrees(np.diff(yaw)) / P.control_dt).max() <= np.degrees(P.max_yaw_rate) * 1.1
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_driving_into_shelf_is_a_collision(name, layout):
+    with make_backend(name, layout) as b:
+        b.reset(8.0, 7.5, 0.0)  # shelf face at x = 10, 2 m ahead
+        res = [b.step_decision(0.0, 1.0) for _ in range(5)]
+        hit = [r.collided for r in res]
+        assert any(hit), "never collided"
+        first = hit.index(True)
+        r = res[first]
+        assert len(r.times) < P.ticks_per_decision
+        assert r.duration_s < P.decision_duration_s
+        # stopped at the shelf face: the front (0.495 m ahead) does not pass x = 10
+        assert r.pose[0] < 10.0 - 0.45
+        assert np.all(np.concatenate([x.positions[:, 0] for x in res]) < 10.0 - 0.45)
+        assert r.pose[0] > 10.0 - 0.75
+        # pushing on does not pass through either
+        for _ in range(2):
+            r2 = b.step_decision(0.0, 1.0)
+            assert r2.collided and r2.pose[0] < 10.0 - 0.45
+
+
+def test_kinematic_can_turn_away_after_collision(layout):
+    """The disc model may turn in place at the obstacle (in MuJoCo the 0.99 m box would
+    sweep its corners into the shelf; environments end the episode on a collision)."""
+    with make_backend("kinematic", layout) as b:
+        b.reset(8.0, 7.5, 0.0)
+        while not b.step_decision(0.0, 1.0).collided:
+            pass
+        x_hit = b.pose[0]
+        for _ in range(5):
+            r = b.step_decision(math.pi, 1.0)
+        assert not r.collided and b.pose[0] < x_hit - 1.0
+
+
+def test_mujoco_collision_is_reported_from_contacts(layout):
+    with make_backend("mujoco", layout) as b:
+        b.reset(8.0, 7.5, 0.0)
+        for _ in range(5):
+            r = b.step_decision(0.0, 1.0)
+            if r.collided:
+                break
+        assert r.collided
+        pairs = b.obstacle_contacts()
+        assert any(g == "shelf_0_rack" for _, g in pairs), pairs
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_bad_input(name, layout):
+    with make_backend(name, layout) as b:
+        with pytest.raises(RuntimeError, match="reset"):
+            b.step_decision(0.0, 1.0)
+        with pytest.raises(RobotConfigError, match="in collision"):
+            b.reset(10.5, 7.0, 0.0)  # inside the shelf
+        with pytest.raises(RobotConfigError, match="in collision"):
+            b.reset(0.2, 7.0, 0.0)  # through the outer wall
+        with pytest.raises(RobotConfigError, match="finite"):
+            b.reset(math.nan, 7.0, 0.0)
+        b.reset(3.0, 3.0, 0.0)
+        for step in (0.0, -1.0, math.nan):
+            with pytest.raises(RobotConfigError, match="step_length_m"):
+                b.step_decision(0.0, step)
+        with pytest.raises(RobotConfigError, match="heading_rad"):
+            b.step_decision(math.inf, 1.0)
+
+
+def test_make_backend_rejects_unknown(layout):
+    with pytest.raises(ValueError, match="unknown backend"):
+        make_backend("bullet", layout)
+    with pytest.raises(TypeError):
+        make_backend("kinematic", layout, lag_vv=0.1)
+    with pytest.raises(RobotConfigError, match="max_accel"):
+        make_backend("kinematic", layout, params=P.replace(max_accel=0.0))
+
+
+def test_odometry_against_ground_truth(hall):
+    """Encoders + gyro dead reckoning over 20 s of random compass decisions (README:
+    0.14-0.26 m and < 0.02 rad over 4 seeds: the skid while braking in turns is invisible to
+    the encoders); straight driving: < 1 cm."""
+    rng = np.random.default_rng(3)
+    with make_backend("mujoco", hall) as b:
+        b.reset(20, 20, 0)
+        for h in rng.integers(0, 8, 20) * math.pi / 4:
+            r = b.step_decision(float(h), 1.0)
+        x, y, yaw = r.pose
+        ox, oy, oyaw = r.odometry_pose
+    assert math.hypot(x - ox, y - oy) < 0.3
+    assert abs((yaw - oyaw + math.pi) % (2 * math.pi) - math.pi) < 0.02
+    with make_backend("mujoco", hall) as b:
+        b.reset(10, 20, 0)
+        for _ in range(10):
+            r = b.step_decision(0.0, 1.0)
+        assert math.dist(r.pose[:2], r.odometry_pose[:2]) < 0.01
+        assert abs(r.pose[2] - r.odometry_pose[2]) < 1e-3
+
+
+def test_results_are_consistent(layout):
+    with make_backend("kinematic", layout) as b:
+        b.reset(3, 3, 0)
+        r1 = b.step_decision(math.pi / 4, 1.0)
+        r2 = b.step_decision(math.pi / 4, 1.0)
+    assert r1.positions.shape == (50, 2) and r1.times.shape == (50,)
+    assert r1.times[0] == pytest.approx(0.02) and r2.times[-1] == pytest.approx(2.0)
+    assert r1.duration_s == 1.0 and not r1.collided and r1.odometry_pose is None
+    np.testing.assert_allclose(r2.positions[-1], r2.pose[:2])
+    step = np.linalg.norm(np.diff(np.vstack([r1.positions[-1:], r2.positions]), axis=0), axis=1)
+    assert r2.distance_m == pytest.approx(step.sum())
+
+
+def test_agreement_kinematic_vs_mujoco():
+    """Per-decision end-of-decision agreement on random sequences (README: mean ~0.035 m,
+    ~1 deg)."""
+    from camp_mujoco.sim.agreement import compare_backends
+
+    a = compare_backends(n_sequences=2, decisions=8, seed=5).summary()
+    assert a["per_decision_pos_mean_m"] < 0.08
+    assert a["per_decision_pos_max_m"] < 0.25
+    assert a["per_decision_yaw_mean_deg"] < 3.0
