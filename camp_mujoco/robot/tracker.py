@@ -34,7 +34,7 @@ wheel speeds to its velocity actuators.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
 from ruckig import Synchronization
@@ -67,9 +67,8 @@ def validate_decision(heading_rad: float, step_length_m: float) -> tuple[float, 
     return h, s
 
 
-@dataclass(frozen=True)
-class TickCommand:
-    """One control tick's output."""
+class TickCommand(NamedTuple):
+    """One control tick's output (a NamedTuple: cheap to build 50 times per decision)."""
 
     wheel_left: float  #: left wheel speed target [rad/s]
     wheel_right: float  #: right wheel speed target [rad/s]

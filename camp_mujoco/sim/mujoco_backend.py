@@ -69,6 +69,8 @@ class MujocoBackend(Backend):
         self._robot_geom = np.isin(m.geom_bodyid, list(robot_bodies))
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self.odometry_pose: tuple[float, float, float] | None = None
+        #: set to a list to record the (left, right) wheel commands of every tick
+        self.ctrl_log: list | None = None
 
     def _apply_params(self, m) -> None:
         p = self.params
@@ -128,6 +130,7 @@ class MujocoBackend(Backend):
         enc_prev, g_prev = self._enc_prev, self._gyro_prev
         qpos, qvel, sens, ctrl = d.qpos, d.qvel, d.sensordata, d.ctrl
         out = np.empty((n, 7))
+        log = self.ctrl_log
         dist = 0.0
         collided = False
         k = 0
@@ -138,6 +141,8 @@ class MujocoBackend(Backend):
             ctrl[act[1]] = wl
             ctrl[act[2]] = wr
             ctrl[act[3]] = wr
+            if log is not None:
+                log.append((wl, wr))
             mujoco.mj_step(m, d, sub)
             g = sens[gyro_i]
             enc = sens[enc_i]
