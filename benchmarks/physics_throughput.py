@@ -123,7 +123,9 @@ def main() -> None:
     ap.add_argument("--mujoco-decisions", type=int, default=60)
     ap.add_argument("--kinematic-decisions", type=int, default=3000)
     ap.add_argument("--frames", type=int, default=60)
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--out", default=None, help="write the Markdown report here too")
+    ap.add_argument("--png-dir", default=None,
+                    help="write physics_render_{follow,top_down,overview}.png here")
     args = ap.parse_args()
 
     load0 = os.getloadavg()
@@ -157,6 +159,14 @@ def main() -> None:
                               kinematic_opts={"lag_v_s": 0.0, "lag_omega_s": 0.0}).summary()
 
     fps = {cam: render_fps(mj, cam, args.frames) for cam in ("follow", "top_down")}
+    if args.png_dir:
+        # a fixed, recognisable pose for the committed pictures
+        start = sc.layout.start_region.center
+        mj.reset(*start, math.pi / 4)
+        for _ in range(3):
+            mj.step_decision(math.pi / 4, 1.0)
+        for cam in ("follow", "top_down", "overview"):
+            mj.save_png(Path(args.png_dir) / f"physics_render_{cam}.png", cam)
     mj.close()
     with make_backend("mujoco", sc.layout, radio_map=sc.radio_map, shadows=True, msaa=4) as hq:
         hq.reset(*sc.layout.sample_free(np.random.default_rng(2), 1)[0], 0.0)

@@ -230,6 +230,16 @@ class MujocoBackend(Backend):
         r.update_scene(self.data, camera=camera)
         return r.render()
 
+    def save_png(self, path, camera: str = "follow", width: int = 640, height: int = 480
+                 ) -> np.ndarray:
+        """Render a camera and write it as PNG; returns the RGB image."""
+        import cv2
+
+        img = self.render(camera, width, height)
+        if not cv2.imwrite(str(path), np.ascontiguousarray(img[:, :, ::-1])):
+            raise OSError(f"could not write {path}")
+        return img
+
     def close(self) -> None:
         for r in self._renderers.values():
             r.close()
