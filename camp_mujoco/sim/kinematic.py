@@ -88,15 +88,15 @@ class KinematicBackend(Backend):
         collided = bool(hit.any())
         if collided:
             first = int(np.argmax(hit))
-            out = out[:first]
-            self.tracker.reset()
-            if first > 0:
-                x, y, yaw = out[-1, 0], out[-1, 1], out[-1, 2]
+            if first == 0:  # blocked at once: one sample, at rest where it stands
+                out = out[:1]
+                out[0, :3] = (self._x, self._y, self._yaw)
             else:
-                x, y, yaw = self._x, self._y, self._yaw
+                out = out[:first]
+            out[-1, 3:5] = 0.0
+            self.tracker.reset()
+            x, y, yaw = out[-1, 0], out[-1, 1], out[-1, 2]
             v = w = 0.0
-            if len(out):
-                out[-1, 3:5] = 0.0
         yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
         self._x, self._y, self._yaw, self._v, self._w = x, y, yaw, v, w
         t = self.time + dt * np.arange(1, len(out) + 1)
@@ -105,7 +105,7 @@ class KinematicBackend(Backend):
         return DecisionResult(
             pose=(float(x), float(y), float(yaw)),
             positions=out[:, :2].copy(),
-            yaws=out[:, 2].copy(),
+            yaws=(out[:, 2] + math.pi) % (2 * math.pi) - math.pi,
             times=t,
             speeds=out[:, 3].copy(),
             yaw_rates=out[:, 4].copy(),

@@ -189,3 +189,18 @@ def test_agreement_kinematic_vs_mujoco():
     assert a["per_decision_pos_mean_m"] < 0.08
     assert a["per_decision_pos_max_m"] < 0.25
     assert a["per_decision_yaw_mean_deg"] < 3.0
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_start_touching_a_shelf_face(name, layout):
+    """A pose just outside the disc clearance, facing the shelf: collides at once, still
+    returns at least one sample and never moves into the shelf."""
+    with make_backend(name, layout) as b:
+        x0 = 10.0 - layout.robot_radius - 0.005
+        b.reset(x0, 7.5, 0.0)
+        for _ in range(3):
+            r = b.step_decision(0.0, 1.0)
+            assert len(r.times) >= 1 and r.positions.shape == (len(r.times), 2)
+            assert np.isfinite(r.pose).all() and r.pose[0] < 10.0 - 0.45
+        assert r.collided
+        assert np.all(np.abs(r.yaws) <= math.pi)
