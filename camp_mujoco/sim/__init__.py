@@ -1,17 +1,35 @@
 """Simulation backends behind one small interface.
 
-``make_backend(name, layout, ...)`` returns a `Backend`:
+``make_backend(name, layout, *, base_stations=(), radio_map=None, params=None, seed=None,
+**opts)`` returns a `Backend`:
 
-- ``backend.reset(x, y, yaw)``: place the robot at rest (raises `RobotConfigError` if the
-  pose is in collision or not finite);
-- ``backend.step_decision(heading_rad, step_length_m) -> DecisionResult``: one decision of
-  fixed duration ``params.decision_duration_s`` (1.0 s = 50 ticks at 50 Hz);
-- ``backend.pose``, ``backend.time``, ``backend.params``, ``backend.close()``;
-- MuJoCo only: ``backend.render(camera, width, height)``, ``backend.odometry_pose``,
-  ``backend.model`` / ``backend.data``.
+- ``backend.reset(x, y, yaw)``: place the robot at rest; raises `RobotConfigError` if the
+  pose is not finite or a disc of ``layout.robot_radius`` there is in collision;
+- ``backend.step_decision(heading_rad, step_length_m) -> DecisionResult``: one decision;
+- ``backend.pose`` (x, y, yaw), ``backend.time`` [s since reset], ``backend.params``,
+  ``backend.close()`` (also a context manager);
+- MuJoCo only: ``backend.render(camera="follow"|"top_down"|"overview", width=640,
+  height=480)`` -> (H, W, 3) uint8 RGB (cached `mujoco.Renderer`, closed by ``close()``),
+  ``backend.save_png(path, camera)``, ``backend.odometry_pose``, ``backend.warnings()``,
+  ``backend.obstacle_contacts()``, ``backend.model`` / ``backend.data``.
 
-Backends: ``"kinematic"`` (`KinematicBackend`, fast unicycle, occupancy-grid collisions)
-and ``"mujoco"`` (`MujocoBackend`, Husky physics in the generated warehouse).
+Decision semantics (both backends, same `HeadingTracker`): a decision lasts exactly
+``params.decision_duration_s`` = 1.0 s = 50 control ticks at 50 Hz (so an environment's
+``render_fps`` is 1.0). The robot turns toward the heading and drives forward, forward
+speed scaled by ``cos(heading error)``, paced so that it covers ``step_length_m`` by the end
+of the decision (at 1 m/s for the default 1 m) and commanded to stop once it has driven
+``step_length_m``; its speed carries over into the next decision (no stop between
+decisions). A collision ends the decision early at that tick (``collided=True``, the
+robot is brought to rest where it touched; it never passes through): MuJoCo detects it
+from contacts of the robot with wall/shelf geoms, the kinematic backend from the robot
+disc on the inflated occupancy grid (conservative: the disc of radius 0.6 m bounds the
+0.99 x 0.67 m box). After a MuJoCo collision the box rests against the obstacle and turning
+in place sweeps its corners into it; environments end the episode on a collision.
+
+Backends: ``"kinematic"`` (`KinematicBackend`: ideal unicycle + identified lags, ~2,000
+decisions/s) and ``"mujoco"`` (`MujocoBackend`: Husky physics in the generated warehouse,
+~50 decisions/s). ``seed`` is accepted for symmetry; both backends are deterministic.
+Numbers: ``benchmarks/results/physics_throughput.md``.
 """
 
 from __future__ import annotations
@@ -19,7 +37,8 @@ from __future__ import annotations
 from camp_mujoco.robot.params import RobotConfigError, RobotParams
 from camp_mujoco.sim.base import Backend, DecisionResult
 
-__all__ = ["Backend", "DecisionResult", "make_backend", "BACKENDS", "KINEMATIC_LAG"]
+__all__ = ["Backend", "DecisionResult", "make_backend", "BACKENDS", "KINEMATIC_LAG",
+           "RobotConfigError", "RobotParams"]
 
 BACKENDS = ("kinematic", "mujoco")
 
