@@ -24,6 +24,7 @@ import numpy as np
 import camp_mujoco  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
 import mujoco
 
+from camp_mujoco.robot.params import RobotConfigError
 from camp_mujoco.sim.base import Backend, DecisionResult
 from camp_mujoco.sim.scene import build_scene
 
@@ -73,7 +74,22 @@ class MujocoBackend(Backend):
         self.ctrl_log: list | None = None
 
     def _apply_params(self, m) -> None:
+        """Timing, solver and wheel-speed limit come from `RobotParams`; geometry and mass
+        come from robot.xml and must agree with the params (else `RobotConfigError`)."""
         p = self.params
+        lf, rf = m.body("left_front_wheel"), m.body("right_front_wheel")
+        lr = m.body("left_rear_wheel")
+        checks = {
+            "wheel_radius": float(m.geom("left_front_wheel_collision").size[0]),
+            "track": float(lf.pos[1] - rf.pos[1]),
+            "wheelbase": float(lf.pos[0] - lr.pos[0]),
+            "mass": float(m.body_subtreemass[m.body("chassis").id]),
+        }
+        for name, model_value in checks.items():
+            if abs(getattr(p, name) - model_value) > 1e-3 * max(1.0, model_value):
+                raise RobotConfigError(
+                    f"RobotParams.{name}={getattr(p, name)!r} does not match robot.xml "
+                    f"({model_value:.6g}); edit the MJCF to change the robot's geometry")
         m.opt.timestep = p.physics_timestep
         m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         m.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC

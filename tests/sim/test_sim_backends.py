@@ -204,3 +204,8 @@ def test_start_touching_a_shelf_face(name, layout):
             assert np.isfinite(r.pose).all() and r.pose[0] < 10.0 - 0.45
         assert r.collided
         assert np.all(np.abs(r.yaws) <= math.pi)
+
+
+def test_mujoco_rejects_params_that_contradict_the_mjcf(layout):
+    with pytest.raises(RobotConfigError, match="wheel_radius"):
+        make_backend("mujoco", layout, params=P.replace(wheel_radius=0.2))

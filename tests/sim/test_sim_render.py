@@ -84,15 +84,25 @@ def test_render_rejects_unknown_camera(layout):
             b.render("side")
 
 
+def _fps(b, frames):
+    b.render("top_down")
+    t = time.perf_counter()
+    for _ in range(frames):
+        b.render("top_down")
+    return frames / (time.perf_counter() - t)
+
+
 @pytest.mark.slow
 def test_render_fps_at_640x480(layout):
-    """Off-screen 640 x 480, shadows and MSAA off: >= 60 fps target on an idle core
-    (benchmarks/results/physics_throughput.md has the measured numbers)."""
+    """Off-screen 640 x 480. The >= 60 fps target is measured on a quiet machine by
+    benchmarks/physics_throughput.py (90 top-down / 63 follow); this shared-CI check is
+    load-tolerant: a floor of 15 fps, and the default (shadows and MSAA off) at least 3x
+    faster than shadows + 4x MSAA (measured about 9x)."""
     with make_backend("mujoco", layout) as b:
         b.reset(3.0, 3.0, 0.0)
-        b.render("top_down")
-        t = time.perf_counter()
-        for _ in range(30):
-            b.render("top_down")
-        fps = 30 / (time.perf_counter() - t)
-    assert fps > 30
+        fast = _fps(b, 30)
+    with make_backend("mujoco", layout, shadows=True, msaa=4) as b:
+        b.reset(3.0, 3.0, 0.0)
+        slow = _fps(b, 5)
+    assert fast > 15
+    assert fast > 3 * slow
