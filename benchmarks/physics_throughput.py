@@ -177,7 +177,7 @@ def main() -> None:
     L = [
         "# Physics throughput (camp-mujoco)",
         "",
-        f"Command: `python benchmarks/physics_throughput.py --scenario {args.scenario}` "
+        f"Command: `python benchmarks/physics_throughput.py {' '.join(sys.argv[1:])}` "
         f"(scenario `{sc.name}`, {sc.layout.width:g} x {sc.layout.depth:g} m, "
         f"{len(sc.layout.obstacles)} obstacles, model ngeom={mj.model.ngeom}).",
         "",
