@@ -20,8 +20,7 @@ def _as_vector(name: str, value, dim: int) -> np.ndarray:
 
 
 def _validate_box(low, high, bins, dim=None):
-    low = np.asarray(low, dtype=float)
-    dim = low.size if dim is None else dim
+    dim = max(np.size(low), np.size(high), np.size(bins)) if dim is None else dim
     low = _as_vector("low", low, dim)
     high = _as_vector("high", high, dim)
     if np.any(high <= low):
@@ -54,9 +53,8 @@ class GridQuantizer(Quantizer):
     name = "grid"
 
     def __init__(self, low, high, bins, seed=0):
-        low_arr = np.asarray(low, dtype=float)
-        dim = low_arr.size if low_arr.ndim else np.asarray(high, dtype=float).size
-        super().__init__(max(dim, 1), seed)
+        dim = max(np.size(low), np.size(high), np.size(bins))  # scalars broadcast
+        super().__init__(dim, seed)
         self.low, self.high, self.bins = _validate_box(low, high, bins, self.dim)
         self.mu = grid_points(self.low, self.high, self.bins)
         self._inv_width = self.bins / (self.high - self.low)

@@ -145,7 +145,7 @@ class SOMQuantizer(SVQQuantizer):
 
     def _move(self, x, k, beta):
         sigma = self.sigma
-        if sigma <= 0.0:
+        if sigma < 1e-3:  # neighbours' weights < exp(-5e5): the winner-only (SVQ) update
             self.mu[k] += beta * (x - self.mu[k])
             return
         d2 = np.sum((self.lattice_coords - self.lattice_coords[k]) ** 2, axis=1)
