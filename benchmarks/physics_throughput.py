@@ -108,12 +108,17 @@ def raw_replay(b, record) -> tuple[float, float, int]:
     return wall, cpu, steps
 
 
-def render_fps(b, camera: str, frames: int) -> float:
+def render_fps(b, camera: str, frames: int, bursts: int = 5) -> tuple[float, float]:
+    """(median, best) fps over ``bursts`` bursts of ``frames`` renders. The machine is
+    shared, so the best burst is the closest estimate of the uncontended speed."""
     b.render(camera, 640, 480)
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        b.render(camera, 640, 480)
-    return frames / (time.perf_counter() - t0)
+    fps = []
+    for _ in range(bursts):
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            b.render(camera, 640, 480)
+        fps.append(frames / (time.perf_counter() - t0))
+    return statistics.median(fps), max(fps)
 
 
 def main() -> None:
@@ -122,7 +127,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--mujoco-decisions", type=int, default=60)
     ap.add_argument("--kinematic-decisions", type=int, default=3000)
-    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--frames", type=int, default=30, help="frames per render burst")
     ap.add_argument("--out", default=None, help="write the Markdown report here too")
     ap.add_argument("--png-dir", default=None,
                     help="write physics_render_{follow,top_down,overview}.png here")
@@ -158,6 +163,7 @@ def main() -> None:
     agree0 = compare_backends(p, n_sequences=5, decisions=10, seed=0,
                               kinematic_opts={"lag_v_s": 0.0, "lag_omega_s": 0.0}).summary()
 
+    load_render = os.getloadavg()[0]
     fps = {cam: render_fps(mj, cam, args.frames) for cam in ("follow", "top_down")}
     if args.png_dir:
         # a fixed, recognisable pose for the committed pictures
@@ -170,7 +176,7 @@ def main() -> None:
     mj.close()
     with make_backend("mujoco", sc.layout, radio_map=sc.radio_map, shadows=True, msaa=4) as hq:
         hq.reset(*sc.layout.sample_free(np.random.default_rng(2), 1)[0], 0.0)
-        fps_hq = {cam: render_fps(hq, cam, max(10, args.frames // 3))
+        fps_hq = {cam: render_fps(hq, cam, max(5, args.frames // 6), bursts=3)
                   for cam in ("follow", "top_down")}
     kin.close()
 
@@ -223,13 +229,18 @@ def main() -> None:
         L.append(f"| {k} | {agree[k]:.4f} | {agree0[k]:.4f} |")
     L += [
         "",
-        "## Off-screen rendering, 640 x 480 (fps, wall clock)",
+        "## Off-screen rendering, 640 x 480 (fps, wall clock, median / best of 5 bursts of "
+        f"{args.frames} frames)",
+        "",
+        f"Load average before rendering: {load_render:.2f} on {os.cpu_count()} cores "
+        "(llvmpipe renders on the CPU, so other jobs on the machine slow it down).",
         "",
         "| camera | shadows off, MSAA off (default) | shadows on, 4x MSAA |",
         "|---|---|---|",
     ]
     for cam in fps:
-        L.append(f"| {cam} | {fps[cam]:.0f} | {fps_hq[cam]:.0f} |")
+        L.append(f"| {cam} | {fps[cam][0]:.0f} / {fps[cam][1]:.0f} | "
+                 f"{fps_hq[cam][0]:.0f} / {fps_hq[cam][1]:.0f} |")
     L.append("")
     text = "\n".join(L)
     print(text)
