@@ -193,7 +193,11 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
         f"Machine: {machine()}; 1 worker process; total wall time {elapsed / 60:.1f} min.", "",
         f"Budget: {args.episodes} training episodes per run, {args.seeds} seeds per configuration "
         f"(seeds 0..{args.seeds - 1}); greedy evaluation every {args.eval_every} episodes on "
-        f"{args.eval_episodes} fixed-seed episodes, final evaluation on {args.final_episodes}.", "",
+        f"{args.eval_episodes} fixed-seed episodes, final evaluation on {args.final_episodes}. "
+        "Scaled down from the thesis's 2000 episodes to keep the study under 30 min on one core.", "",
+        f"Setup: observation (x_dot, theta, theta_dot) / {SCALE} for every method (thesis §4.1.2 drops "
+        f"the cart position); Q-learning {BASE}. Quantizer and agent parameters of each configuration "
+        "are in `configs()` of the script.", "",
         "| config | method | K (final, mean ± 95% CI) | greedy mean length ± 95% CI | seeds >= 475 | "
         "seeds reaching 475 | median episodes to 475 | wall s / run |",
         "|---|---|---|---|---|---|---|---|",
@@ -237,7 +241,7 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--episodes", type=int, default=1000)
+    p.add_argument("--episodes", type=int, default=700)
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--eval-every", type=int, default=50)
     p.add_argument("--eval-episodes", type=int, default=5)

@@ -42,6 +42,10 @@ class Divergence:
         """(n, d) states and (K, d) codevectors -> (n, K) divergences."""
         return self(np.asarray(x)[:, None, :], np.asarray(mu)[None, :, :])
 
+    def one_to_many(self, x: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """One state (d,) and codevectors (K, d) -> (K,) divergences."""
+        return self(x[None, :], mu)
+
     def observe(self, x: np.ndarray) -> None:
         """Update internal statistics with states (d,) or (n, d); no-op by default."""
 
@@ -61,6 +65,10 @@ class SquaredEuclidean(Divergence):
     def __call__(self, x, mu):
         diff = np.asarray(x) - np.asarray(mu)
         return (diff * diff).sum(axis=-1)
+
+    def one_to_many(self, x, mu):
+        diff = mu - x
+        return np.einsum("ij,ij->i", diff, diff)
 
 
 class GeneralizedI(Divergence):

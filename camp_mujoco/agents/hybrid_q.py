@@ -136,13 +136,15 @@ class HybridQAgent:
         self.vq_step = self.vq_step0
         self.episodes = 0
         self.steps = 0
+        self._version = 0  # bumped whenever the state -> index map may have changed
+        self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
 
     # ------------------------------------------------------------------ internals
     def _check_obs(self, obs, what="obs") -> np.ndarray:
         x = np.asarray(obs, dtype=float)
         if x.shape != (self.obs_dim,):
             raise ObservationError(f"{what} must have shape ({self.obs_dim},), got {x.shape}")
-        if not np.isfinite(x).all():
+        if not np.isfinite(x.sum()):  # one reduction; NaN or inf anywhere makes the sum non-finite
             raise ObservationError(f"{what} contains NaN or inf: {x.tolist()}")
         return x
 
@@ -150,7 +152,14 @@ class HybridQAgent:
         return self.normalizer.transform(x) if self.normalizer is not None else x
 
     def _index(self, x: np.ndarray) -> int:
-        return self.quantizer._assign_one(self._features(x))
+        # One-entry cache: observe() computes the index of next_obs, which the next act()
+        # needs again; any quantizer or normaliser update invalidates it.
+        key = x.tobytes()
+        if self._cache_version == self._version and self._cache_key == key:
+            return self._cache_k
+        k = self.quantizer._assign_one(self._features(x))
+        self._cache_version, self._cache_key, self._cache_k = self._version, key, k
+        return k
 
     def _indices(self, x: np.ndarray) -> np.ndarray:
         return self.quantizer._assign_many(self._features(x))
@@ -193,6 +202,7 @@ class HybridQAgent:
         terminated = bool(terminated)
         if self.normalizer is not None:
             self.normalizer.update(x)
+            self._version += 1
         td = self._td(self._index(x), a, float(reward), self._index(x2), terminated)
         if self.replay is not None:
             self.replay.add(x, a, reward, x2, terminated)
@@ -211,6 +221,7 @@ class HybridQAgent:
             else:
                 states = self._features(x)
             self._apply(self.quantizer.update(states, step_size=self.vq_step))
+            self._version += 1
         return td
 
     def end_episode(self) -> None:

@@ -135,7 +135,7 @@ class Quantizer:
 
     def _assign_one(self, x: np.ndarray) -> int:
         """``assign`` for one already-validated state (d,), without checks."""
-        return int(np.argmin(self.divergence(x, self.mu)))
+        return int(self.divergence.one_to_many(x, self.mu).argmin())
 
     def _assign_many(self, x: np.ndarray) -> np.ndarray:
         """``assign`` for validated states (n, d), without checks."""
