@@ -45,9 +45,11 @@ def test_straight_driving_reaches_speed_within_limits(name, hall):
     # never exceeds max speed / acceleration / jerk on the logged (ground-truth) trajectory
     acc = np.diff(v) / dt
     jerk = np.diff(acc) / dt
-    tol = 1e-9 if name == "kinematic" else 0.02
+    # MuJoCo: measured 0.9994 m/s, 0.999 m/s^2, 4.00 m/s^3 (the 20 ms servo command
+    # filter removes the per-tick torque spikes); small margins for contact noise
+    tol = 1e-9 if name == "kinematic" else 0.005
     assert v.max() <= P.max_speed * (1 + tol) + 1e-9
-    assert np.abs(acc).max() <= P.max_accel * (1 + 10 * tol) + 1e-9
+    assert np.abs(acc).max() <= P.max_accel * (1 + 4 * tol) + 1e-9
     assert np.abs(jerk).max() <= P.max_jerk * (1 + 10 * tol) + 1e-6
     # Ruckig reference is within the limits exactly
     vr = np.concatenate([[0.0], vref])

@@ -33,13 +33,20 @@ def test_random_decisions_on_every_scenario(scenarios, name, backend):
     with make_backend(backend, lay, base_stations=sc.base_stations) as b:
         x, y = lay.sample_free(rng, 1)[0]
         b.reset(x, y, rng.uniform(-math.pi, math.pi))
-        paths = []
+        paths, rates, speeds = [], [], []
         for _ in range(10):  # 10 decisions = 10 s
             r = b.step_decision(float(rng.integers(0, 8) * math.pi / 4), 1.0)
             assert np.isfinite(r.positions).all() and np.isfinite(r.pose).all()
             paths.append(r.positions)
+            rates.append(np.abs(r.yaw_rates).max())
+            speeds.append(np.abs(r.speeds).max())
         if backend == "mujoco":
             assert b.warnings() == {}
+    # kinematic: exactly within the limits; MuJoCo: speed within 1 %, yaw rate peaks
+    # transiently ~15 % above the reference limit from stick-slip in the skid (README)
+    slack = (1e-9, 1e-9) if backend == "kinematic" else (0.01, 0.2)
+    assert max(speeds) <= P.max_speed * (1 + slack[0])
+    assert max(rates) <= P.max_yaw_rate * (1 + slack[1])
     path = np.concatenate(paths)
     # never through a wall or shelf: the centre keeps at least the half-width of the
     # chassis (0.335 m) from every obstacle, less 3 cm of contact penetration
