@@ -31,8 +31,9 @@ class Divergence:
     """Base class. Subclasses implement ``__call__``; stateful ones override ``observe``."""
 
     name = "base"
-    #: per-dimension scale (d,) of "one unit" of the divergence, for perturbations
+
     def scale(self, dim: int) -> np.ndarray:
+        """Per-dimension length (d,) of one divergence unit; ODA scales its perturbations by it."""
         return np.ones(dim)
 
     def __call__(self, x: np.ndarray, mu: np.ndarray) -> np.ndarray:  # pragma: no cover

@@ -172,3 +172,24 @@ def test_oda_rejects_bad_states():
         q.update(np.zeros(3))
     with pytest.raises(ObservationError, match="NaN"):
         q.update(np.array([0.0, np.nan]))
+
+
+def test_i_divergence_oda_on_positive_islands():
+    rng = np.random.default_rng(2)
+    means = np.array([[1.0, 5.0], [5.0, 1.0]])
+    x = np.concatenate([m * np.exp(0.05 * rng.standard_normal((1000, 2))) for m in means])
+    x = x[rng.permutation(len(x))]
+    # I-divergence between the two means: 8 ln 5 ~ 12.9; within an island ~ 0.01
+    q = ODAQuantizer(2, K_max=8, T_max=20.0, T_min=0.5, conv_tol=1e-3, conv_count=200,
+                     divergence="i_divergence", seed=0)
+    n = 0
+    while not q.done and n < 40000:
+        q.update(x[n % len(x)])
+        n += 1
+    assert q.K == 2
+    # the centroid of every Bregman divergence is the arithmetic mean (~ m * 1.00125 here)
+    d = np.abs(means[:, None, :] - q.mu[None, :, :]).max(-1)
+    assert np.all(d.min(axis=1) < 0.05)
+    with pytest.raises(ObservationError, match="positive"):
+        q.done = False
+        q.update(np.array([-1.0, 1.0]))

@@ -48,7 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..divergences import make_divergence
-from ..errors import AgentConfigError, check_in_unit_interval, check_int, check_nonnegative, check_positive
+from ..errors import AgentConfigError, ObservationError, check_in_unit_interval, check_int, check_nonnegative, check_positive
 from .base import Event, Merge, Prune, Quantizer, Split
 
 __all__ = ["ODAQuantizer"]
@@ -241,7 +241,7 @@ class ODAQuantizer(Quantizer):
             if self.done:
                 break
             if self.divergence_name == "i_divergence" and np.any(row <= 0):
-                raise AgentConfigError("the generalised I-divergence needs positive states")
+                raise ObservationError(f"the generalised I-divergence needs positive states, got {row.tolist()}")
             self.n_samples += 1
             self.divergence.observe(row)
             if not self.initialized:
