@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights, combine, reward_terms
 from camp_mujoco.radio.handover import A3HandoverTracker
-from camp_mujoco.radio.link import noise_per_re_dbm, serving_link
+from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
@@ -21,6 +21,10 @@ __all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES"]
 #: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
 HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
+
+#: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
+#: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
+RADIO_STRIDE = 2
 
 _RESET_OPTIONS = {"start"}
 _RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
@@ -177,6 +181,8 @@ class CampNavEnv(gym.Env):
                                            radio.time_to_trigger_s, len(stations))
         self.action_space = spaces.Discrete(len(HEADINGS_RAD))
         self.observation_space = self._make_observation_space()
+        self._obs_low = self.observation_space.low.tolist()
+        self._obs_high = self.observation_space.high.tolist()
 
         self._canvas = None
         self._episode: dict | None = None
@@ -221,63 +227,71 @@ class CampNavEnv(gym.Env):
         self._handover.reset(rsrp)
         self._episode = {
             "start": tuple(pose), "actions": [], "time_s": 0.0, "distance_m": 0.0,
-            "rsrp": rsrp, "trail": [np.array(pose[:2])], "return": 0.0,
+            "rsrp": rsrp, "trail": [np.array([pose[:2]])], "return": 0.0,
             "reached": False, "collided": False,
         }
 
     def step(self, action):
-        if self._episode is None:
+        episode = self._episode
+        if episode is None:
             raise RuntimeError("call reset() before step()")
-        if not self.action_space.contains(action):
+        if isinstance(action, (bool, np.bool_)) or not 0 <= action < 8 or action != int(action):
             raise ValueError(f"action must be an int in [0, 7], got {action!r}")
-        if self._episode["reached"] or self._episode["collided"]:
+        if episode["reached"] or episode["collided"]:
             raise RuntimeError("the episode has terminated; call reset()")
         action = int(action)
-        episode = self._episode
         episode["actions"].append(action)
         goal = self.layout.goal
         x0, y0, _ = self.backend.pose
         d_before = math.hypot(goal.x - x0, goal.y - y0)
 
         result = self.backend.step_decision(float(HEADINGS_RAD[action]), self.step_length)
-        path = result.positions
-        times = result.times
+        path, times = result.positions, result.times
+        distance = result.distance_m
         to_goal = np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y)
         hits = np.flatnonzero(to_goal <= goal.tolerance)
         reached = hits.size > 0
         collided = result.collided and not reached
         if reached:  # the episode ends at the first tick inside the goal
             path, times = path[: hits[0] + 1], times[: hits[0] + 1]
+            steps = np.diff(np.vstack([[x0, y0], path]), axis=0)
+            distance = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+            d_after = float(to_goal[hits[0]])
+        else:
+            d_after = math.hypot(goal.x - result.pose[0], goal.y - result.pose[1])
 
         handovers, mean_rsrp, rsrp = self._radio_along(path, times)
-        d_after = float(to_goal[hits[0]]) if reached else float(
-            math.hypot(goal.x - result.pose[0], goal.y - result.pose[1]))
         terms = reward_terms(distance_before=d_before, distance_after=d_after,
                              step_length=self.step_length, reached_goal=reached,
                              collided=collided, mean_rsrp_dbm=mean_rsrp, handovers=handovers,
                              params=self.reward_params)
         reward = combine(terms, self.reward_weights)
 
-        steps = np.diff(np.vstack([episode["trail"][-1], path]), axis=0)
-        episode["distance_m"] += float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+        episode["distance_m"] += distance
         episode["time_s"] = float(times[-1])
         episode["rsrp"] = rsrp
-        episode["trail"].extend(path)
+        episode["trail"].append(path)
         episode["return"] += reward
         episode["reached"], episode["collided"] = reached, collided
-        self._last_reward = reward
         obs = self._get_obs()
         info = self._get_info(handovers=handovers, terms=terms)
-        return obs, reward, bool(reached or collided), False, info
+        return obs, reward, reached or collided, False, info
 
     def _radio_along(self, path: np.ndarray, times: np.ndarray) -> tuple[int, float, np.ndarray]:
-        """Run the A3 rule tick by tick along ``path`` (T, 2) at ``times`` (T,) [s].
+        """Measure the radio every `RADIO_STRIDE` control ticks along ``path`` (T, 2) at
+        ``times`` (T,) [s] (always including the last tick) and run the A3 rule on it.
 
         Returns (handovers, mean serving RSRP along the path [dBm], RSRP (C,) at the end)."""
-        rsrp = self.radio_map.rsrp_at(path)  # (T, C)
-        dt = np.diff(times, prepend=self._episode["time_s"])
+        picks = slice(len(path) - 1 - (len(path) - 1) // RADIO_STRIDE * RADIO_STRIDE, None,
+                      RADIO_STRIDE)
+        samples, sample_times = path[picks], times[picks]
+        rsrp = self.radio_map.rsrp_at(samples)  # (S, C)
+        dt = np.diff(sample_times, prepend=self._episode["time_s"])
         handovers, serving = self._handover.update_path(rsrp, dt)
-        mean_rsrp = float(rsrp[np.arange(len(path)), serving].mean())
+        if handovers:
+            mean_rsrp = float(rsrp[np.arange(len(samples)), serving].mean())
+        else:
+            mean_rsrp = float(rsrp[:, serving[0]].mean())
         return handovers, mean_rsrp, rsrp[-1]
 
     # --------------------------------------------------------- obs and info
@@ -288,16 +302,17 @@ class CampNavEnv(gym.Env):
             obs.append(yaw)
         if self.observe_radio:
             serving = self._handover.serving
-            obs += [float(np.clip(self._episode["rsrp"][serving], *_RSRP_OBS_RANGE_DBM)),
-                    float(serving)]
-        obs = np.array(obs, dtype=np.float32)
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+            obs += [float(self._episode["rsrp"][serving]), float(serving)]
+        low, high = self._obs_low, self._obs_high
+        return np.array([min(max(v, lo), hi) for v, lo, hi in zip(obs, low, high)],
+                        dtype=np.float32)
 
     def _get_info(self, handovers: int, terms: dict | None) -> dict:
         episode = self._episode
         serving = self._handover.serving
         rsrp = episode["rsrp"]
-        sinr_db, rate = serving_link(rsrp, serving, self._noise_dbm, self._bandwidth_mhz)
+        sinr_db, rate = serving_link_at_point(rsrp, serving, self._noise_dbm,
+                                              self._bandwidth_mhz)
         x, y, yaw = self.backend.pose
         goal = self.layout.goal
         info = {
@@ -308,8 +323,8 @@ class CampNavEnv(gym.Env):
             "handover": handovers > 0,
             "handovers": int(handovers),
             "handover_count": int(self._handover.n_handovers),
-            "sinr_db": float(sinr_db),
-            "throughput_mbps": float(rate),
+            "sinr_db": sinr_db,
+            "throughput_mbps": rate,
             "distance_m": float(episode["distance_m"]),
             "goal_distance_m": float(math.hypot(goal.x - x, goal.y - y)),
             "collided": bool(episode["collided"]),

@@ -62,7 +62,7 @@ def map_frame(env, width: int, height: int) -> np.ndarray:
                                 px_per_m=max(px_per_m, 4.0))
     canvas = env._canvas
     image = canvas.base.copy()
-    canvas.draw_path(image, np.asarray(env._episode["trail"]), _TRAIL, 2)
+    canvas.draw_path(image, np.concatenate(env._episode["trail"]), _TRAIL, 2)
     x, y, yaw = env.backend.pose
     canvas.draw_robot(image, x, y, yaw, (0, 0, 0))
     image = fit(image, width, height)

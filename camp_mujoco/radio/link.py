@@ -8,6 +8,7 @@ neighbour becomes stronger, so the robot's link is not the best-cell map's.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -15,7 +16,7 @@ import numpy as np
 from camp_mujoco.radio.derived import (SHANNON_ALPHA, SINR_MIN_DB, SPECTRAL_EFFICIENCY_MAX,
                                        THERMAL_NOISE_DBM_PER_HZ)
 
-__all__ = ["noise_per_re_dbm", "serving_link"]
+__all__ = ["noise_per_re_dbm", "serving_link", "serving_link_at_point"]
 
 
 def noise_per_re_dbm(base_stations: Sequence, noise_figure_db: float) -> np.ndarray:
@@ -48,3 +49,18 @@ def serving_link(rsrp_dbm: np.ndarray, serving: np.ndarray | int, noise_dbm: np.
     se = np.minimum(SHANNON_ALPHA * np.log2(1.0 + sinr), SPECTRAL_EFFICIENCY_MAX)
     se = np.where(sinr_db < SINR_MIN_DB, 0.0, se)
     return sinr_db, se * np.asarray(bandwidth_mhz, dtype=float)[s]
+
+
+def serving_link_at_point(rsrp_dbm: np.ndarray, serving: int, noise_dbm: np.ndarray,
+                          bandwidth_mhz: np.ndarray) -> tuple[float, float]:
+    """`serving_link` for one point, ``rsrp_dbm`` (C,), in plain Python floats: the same
+    numbers, several times cheaper for the few cells of a scenario (the env's inner loop)."""
+    lin = [10.0 ** (r / 10.0) for r in np.asarray(rsrp_dbm, dtype=float).tolist()]
+    signal = lin[serving]
+    interference = max(sum(lin) - signal, 0.0)
+    sinr = signal / (interference + 10.0 ** (float(noise_dbm[serving]) / 10.0))
+    sinr_db = 10.0 * math.log10(sinr)
+    if sinr_db < SINR_MIN_DB:
+        return sinr_db, 0.0
+    se = min(SHANNON_ALPHA * math.log2(1.0 + sinr), SPECTRAL_EFFICIENCY_MAX)
+    return sinr_db, se * float(bandwidth_mhz[serving])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from camp_mujoco.radio import RadioMap
 from camp_mujoco.radio.link import noise_per_re_dbm, serving_link
@@ -18,3 +19,18 @@ def test_serving_link_with_best_cell_equals_the_maps(rack_layout, two_cells, con
     # the weaker cell as server gives a lower SINR everywhere
     worse, _ = serving_link(r, 1 - rm.serving_cell, noise, np.array([100.0, 100.0]))
     assert (worse <= sinr + 1e-9).all()
+
+
+def test_point_version_equals_vectorised():
+    from camp_mujoco.radio.link import serving_link, serving_link_at_point
+
+    rng = np.random.default_rng(2)
+    noise = np.array([-129.0, -128.0, -131.0])
+    bw = np.array([100.0, 50.0, 20.0])
+    for _ in range(50):
+        rsrp = rng.uniform(-130, -60, 3)
+        serving = int(rng.integers(3))
+        sinr, rate = serving_link(rsrp, serving, noise, bw)
+        p_sinr, p_rate = serving_link_at_point(rsrp, serving, noise, bw)
+        assert p_sinr == pytest.approx(float(sinr), abs=1e-9)
+        assert p_rate == pytest.approx(float(rate), abs=1e-9)
