@@ -86,7 +86,9 @@ class CampNavEnv(gym.Env):
     ``serving_cell_name``; ``serving_rsrp_dbm``; ``handover`` (bool) and ``handovers`` (this
     decision), ``handover_count`` (episode); ``sinr_db``; ``throughput_mbps``;
     ``distance_m`` (travelled this episode); ``goal_distance_m``; ``collided``;
-    ``is_success``; ``time_s`` (simulated); ``pose`` (x, y, yaw).
+    ``is_success``; ``time_s`` (simulated); ``pose`` (x, y, yaw); after a step also
+    ``path_serving_rsrp_dbm`` (S,) and ``path_dt_s`` (S,): the serving RSRP measured every
+    40 ms along the decision's path and the time each sample stands for.
 
     ## Starting State
 
@@ -260,7 +262,8 @@ class CampNavEnv(gym.Env):
         else:
             d_after = math.hypot(goal.x - result.pose[0], goal.y - result.pose[1])
 
-        handovers, mean_rsrp, rsrp = self._radio_along(path, times)
+        handovers, path_rsrp, path_dt, rsrp = self._radio_along(path, times)
+        mean_rsrp = float(path_rsrp.mean())
         terms = reward_terms(distance_before=d_before, distance_after=d_after,
                              step_length=self.step_length, reached_goal=reached,
                              collided=collided, mean_rsrp_dbm=mean_rsrp, handovers=handovers,
@@ -275,13 +278,16 @@ class CampNavEnv(gym.Env):
         episode["reached"], episode["collided"] = reached, collided
         obs = self._get_obs()
         info = self._get_info(handovers=handovers, terms=terms)
+        info["path_serving_rsrp_dbm"] = path_rsrp
+        info["path_dt_s"] = path_dt
         return obs, reward, reached or collided, False, info
 
     def _radio_along(self, path: np.ndarray, times: np.ndarray) -> tuple[int, float, np.ndarray]:
         """Measure the radio every `RADIO_STRIDE` control ticks along ``path`` (T, 2) at
         ``times`` (T,) [s] (always including the last tick) and run the A3 rule on it.
 
-        Returns (handovers, mean serving RSRP along the path [dBm], RSRP (C,) at the end)."""
+        Returns (handovers, serving RSRP at each sample (S,) [dBm], the time each sample
+        stands for (S,) [s], RSRP of every cell (C,) at the end [dBm])."""
         picks = slice(len(path) - 1 - (len(path) - 1) // RADIO_STRIDE * RADIO_STRIDE, None,
                       RADIO_STRIDE)
         samples, sample_times = path[picks], times[picks]
@@ -289,10 +295,10 @@ class CampNavEnv(gym.Env):
         dt = np.diff(sample_times, prepend=self._episode["time_s"])
         handovers, serving = self._handover.update_path(rsrp, dt)
         if handovers:
-            mean_rsrp = float(rsrp[np.arange(len(samples)), serving].mean())
+            path_rsrp = rsrp[np.arange(len(samples)), serving]
         else:
-            mean_rsrp = float(rsrp[:, serving[0]].mean())
-        return handovers, mean_rsrp, rsrp[-1]
+            path_rsrp = rsrp[:, serving[0]]
+        return handovers, path_rsrp, dt, rsrp[-1]
 
     # --------------------------------------------------------- obs and info
     def _get_obs(self) -> np.ndarray:
