@@ -139,6 +139,11 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("scenarios", nargs="*", help="names or TOML paths (default: all shipped)")
     build.add_argument("--all", action="store_true", help="every shipped scenario")
     build.set_defaults(func=_cmd_scenario_build)
+
+    from camp_mujoco.experiments.commands import add_eval_parser, add_train_parser
+
+    add_train_parser(commands)
+    add_eval_parser(commands)
     return parser
 
 

@@ -1,0 +1,138 @@
+"""Evaluate any policy on CampNav from a fixed list of starts.
+
+``evaluation_starts`` draws the starts once from a seed, so every method (Q-ODA, grid
+Q-learning, the map-aware planners) is scored on the same poses; ``run_episode`` rolls one
+policy (any callable ``obs -> action``) out from one start; ``evaluate`` turns the rollouts
+into `EpisodeMetrics` under the full reward, with path efficiency measured against the
+network-blind A* length from the start to the goal circle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from camp_mujoco.experiments.metrics import EpisodeMetrics, episode_metrics, iqm
+
+__all__ = ["evaluation_starts", "run_episode", "evaluate", "shortest_length_m", "summarize"]
+
+Start = tuple[float, float, float]
+
+
+def _layout(scenario_or_layout):
+    """A Layout from a Layout, a Scenario, an env (wrapped or not), or a scenario name/path."""
+    from camp_mujoco.scenario import Scenario, load_scenario
+    from camp_mujoco.world.layout import Layout
+
+    obj = scenario_or_layout
+    if isinstance(obj, Layout):
+        return obj
+    if isinstance(obj, Scenario):
+        return obj.layout
+    unwrapped = getattr(obj, "unwrapped", None)
+    if unwrapped is not None and hasattr(unwrapped, "layout"):
+        return unwrapped.layout
+    return load_scenario(obj).layout
+
+
+def evaluation_starts(scenario_or_layout, n: int, seed: int) -> list[Start]:
+    """``n`` collision-free start poses ``(x [m], y [m], yaw [rad])`` in the start region.
+
+    A pure function of (layout, n, seed): positions from ``Layout.sample_free`` and yaws
+    uniform in [-pi, pi), all from ``numpy.random.default_rng(seed)``.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    layout = _layout(scenario_or_layout)
+    rng = np.random.default_rng(seed)
+    xy = layout.sample_free(rng, int(n))
+    yaw = rng.uniform(-np.pi, np.pi, size=int(n))
+    return [(float(x), float(y), float(t)) for (x, y), t in zip(xy, yaw)]
+
+
+def run_episode(env, policy: Callable, start: Start, max_steps: int | None = None
+                ) -> tuple[list[dict], np.ndarray]:
+    """Roll ``policy`` (obs -> action) out from ``start`` until termination or truncation.
+
+    Returns the step ``info`` dicts and the trajectory: the (N, 2) robot positions [m] at
+    every control tick (the env's trail), or the pose after each decision when the env keeps
+    no trail. ``max_steps`` caps the decisions for envs without a time limit.
+    """
+    obs, info = env.reset(options={"start": tuple(start)})
+    poses = [info["pose"][:2]]
+    infos = []
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        infos.append(info)
+        poses.append(info["pose"][:2])
+        if terminated or truncated or (max_steps is not None and len(infos) >= max_steps):
+            break
+    episode = getattr(env.unwrapped, "_episode", None)
+    trail = episode.get("trail") if isinstance(episode, dict) else None
+    if trail:
+        trajectory = np.concatenate([np.asarray(t, float).reshape(-1, 2) for t in trail])
+    else:
+        trajectory = np.asarray(poses, float)
+    return infos, trajectory
+
+
+def shortest_length_m(layout, start: Start) -> float:
+    """A* length from ``start`` to the goal circle: ``max(A* to the centre - tolerance, 1e-6)``."""
+    from camp_mujoco.planners.astar import shortest_path
+
+    return max(shortest_path(layout, start[:2]).length_m - layout.goal.tolerance, 1e-6)
+
+
+class _LengthCache:
+    """A* lengths per (layout, start); a layout is keyed by its identity."""
+
+    def __init__(self):
+        self._store: dict[tuple, float] = {}
+
+    def __call__(self, layout, start: Start) -> float:
+        key = (id(layout), float(start[0]), float(start[1]))
+        if key not in self._store:
+            self._store[key] = shortest_length_m(layout, start)
+        return self._store[key]
+
+
+_lengths = _LengthCache()
+
+
+def evaluate(policy: Callable, env, starts: Sequence[Start], max_steps: int | None = None,
+             return_trajectories: bool = False):
+    """Metrics of ``policy`` from each start (same order); see `episode_metrics`.
+
+    With ``return_trajectories`` also returns the list of (N, 2) trajectories.
+    """
+    layout = _layout(env)
+    metrics: list[EpisodeMetrics] = []
+    trajectories = []
+    for start in starts:
+        infos, trajectory = run_episode(env, policy, start, max_steps=max_steps)
+        metrics.append(episode_metrics(infos, shortest_length_m=_lengths(layout, start)))
+        trajectories.append(trajectory)
+    return (metrics, trajectories) if return_trajectories else metrics
+
+
+def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:
+    """Aggregates over episodes: success rate, mean / IQM full return, and means of the
+    other metrics (relative path length over successful episodes only)."""
+    if not metrics:
+        raise ValueError("no episodes to summarize")
+    ret = np.array([m.full_return for m in metrics])
+    rel = np.array([m.relative_path_length for m in metrics if m.success])
+    return {
+        "episodes": len(metrics),
+        "success_rate": float(np.mean([m.success for m in metrics])),
+        "collision_rate": float(np.mean([m.collision for m in metrics])),
+        "mean_full_return": float(ret.mean()),
+        "iqm_full_return": iqm(ret),
+        "mean_decisions": float(np.mean([m.decisions for m in metrics])),
+        "mean_time_s": float(np.mean([m.time_s for m in metrics])),
+        "mean_relative_path_length": float(rel.mean()) if rel.size else float("nan"),
+        "mean_rsrp_dbm": float(np.mean([m.mean_rsrp_dbm for m in metrics])),
+        "mean_time_below_poor_s": float(np.mean([m.time_below_poor_s for m in metrics])),
+        "mean_handovers": float(np.mean([m.handovers for m in metrics])),
+    }

@@ -1,0 +1,267 @@
+"""Train a hybrid Q-learning agent on CampNav: one loop, readable top to bottom.
+
+``train(config, out_dir)`` does, in order:
+
+1. seeding: the agent (and its quantizer) from ``training.seed``; training episode ``e``
+   resets the env with ``episode_seed(training.seed, e)``, so a resumed run needs no env
+   RNG state; the evaluation starts from ``(training.eval_starts, training.eval_seed)``;
+2. env and agent from the config (or, when resuming, the agent from ``checkpoint.npz``);
+3. the loop: per episode ``act -> env.step -> observe`` until the episode ends, then
+   ``end_episode``; every ``eval_every`` episodes a greedy evaluation on the fixed starts
+   adds a row to the learning curve (``curve.csv``); every ``checkpoint_every`` episodes the
+   agent and the loop state go into ``checkpoint.npz``;
+4. the end: ``agent.npz`` (final agent + loop state), ``curve.csv``, ``final_eval.json``
+   (per-start metrics and aggregates) and ``config.json`` (resolved configuration).
+
+Every file is written atomically. A checkpoint is the agent's own ``.npz`` (loadable with
+``HybridQAgent.load``) plus one JSON entry ``training_state`` holding the resolved config,
+the next episode, the curve so far and the counters; resuming from it gives exactly the
+Q-table, codevectors and curve of an uninterrupted run (wall times aside).
+
+Curve columns (stable names): ``episode`` (training episodes done), ``eval_mean_full_return``
+and ``eval_success_rate`` (greedy, fixed starts, full reward), ``K`` (codevectors),
+``epsilon``, ``train_mean_return`` (mean training return, env reward, over the episodes
+since the previous row), ``train_decisions`` (total), ``train_wall_s`` (time in training
+episodes), ``wall_s`` (total, including evaluations), ``decisions_per_s``
+(``train_decisions / train_wall_s``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+import camp_mujoco  # noqa: F401  (registers the env ids)
+from camp_mujoco.agents import CheckpointError, HybridQAgent
+from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
+from camp_mujoco.experiments.config import RunConfig, config_from_dict
+from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
+from camp_mujoco.io.atomic import atomic_path, atomic_write_text
+
+__all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
+           "save_checkpoint", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+
+CHECKPOINT = "checkpoint.npz"
+FINAL_AGENT = "agent.npz"
+CURVE_FIELDS = ("episode", "eval_mean_full_return", "eval_success_rate", "K", "epsilon",
+                "train_mean_return", "train_decisions", "train_wall_s", "wall_s",
+                "decisions_per_s")
+_STATE_FORMAT = "camp_mujoco.experiments.training/1"
+#: Config fields that may differ between a checkpoint and the run that resumes it.
+_RESUMABLE_CHANGES = {("training", "episodes"), ("training", "checkpoint_every")}
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The env reset seed of training episode ``episode`` of a run seeded ``seed``."""
+    return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1)[0])
+
+
+def make_env(config: RunConfig, env_id: str | None = None):
+    """The configured CampNav env (``gymnasium.make``, with the 1000-decision time limit)."""
+    return gym.make(env_id or config.env.id, **config.env.make_kwargs())
+
+
+def train_episode(agent, env, seed: int) -> tuple[float, int]:
+    """One exploring episode from ``env.reset(seed=seed)``; returns (return, decisions)."""
+    obs, _ = env.reset(seed=seed)
+    episode_return, decisions = 0.0, 0
+    while True:
+        action = agent.act(obs, explore=True)
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        agent.observe(obs, action, reward, next_obs, terminated)  # truncation bootstraps
+        obs = next_obs
+        episode_return += float(reward)
+        decisions += 1
+        if terminated or truncated:
+            break
+    agent.end_episode()
+    return episode_return, decisions
+
+
+# ----------------------------------------------------------------------------- files
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CURVE_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def _write_json(path: Path, obj) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
+
+
+def save_checkpoint(path: str | os.PathLike, agent: HybridQAgent, state: dict) -> Path:
+    """Agent + loop ``state`` in one .npz, written atomically (a crash leaves the old file)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        agent.save(tmp)
+        with np.load(tmp, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        arrays["training_state"] = json_array(dict(state, format=_STATE_FORMAT))
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike) -> tuple[HybridQAgent, dict | None]:
+    """(agent, loop state) from a checkpoint; the state is None for a bare ``agent.save``
+    file. Any unreadable or inconsistent file raises ``CheckpointError`` naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    agent = HybridQAgent.load(path)
+    arrays = load_npz(path)
+    if "training_state" not in arrays:
+        return agent, None
+    state = read_json(arrays, "training_state", path)
+    if not isinstance(state, dict) or state.get("format") != _STATE_FORMAT:
+        raise CheckpointError(f"{path}: training_state has an unknown format")
+    for key in ("config", "episode", "curve", "counters"):
+        if key not in state:
+            raise CheckpointError(f"{path}: training_state has no entry {key!r}")
+    if agent.episodes != state["episode"]:
+        raise CheckpointError(f"{path}: agent has {agent.episodes} episodes but the loop state "
+                              f"says {state['episode']}")
+    return agent, state
+
+
+def _config_changes(old: dict, new: dict) -> list[str]:
+    changes = []
+    for section in sorted(set(old) | set(new)):
+        a, b = old.get(section, {}), new.get(section, {})
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key) and (section, key) not in _RESUMABLE_CHANGES:
+                changes.append(f"{section}.{key}: {a.get(key)!r} -> {b.get(key)!r}")
+    return changes
+
+
+def _json_safe(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+# ----------------------------------------------------------------------------- the run
+def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
+          progress: bool | None = None, stop_after: int | None = None) -> dict:
+    """Train per ``config`` into ``out_dir``; returns the final evaluation summary.
+
+    ``resume``: continue from ``out_dir/checkpoint.npz`` if it exists (its config must
+    match, except ``training.episodes`` and ``training.checkpoint_every``); otherwise start
+    afresh. ``progress``: tqdm bar (None: only on a terminal). ``stop_after``: stop after
+    this many episodes of this call, leaving a checkpoint and no final artefacts (for
+    tests of resumption).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tr = config.training
+    resolved = config.to_dict()
+    _write_json(out / "config.json", {**resolved, "source": config.source,
+                                      "overrides": list(config.overrides)})
+
+    # -- env, evaluation env, fixed evaluation starts
+    env = make_env(config)
+    eval_env = make_env(config)
+    starts = evaluation_starts(env, tr.eval_starts, tr.eval_seed)
+
+    # -- agent: from the checkpoint, or fresh
+    ckpt = out / CHECKPOINT
+    if resume and ckpt.exists():
+        agent, state = load_checkpoint(ckpt)
+        if state is None:
+            raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
+        changes = _config_changes(state["config"], resolved)
+        if changes:
+            raise CheckpointError(f"{ckpt}: was written with a different config ({'; '.join(changes)}); "
+                                  "use --no-resume or another --out")
+        curve = list(state["curve"])
+        counters = dict(state["counters"])
+        start_episode = int(state["episode"])
+    else:
+        agent = config.make_agent(env.observation_space, env.action_space)
+        curve, start_episode = [], 0
+        counters = {"train_decisions": 0, "train_wall_s": 0.0, "wall_s": 0.0,
+                    "returns_since_eval": []}
+
+    def loop_state(episode: int) -> dict:
+        return {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
+                "eval_starts": [list(s) for s in starts]}
+
+    def greedy_eval():
+        return evaluate(agent.greedy_action, eval_env, starts)
+
+    # -- the loop
+    t_call = time.perf_counter()
+    wall0 = counters["wall_s"]
+    end = tr.episodes if stop_after is None else min(tr.episodes, start_episode + stop_after)
+    bar = tqdm(range(start_episode, end), initial=start_episode, total=tr.episodes,
+               disable=(not progress) if progress is not None else None, desc=config.run_name(),
+               unit="ep", dynamic_ncols=True)
+    for episode in bar:
+        t0 = time.perf_counter()
+        ret, decisions = train_episode(agent, env, episode_seed(tr.seed, episode))
+        counters["train_wall_s"] += time.perf_counter() - t0
+        counters["train_decisions"] += decisions
+        counters["returns_since_eval"].append(ret)
+        done = episode + 1
+
+        if tr.eval_every and done % tr.eval_every == 0:
+            summary = summarize(greedy_eval())
+            counters["wall_s"] = wall0 + time.perf_counter() - t_call
+            curve.append({
+                "episode": done,
+                "eval_mean_full_return": summary["mean_full_return"],
+                "eval_success_rate": summary["success_rate"],
+                "K": int(agent.quantizer.K),
+                "epsilon": float(agent.epsilon),
+                "train_mean_return": float(np.mean(counters["returns_since_eval"])),
+                "train_decisions": int(counters["train_decisions"]),
+                "train_wall_s": round(counters["train_wall_s"], 3),
+                "wall_s": round(counters["wall_s"], 3),
+                "decisions_per_s": round(counters["train_decisions"] / max(counters["train_wall_s"], 1e-9), 1),
+            })
+            counters["returns_since_eval"] = []
+            _write_csv(out / "curve.csv", curve)
+            bar.set_postfix(success=f"{summary['success_rate']:.2f}", K=agent.quantizer.K,
+                            ret=f"{summary['mean_full_return']:.0f}")
+
+        if tr.checkpoint_every and done % tr.checkpoint_every == 0 or done == end:
+            counters["wall_s"] = wall0 + time.perf_counter() - t_call
+            save_checkpoint(ckpt, agent, loop_state(done))
+    bar.close()
+    if end < tr.episodes:
+        return {}
+
+    # -- final artefacts
+    if start_episode >= tr.episodes and not ckpt.exists():  # pragma: no cover - defensive
+        save_checkpoint(ckpt, agent, loop_state(agent.episodes))
+    metrics = greedy_eval()
+    summary = summarize(metrics)
+    counters["wall_s"] = wall0 + time.perf_counter() - t_call
+    save_checkpoint(out / FINAL_AGENT, agent, loop_state(agent.episodes))
+    save_checkpoint(ckpt, agent, loop_state(agent.episodes))
+    _write_csv(out / "curve.csv", curve)
+    final = {
+        "run": config.run_name(), "env_id": config.env.id, "scenario": config.env.scenario,
+        "episodes": agent.episodes, "K": int(agent.quantizer.K),
+        "train_decisions": int(counters["train_decisions"]),
+        "train_wall_s": round(counters["train_wall_s"], 3),
+        "decisions_per_s": round(counters["train_decisions"] / max(counters["train_wall_s"], 1e-9), 1),
+        "summary": {k: _json_safe(v) for k, v in summary.items()},
+        "per_start": [{"start": list(s), **{k: _json_safe(v) for k, v in m.as_dict().items()}}
+                      for s, m in zip(starts, metrics)],
+    }
+    _write_json(out / "final_eval.json", final)
+    env.close()
+    eval_env.close()
+    return final
