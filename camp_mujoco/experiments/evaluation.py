@@ -39,16 +39,19 @@ def _layout(scenario_or_layout):
 def evaluation_starts(scenario_or_layout, n: int, seed: int) -> list[Start]:
     """``n`` collision-free start poses ``(x [m], y [m], yaw [rad])`` in the start region.
 
-    A pure function of (layout, n, seed): positions from ``Layout.sample_free`` and yaws
-    uniform in [-pi, pi), all from ``numpy.random.default_rng(seed)``.
+    A pure function of (layout, n, seed): start i draws its position (``Layout.sample_free``)
+    and its yaw (uniform in [-pi, pi)) from its own generator, child i of
+    ``SeedSequence(seed)``, so the first m of n starts are the m starts of ``(m, seed)``.
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
     layout = _layout(scenario_or_layout)
-    rng = np.random.default_rng(seed)
-    xy = layout.sample_free(rng, int(n))
-    yaw = rng.uniform(-np.pi, np.pi, size=int(n))
-    return [(float(x), float(y), float(t)) for (x, y), t in zip(xy, yaw)]
+    starts = []
+    for child in np.random.SeedSequence(int(seed)).spawn(int(n)):
+        rng = np.random.default_rng(child)
+        x, y = layout.sample_free(rng, 1)[0]
+        starts.append((float(x), float(y), float(rng.uniform(-np.pi, np.pi))))
+    return starts
 
 
 def run_episode(env, policy: Callable, start: Start, max_steps: int | None = None

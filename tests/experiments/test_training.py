@@ -1,0 +1,81 @@
+"""Training loop: resuming equals never stopping; corrupt checkpoints fail clearly."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from camp_mujoco.agents import CheckpointError, HybridQAgent
+from camp_mujoco.experiments.config import load_config
+from camp_mujoco.experiments.training import (CHECKPOINT, FINAL_AGENT, episode_seed,
+                                              load_checkpoint, train)
+
+TINY = ["training.episodes=6", "training.eval_every=2", "training.eval_starts=2",
+        "training.checkpoint_every=2", "quantizer.params.K_max=8",
+        "quantizer.params.max_level_steps=20", "quantizer.params.T_min=20.0"]
+WALL = ("train_wall_s", "wall_s", "decisions_per_s")
+
+
+def _curve(path):
+    with open(path) as f:
+        return [{k: v for k, v in row.items() if k not in WALL} for row in csv.DictReader(f)]
+
+
+def test_episode_seed_is_deterministic_and_distinct():
+    assert episode_seed(0, 5) == episode_seed(0, 5)
+    assert len({episode_seed(s, e) for s in range(3) for e in range(50)}) == 150
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    config = load_config("oda", TINY)
+    full = train(config, tmp_path / "full", progress=False)
+    part = tmp_path / "part"
+    assert train(config, part, progress=False, stop_after=3) == {}
+    agent, state = load_checkpoint(part / CHECKPOINT)
+    assert state["episode"] == 3 and agent.episodes == 3
+    assert not (part / "final_eval.json").exists()
+    resumed = train(config, part, progress=False)
+
+    a = HybridQAgent.load(tmp_path / "full" / FINAL_AGENT)
+    b = HybridQAgent.load(part / FINAL_AGENT)
+    assert a.quantizer.K == b.quantizer.K
+    np.testing.assert_array_equal(a.q_table, b.q_table)
+    np.testing.assert_array_equal(a.visit_counts, b.visit_counts)
+    np.testing.assert_array_equal(a.quantizer.mu, b.quantizer.mu)
+    assert a.rng.bit_generator.state == b.rng.bit_generator.state
+    assert _curve(tmp_path / "full" / "curve.csv") == _curve(part / "curve.csv")
+    assert len(_curve(part / "curve.csv")) == 3
+    assert full["per_start"] == resumed["per_start"]
+    saved = json.loads((part / "config.json").read_text())
+    assert saved["training"]["episodes"] == 6 and saved["quantizer"]["params"]["dim"] == 2
+    final = json.loads((part / "final_eval.json").read_text())
+    assert final["episodes"] == 6 and len(final["per_start"]) == 2
+    assert set(final["summary"]) >= {"success_rate", "mean_full_return"}
+
+
+def test_resume_refuses_a_different_config(tmp_path):
+    train(load_config("grid", TINY[:4]), tmp_path, progress=False, stop_after=1)
+    with pytest.raises(CheckpointError, match="different config"):
+        train(load_config("grid", TINY[:4] + ["agent.alpha=0.3"]), tmp_path, progress=False)
+
+
+@pytest.mark.parametrize("content", [b"", b"not a zip file at all", b"PK\x03\x04truncated"])
+def test_corrupt_checkpoint_names_the_file(tmp_path, content):
+    ckpt = tmp_path / CHECKPOINT
+    ckpt.write_bytes(content)
+    with pytest.raises(CheckpointError) as err:
+        train(load_config("grid", TINY[:4]), tmp_path, progress=False)
+    assert str(ckpt) in str(err.value)
+    assert ckpt.read_bytes() == content  # left untouched
+    assert not (tmp_path / "curve.csv").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp files
+
+
+def test_truncated_real_checkpoint(tmp_path):
+    train(load_config("grid", TINY[:4]), tmp_path / "run", progress=False, stop_after=2)
+    ckpt = tmp_path / "run" / CHECKPOINT
+    data = ckpt.read_bytes()
+    ckpt.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CheckpointError, match=str(ckpt)):
+        load_checkpoint(ckpt)
