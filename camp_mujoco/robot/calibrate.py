@@ -12,6 +12,9 @@ Markdown report). Three measurements, all in an empty 40 m x 40 m hall:
    search on per-decision agreement with MuJoCo (`identify_kinematic_lags`).
 4. *Heading step response*: the closed-loop tracker (gyro heading loop) from rest, a
    decision sequence with a 90 degree heading change; overshoot and 2-degree settling time.
+
+Decisions are rest-to-rest (3 s each by default), so the per-decision comparison of step 3
+starts both backends at the same pose at rest.
 """
 
 from __future__ import annotations
@@ -123,8 +126,8 @@ def heading_step_response(params: RobotParams, backend: str = "mujoco", step_deg
 
 
 def identify_kinematic_lags(params: RobotParams, n_sequences: int = 6, decisions: int = 10,
-                            seed: int = 1, lag_v=(0.0, 0.05, 0.1, 0.15, 0.2, 0.25),
-                            lag_omega=(0.0, 0.02, 0.04, 0.06, 0.08, 0.1)) -> dict:
+                            seed: int = 1, lag_v=(0.0, 0.05, 0.1, 0.2),
+                            lag_omega=(0.0, 0.04, 0.08, 0.1, 0.12, 0.15, 0.2)) -> dict:
     """Grid search of the kinematic backend's first-order lags [s] minimising the mean
     per-decision end position error [m] + heading error [rad] x 0.5 m against MuJoCo on
     random decision sequences. Returns {"lag_v_s", "lag_omega_s", "table"}."""
@@ -136,8 +139,9 @@ def identify_kinematic_lags(params: RobotParams, n_sequences: int = 6, decisions
     table = []
     for lv in lag_v:
         for lw in lag_omega:
-            pos, yaw, _, _ = replay_kinematic(params, records,
-                                              kinematic_opts={"lag_v_s": lv, "lag_omega_s": lw})
+            pos, yaw, _, _ = replay_kinematic(
+                params, records, kinematic_opts={"lag_v_s": lv, "lag_omega_s": lw,
+                                                 "exact": True})
             table.append((lv, lw, float(pos.mean()), float(yaw.mean())))
     best = min(table, key=lambda r: r[2] + 0.5 * r[3])
     return {"lag_v_s": best[0], "lag_omega_s": best[1], "table": table}

@@ -52,11 +52,17 @@ class RobotParams:
     Attributes:
         control_rate_hz: tracker tick rate [Hz] (50 Hz: one tick = 20 ms).
         decision_duration_s: fixed duration of one heading decision [s]
-            (1.0 s = 50 ticks); an environment's render_fps is its inverse.
+            (3.0 s = 150 ticks); an environment's render_fps is its inverse. Decisions are
+            rest-to-rest: the tracker brings the robot to rest within this time.
+        rest_margin_s: the tracker plans v and omega to reach zero this long before the
+            decision ends [s] (>= 0, < decision_duration_s), so the plant's own lag has
+            settled by the end (see `HeadingTracker`).
         heading_gain: proportional heading gain [1/s] (omega_des = gain * heading error,
             clipped, and limited by sqrt(2 * brake_fraction * max_yaw_accel * |error|)).
         yaw_rate_gain: feedback gain on the gyro yaw-rate error [-] added to the reference.
-        brake_fraction: fraction of max_yaw_accel the heading loop plans to brake with [-].
+        brake_fraction: fraction of max_yaw_accel (heading loop) and of max_accel (forward
+            stop) the tracker plans to brake with [-]; the rest is headroom for Ruckig's
+            jerk-limited transitions.
         heading_slowdown: forward speed is scaled by max(0, cos(error)) ** heading_slowdown.
         physics_timestep: MuJoCo timestep [s] (implicitfast).
     """
@@ -80,7 +86,8 @@ class RobotParams:
     max_wheel_speed: float = 7.0
     # tracker
     control_rate_hz: float = 50.0
-    decision_duration_s: float = 1.0
+    decision_duration_s: float = 3.0
+    rest_margin_s: float = 0.2
     heading_gain: float = 3.0
     yaw_rate_gain: float = 0.5
     brake_fraction: float = 0.7
@@ -90,7 +97,7 @@ class RobotParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("yaw_rate_gain", "heading_slowdown"):
+            if f.name in ("yaw_rate_gain", "heading_slowdown", "rest_margin_s"):
                 if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                     raise RobotConfigError(
                         f"RobotParams.{f.name} must be a finite number >= 0, got {value!r}")
@@ -99,6 +106,10 @@ class RobotParams:
         if self.brake_fraction > 1.0:
             raise RobotConfigError(
                 f"RobotParams.brake_fraction must be in (0, 1], got {self.brake_fraction!r}")
+        if self.rest_margin_s >= self.decision_duration_s:
+            raise RobotConfigError(
+                f"RobotParams.rest_margin_s={self.rest_margin_s!r} must be < "
+                f"decision_duration_s={self.decision_duration_s!r}")
         ticks = self.decision_duration_s * self.control_rate_hz
         if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
             raise RobotConfigError(

@@ -1,30 +1,57 @@
 """The Ruckig-smoothed heading tracker shared by both simulation backends.
 
 One *decision* is a heading ``psi*`` [rad] and a step length ``L`` [m]; it lasts a fixed
-``params.decision_duration_s`` (1.0 s = 50 ticks at 50 Hz by default). Every control tick
-the tracker turns measurements (heading and yaw rate from the gyro, distance from the
-encoders) into wheel speed targets:
+``params.decision_duration_s`` (3.0 s = 150 ticks at 50 Hz by default) and is
+**rest-to-rest**: it starts from the measured state (at rest, up to the small residual
+velocities real physics leaves) and the tracker brings the robot to rest, heading loop
+settled (omega -> 0), by the end. Why: the planner's state is the position (x, y) only;
+with speed carried from one decision to the next the outcome of a decision would depend on
+hidden velocity (the MDP would not be Markov in (x, y)). Rest-to-rest, the outcome depends
+only on the start pose and the heading change, which is exactly the transition model a
+map-aware planner (value iteration over position x previous heading) can use, and it lets
+the kinematic backend tabulate the closed loop (`camp_mujoco.sim.kinematic`).
+
+Every control tick the tracker turns measurements (heading and yaw rate from the gyro,
+distance from the encoders) into wheel speed targets. With ``a_b = brake_fraction *
+max_accel``, ``j = max_jerk``, ``t_left`` the decision time remaining at the start of the
+tick and ``t_stop = t_left - rest_margin_s - dt`` (the references must be zero
+``rest_margin_s`` before the end, so the plant's own lag settles too):
 
 1. heading loop (closed on the measured heading):
    ``e = wrap(psi* - psi)``,
    ``omega_des = sign(e) * min(max_yaw_rate, heading_gain * |e|,
-   sqrt(2 * brake_fraction * max_yaw_accel * |e|))`` (the square-root term keeps the
-   target reachable without overshoot under the acceleration limit);
-2. forward speed: ``v_des = max_speed * max(0, cos e) ** heading_slowdown``, paced so that
-   the remaining distance is covered in the remaining decision time
-   (``v_des <= (L - s) / t_left``), and zero once ``s >= L`` ("stops after L metres"); a
-   robot that keeps receiving decisions keeps its speed across decision boundaries;
-   ``v_des`` is also reduced so that ``|v| + |omega| * B/2`` fits the wheel-speed limit
-   (turning has priority);
+   sqrt(2 * brake_fraction * max_yaw_accel * |e|),
+   brake_fraction * max_yaw_accel * max(0, t_stop - max_yaw_accel / max_yaw_jerk))``
+   (the square-root term keeps the target reachable without overshoot under the
+   acceleration limit; the last term lets the yaw rate reach 0 before the end, so a large
+   turn (about 150-180 deg) may end at rest short of ``psi*``);
+2. forward speed, planned on the Ruckig reference ``(s_ref, v_ref, a_ref)`` of this
+   decision (``s_ref`` = reference distance since the decision started):
+   ``v_des = min(max_speed * max(0, cos e) ** heading_slowdown, v_stop(r), a_b * max(0,
+   t_stop - max_accel / j))`` with ``r = L - s_ref - v_ref * dt - (v_ref * a_ref / j +
+   a_ref^3 / (3 j^2) if a_ref > 0)`` (the remaining distance less what the reference still
+   covers this tick and while its acceleration ramps down) and ``v_stop(r)`` the largest
+   speed from which a jerk-limited stop at deceleration ``a_b`` fits in ``r``:
+   ``v^2 / (2 a_b) + v a_b / (2 j) = r``. ``v_des = 0`` once ``s_ref >= L`` or the encoder
+   distance reaches ``L``. The wheels follow the reference, so the robot covers ``L``
+   (+- a few mm, measured) when the heading change is small (up to ~45 deg); a larger turn
+   costs time (forward speed is scaled by cos e) and the time term then stops the robot
+   short of ``L``. ``v_des`` is also reduced so that ``|v| + |omega| * B/2`` fits the
+   wheel-speed limit (turning has priority);
 3. Ruckig's velocity interface smooths ``(v_des, omega_des)`` into references
    ``(v_ref, omega_ref)`` under max acceleration and max jerk (two independent DoFs,
    re-planned every tick; targets are clamped to the velocity limits here, since Ruckig
-   does not enforce ``max_velocity`` in velocity mode);
+   does not enforce ``max_velocity`` in velocity mode). `start_decision` sets the Ruckig
+   state to the measured ``(v, omega)`` with zero acceleration and ``s_ref = 0``;
 4. yaw-rate feedback on the gyro: ``omega_cmd = omega_ref + yaw_rate_gain *
    (omega_ref - omega_gyro)``;
 5. skid-steer inverse kinematics with the calibrated effective track
    ``B = track * track_multiplier``: ``w_{l,r} = (v_ref -/+ omega_cmd * B / 2) / r``,
    clamped (ratio preserved) to ``max_wheel_speed``.
+
+Measured outcomes (1 m step, numbers in ``models/husky/README.md``): 0 and 45 deg heading
+changes cover the full step and are at rest after about 2.5-2.8 s; 90 deg covers about
+0.8 m, 180 deg about 0.25 m, ending about 12 deg short of the heading.
 
 `TickCommand.v` and `.omega` are the body velocities those clamped wheel speeds mean under
 the same kinematics; the kinematic backend integrates them, the MuJoCo backend sends the
@@ -90,6 +117,12 @@ class HeadingTracker:
         self._wmax = p.max_wheel_speed
         self._vwheel_max = p.max_wheel_speed * p.wheel_radius
         self._omega_brake = 2.0 * p.brake_fraction * p.max_yaw_accel
+        self._yaw_brake = p.brake_fraction * p.max_yaw_accel
+        self._a_b = p.brake_fraction * p.max_accel
+        self._j = p.max_jerk
+        self._c2 = self._a_b * self._a_b / p.max_jerk
+        self._t_yaw = p.rest_margin_s + self._dt + p.max_yaw_accel / p.max_yaw_jerk
+        self._t_fwd = p.rest_margin_s + self._dt + p.max_accel / p.max_jerk
         self._otg = Ruckig(2, self._dt)
         self._inp = InputParameter(2)
         self._out = OutputParameter(2)
@@ -115,9 +148,19 @@ class HeadingTracker:
         self.heading = 0.0
         self.step_length = 1.0
 
-    def start_decision(self, heading_rad: float, step_length_m: float) -> None:
-        """Set the next decision (validated; raises `RobotConfigError`)."""
+    def start_decision(self, heading_rad: float, step_length_m: float, v0: float = 0.0,
+                       omega0: float = 0.0) -> None:
+        """Set the next decision (validated; raises `RobotConfigError`) and start the Ruckig
+        references from the measured body speed ``v0`` [m/s] and yaw rate ``omega0``
+        [rad/s] (0 = at rest) with zero acceleration; the reference distance restarts at 0."""
         self.heading, self.step_length = validate_decision(heading_rad, step_length_m)
+        v0, omega0 = float(v0), float(omega0)
+        if not (math.isfinite(v0) and math.isfinite(omega0)):
+            raise RobotConfigError(f"start velocity must be finite, got ({v0!r}, {omega0!r})")
+        inp = self._inp
+        inp.current_position = [0.0, 0.0]
+        inp.current_velocity = [v0, omega0]
+        inp.current_acceleration = [0.0, 0.0]
 
     def tick(self, yaw: float, yaw_rate: float, distance: float, time_left: float
              ) -> TickCommand:
@@ -126,28 +169,41 @@ class HeadingTracker:
         Args:
             yaw: measured heading [rad] (gyro-integrated in MuJoCo).
             yaw_rate: measured yaw rate [rad/s] (gyro).
-            distance: distance driven since the decision started [m] (encoders).
+            distance: distance driven since the decision started [m] (encoders; once it
+                reaches the step length the forward target is 0).
             time_left: decision time remaining at the start of this tick [s] (> 0).
         """
         p = self.params
+        inp, out = self._inp, self._out
         e = (self.heading - yaw + math.pi) % TWO_PI - math.pi
         ae = abs(e)
-        w_des = min(p.max_yaw_rate, p.heading_gain * ae, math.sqrt(self._omega_brake * ae))
+        w_des = min(p.max_yaw_rate, p.heading_gain * ae, math.sqrt(self._omega_brake * ae),
+                    self._yaw_brake * max(0.0, time_left - self._t_yaw))
         if e < 0.0:
             w_des = -w_des
-        remaining = self.step_length - distance
-        if remaining <= 0.0:
+        s_ref = inp.current_position[0]
+        remaining = self.step_length - s_ref
+        if remaining <= 0.0 or distance >= self.step_length:
             v_des = 0.0
         else:
             c = math.cos(e)
             v_des = p.max_speed * (c ** p.heading_slowdown if c > 0.0 else 0.0)
-            pace = remaining / max(time_left, self._dt)
-            if pace < v_des:
-                v_des = pace
+            v_ref = inp.current_velocity[0]
+            a_ref = inp.current_acceleration[0]
+            j = self._j
+            r = remaining - v_ref * self._dt
+            if a_ref > 0.0:
+                r -= v_ref * a_ref / j + a_ref ** 3 / (3.0 * j * j)
+            if r <= 0.0:
+                v_des = 0.0
+            else:
+                c2 = self._c2
+                v_stop = 0.5 * (math.sqrt(c2 * c2 + 8.0 * self._a_b * r) - c2)
+                v_time = self._a_b * max(0.0, time_left - self._t_fwd)
+                v_des = min(v_des, v_stop, v_time)
             room = self._vwheel_max - abs(w_des) * self._half_b
             if room < v_des:
                 v_des = max(room, 0.0)
-        inp, out = self._inp, self._out
         inp.target_velocity = [v_des, w_des]
         res = self._otg.update(inp, out)
         if res != Result.Working and res != Result.Finished:  # pragma: no cover - guarded
@@ -170,12 +226,13 @@ class HeadingTracker:
     def get_state(self) -> tuple:
         """Opaque copy of the internal state (Ruckig references, decision)."""
         inp = self._inp
-        return (tuple(inp.current_velocity), tuple(inp.current_acceleration),
-                self.heading, self.step_length)
+        return (tuple(inp.current_position), tuple(inp.current_velocity),
+                tuple(inp.current_acceleration), self.heading, self.step_length)
 
     def set_state(self, state: tuple) -> None:
         """Restore a state from `get_state` (possibly of another tracker)."""
-        vel, acc, self.heading, self.step_length = state
+        pos, vel, acc, self.heading, self.step_length = state
+        self._inp.current_position = list(pos)
         self._inp.current_velocity = list(vel)
         self._inp.current_acceleration = list(acc)
 

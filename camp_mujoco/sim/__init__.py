@@ -14,21 +14,29 @@
   ``backend.obstacle_contacts()``, ``backend.model`` / ``backend.data``.
 
 Decision semantics (both backends, same `HeadingTracker`): a decision lasts exactly
-``params.decision_duration_s`` = 1.0 s = 50 control ticks at 50 Hz (so an environment's
-``render_fps`` is 1.0). The robot turns toward the heading and drives forward, forward
-speed scaled by ``cos(heading error)``, paced so that it covers ``step_length_m`` by the end
-of the decision (at 1 m/s for the default 1 m) and commanded to stop once it has driven
-``step_length_m``; its speed carries over into the next decision (no stop between
-decisions). A collision ends the decision early at that tick (``collided=True``, the
+``params.decision_duration_s`` = 3.0 s = 150 control ticks at 50 Hz (so an environment's
+``render_fps`` is 1/3) and is REST-TO-REST: it starts from the measured state (MuJoCo:
+the small residual velocities left by physics; kinematic: exact zero) and the tracker
+brings the robot to rest, omega -> 0, by the end (references zero ``rest_margin_s`` =
+0.2 s before it). Rationale: the learner's state is the position (x, y) only; with speed
+carried across decisions the outcome would depend on hidden velocity (not Markov in
+(x, y)); rest-to-rest, it depends only on the start pose and the heading change, which is
+also the transition model of a map-aware planner over (position, previous heading), and it
+lets the kinematic backend tabulate the closed loop. The robot turns toward the heading and
+drives forward (speed scaled by ``cos(heading error)``), stopping after ``step_length_m``:
+0-45 deg heading changes cover the full 1 m step; larger turns cost time and cover less
+(90 deg ~0.7-0.8 m, 180 deg ~0.25 m, ending ~12 deg short of the heading), always ending at
+rest. A collision ends the decision early at that tick (``collided=True``, the
 robot is brought to rest where it touched; it never passes through): MuJoCo detects it
 from contacts of the robot with wall/shelf geoms, the kinematic backend from the robot
 disc on the inflated occupancy grid (conservative: the disc of radius 0.6 m bounds the
 0.99 x 0.67 m box). After a MuJoCo collision the box rests against the obstacle and turning
 in place sweeps its corners into it; environments end the episode on a collision.
 
-Backends: ``"kinematic"`` (`KinematicBackend`: ideal unicycle + identified lags, ~2,000
-decisions/s) and ``"mujoco"`` (`MujocoBackend`: Husky physics in the generated warehouse,
-~50 decisions/s). ``seed`` is accepted for symmetry; both backends are deterministic.
+Backends: ``"kinematic"`` (`KinematicBackend`: the exact closed loop (ideal unicycle +
+identified lags) tabulated over the heading error in 0.5 deg bins, O(1) per decision;
+``exact=True`` runs the per-tick loop) and ``"mujoco"`` (`MujocoBackend`: Husky physics in the generated warehouse,
+~15 decisions/s). ``seed`` is accepted for symmetry; both backends are deterministic.
 Numbers: ``benchmarks/results/physics_throughput.md``.
 """
 

@@ -3,9 +3,11 @@
 `compare_backends` drives both backends with the same random decision sequences (random
 compass heading or random angle, fixed step length) in an empty hall and reports
 
-* **per-decision** error: before every decision the kinematic backend is set to the MuJoCo
-  state (pose, body speed and yaw rate, tracker state), both run the decision, and the
-  end-of-decision position [m] and heading [rad] differences are recorded;
+* **per-decision** error: before every decision the kinematic backend is placed at the
+  MuJoCo pose (decisions are rest-to-rest: MuJoCo is at rest after its previous decision,
+  up to its small measured residual velocities; the kinematic backend starts from exact
+  rest), both run the decision, and the end-of-decision position [m] and heading [rad]
+  differences are recorded;
 * **open-loop** error: both start from the same pose and run the whole sequence on their
   own; the error after the last decision (accumulated drift).
 """
@@ -61,15 +63,9 @@ def _yaw_err(a: float, b: float) -> float:
     return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
 
 
-def _mujoco_body_velocity(mj) -> tuple[float, float]:
-    d, a = mj.data, mj._root_qvel
-    yaw = mj.pose[2]
-    return (math.cos(yaw) * d.qvel[a] + math.sin(yaw) * d.qvel[a + 1], float(d.qvel[a + 5]))
-
-
 def record_mujoco(params: RobotParams, seqs, step_length_m: float = 1.0) -> list[list[tuple]]:
     """Run MuJoCo on each heading sequence from (20, 20, 0) in an empty hall; per decision
-    record (start pose, v, omega, tracker state, heading, end pose)."""
+    record (start pose, heading, end pose)."""
     from camp_mujoco.robot.calibrate import empty_hall
     from camp_mujoco.sim import make_backend
 
@@ -79,10 +75,9 @@ def record_mujoco(params: RobotParams, seqs, step_length_m: float = 1.0) -> list
             mj.reset(20.0, 20.0, 0.0)
             rec = []
             for h in seq:
-                v, w = _mujoco_body_velocity(mj)
-                start = (mj.pose, v, w, mj.tracker.get_state())
+                start = mj.pose
                 r = mj.step_decision(h, step_length_m)
-                rec.append((*start, float(h), r.pose))
+                rec.append((start, float(h), r.pose))
             out.append(rec)
     return out
 
@@ -101,8 +96,8 @@ def replay_kinematic(params: RobotParams, records, step_length_m: float = 1.0,
             make_backend("kinematic", lay, params=params, **kopts) as kin_ol:
         for rec in records:
             kin_ol.reset(20.0, 20.0, 0.0)
-            for pose, v, w, tstate, h, end in rec:
-                kin.set_state(pose, v, w, tstate)
+            for pose, h, end in rec:
+                kin.set_pose(pose)
                 rk = kin.step_decision(h, step_length_m)
                 kin_ol.step_decision(h, step_length_m)
                 pd_pos.append(math.dist(end[:2], rk.pose[:2]))

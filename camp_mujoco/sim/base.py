@@ -53,12 +53,24 @@ class DecisionResult:
     v_ref: np.ndarray
     omega_ref: np.ndarray
 
+    @classmethod
+    def _make(cls, pose, positions, yaws, times, speeds, yaw_rates, duration_s, distance_m,
+              collided, odometry_pose, v_ref, omega_ref) -> DecisionResult:
+        """Fast positional constructor (no per-field ``object.__setattr__``); same object."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(pose=pose, positions=positions, yaws=yaws, times=times,
+                            speeds=speeds, yaw_rates=yaw_rates, duration_s=duration_s,
+                            distance_m=distance_m, collided=collided,
+                            odometry_pose=odometry_pose, v_ref=v_ref, omega_ref=omega_ref)
+        return obj
+
 
 class Backend(ABC):
     """Reset to a pose, apply heading decisions, report pose and collisions.
 
     Every backend runs the same `HeadingTracker` (same Ruckig profiles) for the same
-    `RobotParams`; only the plant differs.
+    `RobotParams`; only the plant differs. Decisions are rest-to-rest (see
+    `camp_mujoco.sim`).
     """
 
     name: str = "backend"
@@ -102,8 +114,7 @@ class Backend(ABC):
         if self._pose is None:
             raise RuntimeError(f"{type(self).__name__}: call reset(x, y, yaw) first")
         heading, step = validate_decision(heading_rad, step_length_m)
-        self.tracker.start_decision(heading, step)
-        res = self._run_decision()
+        res = self._run_decision(heading, step)
         self._pose = res.pose
         return res
 
@@ -136,4 +147,6 @@ class Backend(ABC):
     def _reset(self, x: float, y: float, yaw: float) -> None: ...
 
     @abstractmethod
-    def _run_decision(self) -> DecisionResult: ...
+    def _run_decision(self, heading: float, step: float) -> DecisionResult:
+        """One validated decision; the backend starts its tracker
+        (`HeadingTracker.start_decision`) from its measured or exact-rest state."""

@@ -1,11 +1,38 @@
-"""Kinematic backend: the shared tracker driving an ideal unicycle, collisions on the grid.
+"""Kinematic backend: the exact closed loop (shared tracker + identified lags + unicycle),
+tabulated, with collisions on the inflated occupancy grid.
 
-Each control tick the tracker's clamped wheel command, read back as body velocities
-``(v, omega)``, is passed through an optional first-order lag (time constants identified
-from the MuJoCo closed loop, ``lag_v_s`` / ``lag_omega_s``; 0 = none) and integrated exactly
-for one tick (midpoint heading). Collision: the robot disc (``layout.robot_radius``) at the
-end of each tick, looked up in the inflated occupancy grid (``layout.occupancy()``); at the
-first occupied cell the decision stops at the previous (free) tick and the robot is at rest.
+**Plant.** Each control tick the tracker's clamped wheel command, read back as body
+velocities ``(v, omega)``, passes through first-order lags (time constants identified from
+the MuJoCo closed loop, ``lag_v_s`` / ``lag_omega_s``; 0 = none) and is integrated exactly
+for one tick (midpoint heading).
+
+**Rest-to-rest.** Every decision starts with tracker and plant at *exact* zero velocity
+(the small residual speed the lags leave at the end of the previous decision, ~0.01 m/s at
+most, is dropped). The response of a decision therefore depends only on the heading error
+``e0 = wrap(heading - yaw)`` at its start and on the step length: the path relative to the
+start pose is a pure function of ``(params, step_length, lags, e0)``.
+
+**Table (default).** For bin centres ``e_k = k * 0.5 deg`` (``k = -360 .. 360``; bin 360
+is evaluated just below +180 deg, the limit from the side that wraps to it) the exact
+closed loop is run once from rest at yaw 0 with heading ``e_k`` and its per-tick body-frame
+path, yaw, speed, yaw rate, ``v_ref``, ``omega_ref`` and cumulative path length are stored
+in a module-level cache keyed by ``(params, step_length, lag_v_s, lag_omega_s, k)``:
+entries are computed lazily on first use and shared by every backend of the process; each
+is a pure function of its key, so results never depend on history. A decision
+interpolates linearly between the two bins around ``e0`` (all columns, angles too), rotates
+by the start yaw and translates. `warm_up` fills the whole table (721 closed loops). The
+interpolated path agrees with the exact loop to well under 1 mm / 0.05 deg (tested);
+``distance_m`` is the interpolated cumulative path length.
+
+**Exact** (``exact=True``): the per-tick Python loop itself (same tracker, same lags, same
+integrator), ~100x slower; kept as the reference the table is tested against.
+
+**Collision.** The robot centre at the end of each tick is looked up in the inflated
+occupancy grid (``layout.occupancy()``: cells whose centre a disc of
+``layout.robot_radius`` there would collide at). At the first occupied tick the decision
+stops at the previous (free) tick and the robot is at rest there; blocked at the first
+tick, one sample at the start pose. Positions beyond the first occupied tick are never
+used (the grid border is occupied, so a path leaves the grid only after a hit).
 """
 
 from __future__ import annotations
@@ -14,105 +41,215 @@ import math
 
 import numpy as np
 
+from camp_mujoco.robot.tracker import HeadingTracker
 from camp_mujoco.sim.base import Backend, DecisionResult
 
-__all__ = ["KinematicBackend"]
+__all__ = ["KinematicBackend", "closed_loop", "table_pair", "BIN_RAD", "TABLE_HALF_BINS",
+           "clear_table"]
+
+BIN_RAD = math.radians(0.5)  #: table bin width [rad]
+TABLE_HALF_BINS = 360  #: bins k = -360 .. 360 cover [-180, 180] deg
+_ROWS = 8  # x, y, yaw (relative, continuous), v, omega, v_ref, omega_ref, cumulative length
+_TWO_PI = 2.0 * math.pi
+
+_TABLE: dict[tuple, np.ndarray] = {}  # (params, step, lag_v, lag_w, k) -> (8, T)
+_PAIRS: dict[tuple, np.ndarray] = {}  # same key -> (18, T) [A_k; A_{k+1} - A_k; 1; t]
+
+
+def clear_table() -> None:
+    """Drop every cached table entry (only useful to measure warm-up)."""
+    _TABLE.clear()
+    _PAIRS.clear()
+
+
+def _gain(dt: float, lag: float) -> float:
+    return 1.0 if lag == 0 else 1.0 - math.exp(-dt / lag)
+
+
+def closed_loop(tracker: HeadingTracker, lag_v_s: float, lag_omega_s: float, heading: float,
+                step: float, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> np.ndarray:
+    """The exact closed loop of one decision from rest at pose (x, y, yaw): (8, T) rows
+    x, y, yaw (continuous, not wrapped), v, omega, v_ref, omega_ref, cumulative path length
+    [m] at the end of each tick. ``tracker`` is reset and started from rest."""
+    p = tracker.params
+    n, dt = p.ticks_per_decision, p.control_dt
+    kv, kw = _gain(dt, lag_v_s), _gain(dt, lag_omega_s)
+    tracker.reset()
+    tracker.start_decision(heading, step)
+    tick = tracker.tick
+    duration = p.decision_duration_s
+    v = w = dist = length = 0.0
+    out = np.empty((n, _ROWS))
+    for k in range(n):
+        cmd = tick(yaw, w, dist, duration - k * dt)
+        v += kv * (cmd.v - v)
+        w += kw * (cmd.omega - w)
+        h = yaw + 0.5 * w * dt
+        dx = v * dt * math.cos(h)
+        dy = v * dt * math.sin(h)
+        x += dx
+        y += dy
+        yaw += w * dt
+        dist += abs(v) * dt
+        length += math.hypot(dx, dy)
+        out[k] = (x, y, yaw, v, w, cmd.v_ref, cmd.omega_ref, length)
+    return np.ascontiguousarray(out.T)
+
+
+def _entry(params, step: float, lag_v: float, lag_w: float, k: int) -> np.ndarray:
+    key = (params, step, lag_v, lag_w, k)
+    a = _TABLE.get(key)
+    if a is None:
+        e_k = k * BIN_RAD if k < TABLE_HALF_BINS else math.pi - 1e-12
+        a = closed_loop(HeadingTracker(params), lag_v, lag_w, e_k, step)
+        a.setflags(write=False)
+        _TABLE[key] = a
+    return a
+
+
+def table_pair(params, step: float, lag_v: float, lag_w: float, k: int) -> np.ndarray:
+    """Bin [e_k, e_{k+1}) stacked for one matrix product: (18, T) rows A_k (8),
+    A_{k+1} - A_k (8), ones, tick times since the decision start (cached)."""
+    key = (params, step, lag_v, lag_w, k)
+    pair = _PAIRS.get(key)
+    if pair is None:
+        a = _entry(params, step, lag_v, lag_w, k)
+        b = _entry(params, step, lag_v, lag_w, k + 1)
+        n = a.shape[1]
+        t = params.control_dt * np.arange(1, n + 1)
+        pair = np.ascontiguousarray(np.vstack([a, b - a, np.ones(n), t]))
+        pair.setflags(write=False)
+        _PAIRS[key] = pair
+    return pair
 
 
 class KinematicBackend(Backend):
-    """Fast backend for training. Options: ``lag_v_s``, ``lag_omega_s`` [s] (default 0)."""
+    """Fast backend for training. Options: ``lag_v_s``, ``lag_omega_s`` [s] (default 0;
+    `make_backend` passes the identified `camp_mujoco.sim.KINEMATIC_LAG`), ``exact``
+    (False: tabulated closed loop; True: the per-tick loop)."""
 
     name = "kinematic"
 
     def __init__(self, layout, params=None, seed=None, *, lag_v_s: float = 0.0,
-                 lag_omega_s: float = 0.0) -> None:
+                 lag_omega_s: float = 0.0, exact: bool = False) -> None:
         super().__init__(layout, params, seed)
         for key, val in (("lag_v_s", lag_v_s), ("lag_omega_s", lag_omega_s)):
             if not math.isfinite(val) or val < 0:
                 raise ValueError(f"{key} must be a finite number >= 0, got {val!r}")
-        dt = self.params.control_dt
-        self._kv = 1.0 if lag_v_s == 0 else 1.0 - math.exp(-dt / lag_v_s)
-        self._kw = 1.0 if lag_omega_s == 0 else 1.0 - math.exp(-dt / lag_omega_s)
-        self._occ = layout.occupancy(inflate=True)
-        self._inv_res = 1.0 / layout.resolution
-        self._ny, self._nx = self._occ.shape
-        self._v = 0.0
-        self._w = 0.0
+        self.lag_v_s, self.lag_omega_s = float(lag_v_s), float(lag_omega_s)
+        self.exact = bool(exact)
+        p = self.params
+        occ = layout.occupancy(inflate=True)
+        self._inv_res = inv = 1.0 / layout.resolution
+        # pad with occupied cells farther than one decision can travel, so grid indices
+        # of any tick are in range without a bounds check
+        self._pad = pad = int(math.ceil(p.max_speed * p.decision_duration_s * inv)) + 2
+        self._occ = np.pad(occ, pad, constant_values=True)
+        # distance [m] from each cell centre to the nearest occupied cell centre: a decision
+        # whose path stays within (that distance - one cell diagonal) of its start cell
+        # cannot reach an occupied cell, so its per-tick lookup is skipped
+        from scipy.ndimage import distance_transform_edt
+
+        self._free_dist = distance_transform_edt(~self._occ) * layout.resolution
+        self._diag = math.sqrt(2.0) * layout.resolution
+        self._tick_t = p.control_dt * np.arange(1, p.ticks_per_decision + 1)
+        # one (9, 18) matrix maps a stacked bin to the decision's rows: x, y, yaw, v, omega,
+        # v_ref, omega_ref, cumulative length, time
+        self._w = w = np.zeros((9, 18))
+        for i in range(2, 8):
+            w[i, i] = 1.0
+        self._local: dict[tuple, np.ndarray] = {}
 
     def _reset(self, x, y, yaw) -> None:
         self._x, self._y, self._yaw = x, y, yaw
-        self._v = 0.0
-        self._w = 0.0
 
-    def set_state(self, pose, v: float, omega: float, tracker_state: tuple | None = None
-                  ) -> None:
-        """Teleport to a moving state (used to compare one decision against MuJoCo):
-        pose (x, y, yaw), body speed ``v`` [m/s], yaw rate ``omega`` [rad/s], and a
-        `HeadingTracker.get_state` snapshot."""
+    def set_pose(self, pose) -> None:
+        """Teleport (at rest) without the collision check of `reset` and without resetting
+        the clock (used to compare single decisions against MuJoCo)."""
         x, y, yaw = (float(c) for c in pose)
+        yaw = (yaw + math.pi) % _TWO_PI - math.pi
         self._reset(x, y, yaw)
-        self._v, self._w = float(v), float(omega)
         self._pose = (x, y, yaw)
-        if tracker_state is not None:
-            self.tracker.set_state(tracker_state)
 
-    def _occupied(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-        ix = np.floor(xs * self._inv_res).astype(np.intp)
-        iy = np.floor(ys * self._inv_res).astype(np.intp)
-        outside = (ix < 0) | (iy < 0) | (ix >= self._nx) | (iy >= self._ny)
-        occ = np.ones(len(xs), dtype=bool)
-        inside = ~outside
-        occ[inside] = self._occ[iy[inside], ix[inside]]
-        return occ
+    def warm_up(self, step_length_m: float = 1.0) -> int:
+        """Compute every table bin for this step length; returns the number of bins."""
+        step = float(step_length_m)
+        for k in range(-TABLE_HALF_BINS, TABLE_HALF_BINS):
+            self._bin(step, k)
+        return 2 * TABLE_HALF_BINS + 1
 
-    def _run_decision(self) -> DecisionResult:
+    def _bin(self, step: float, k: int) -> tuple:
+        """(stacked bin, min and max relative yaw, max distance from the start) of bin k."""
+        key = (step, k)
+        m = self._local.get(key)
+        if m is None:
+            a = table_pair(self.params, step, self.lag_v_s, self.lag_omega_s, k)
+            b = a[:8] + a[8:16]
+            yaw_lo = float(min(a[2].min(), b[2].min()))
+            yaw_hi = float(max(a[2].max(), b[2].max()))
+            reach = float(max(np.hypot(a[0], a[1]).max(), np.hypot(b[0], b[1]).max()))
+            m = self._local[key] = (a, yaw_lo, yaw_hi, reach)
+        return m
+
+    def _run_decision(self, heading: float, step: float) -> DecisionResult:
+        x0, y0, yaw0 = self._x, self._y, self._yaw
         p = self.params
-        n, dt = p.ticks_per_decision, p.control_dt
-        tick = self.tracker.tick
-        kv, kw = self._kv, self._kw
-        x, y, yaw, v, w = self._x, self._y, self._yaw, self._v, self._w
-        out = np.empty((n, 7))
-        dist = 0.0
-        duration = p.decision_duration_s
-        for k in range(n):
-            cmd = tick(yaw, w, dist, duration - k * dt)
-            v += kv * (cmd.v - v)
-            w += kw * (cmd.omega - w)
-            h = yaw + 0.5 * w * dt
-            x += v * dt * math.cos(h)
-            y += v * dt * math.sin(h)
-            yaw += w * dt
-            dist += abs(v) * dt
-            out[k] = (x, y, yaw, v, w, cmd.v_ref, cmd.omega_ref)
-        hit = self._occupied(out[:, 0], out[:, 1])
-        collided = bool(hit.any())
+        inv, pad = self._inv_res, self._pad
+        ci, cj = int(x0 * inv) + pad, int(y0 * inv) + pad
+        if self.exact:
+            t = closed_loop(self.tracker, self.lag_v_s, self.lag_omega_s, heading, step,
+                            x0, y0, yaw0)
+            out = np.empty((9, t.shape[1]))
+            out[:8] = t
+            out[8] = self._tick_t + self.time
+            check, wrap = True, True
+        else:
+            e0 = (heading - yaw0 + math.pi) % _TWO_PI - math.pi
+            u = e0 / BIN_RAD
+            k = math.floor(u)
+            if k >= TABLE_HALF_BINS:  # rounding at e0 -> +pi
+                k = TABLE_HALF_BINS - 1
+            f = u - k
+            entry = self._local.get((step, k))
+            if entry is None:
+                entry = self._bin(step, k)
+            m, yaw_lo, yaw_hi, reach = entry
+            c, s = math.cos(yaw0), math.sin(yaw0)
+            fc, fs = f * c, f * s
+            w = self._w
+            # x, y: rotate (A + f D) by yaw0 and translate; the rest: A + f D (+ offsets)
+            w[0, 0], w[0, 1], w[0, 8], w[0, 9], w[0, 16] = c, -s, fc, -fs, x0
+            w[1, 0], w[1, 1], w[1, 8], w[1, 9], w[1, 16] = s, c, fs, fc, y0
+            w[2, 10], w[2, 16] = f, yaw0
+            w[3, 11] = w[4, 12] = w[5, 13] = w[6, 14] = w[7, 15] = f
+            w[8, 17], w[8, 16] = 1.0, self.time
+            out = w @ m
+            check = reach + self._diag >= self._free_dist[cj, ci]
+            wrap = yaw0 + yaw_lo < -math.pi or yaw0 + yaw_hi >= math.pi
+        collided = False
+        if check:
+            gi = (out[:2] * inv).astype(np.intp)
+            hit = self._occ[gi[1] + pad, gi[0] + pad]
+            first = int(hit.argmax())
+            collided = bool(hit[first])
         if collided:
-            first = int(np.argmax(hit))
             if first == 0:  # blocked at once: one sample, at rest where it stands
-                out = out[:1]
-                out[0, :3] = (self._x, self._y, self._yaw)
+                out = out[:, :1].copy()
+                out[0, 0], out[1, 0], out[2, 0], out[7, 0] = x0, y0, yaw0, 0.0
             else:
-                out = out[:first]
-            out[-1, 3:5] = 0.0
-            self.tracker.reset()
-            x, y, yaw = out[-1, 0], out[-1, 1], out[-1, 2]
-            v = w = 0.0
-        yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
-        self._x, self._y, self._yaw, self._v, self._w = x, y, yaw, v, w
-        t = self.time + dt * np.arange(1, len(out) + 1)
-        self.time += dt * len(out) if collided else duration
-        prev = np.vstack([[self._pose[0], self._pose[1]], out[:, :2]])
-        return DecisionResult(
-            pose=(float(x), float(y), float(yaw)),
-            positions=out[:, :2].copy(),
-            yaws=(out[:, 2] + math.pi) % (2 * math.pi) - math.pi,
-            times=t,
-            speeds=out[:, 3].copy(),
-            yaw_rates=out[:, 4].copy(),
-            duration_s=dt * len(out) if collided else duration,
-            distance_m=float(np.linalg.norm(np.diff(prev, axis=0), axis=1).sum()),
-            collided=collided,
-            odometry_pose=None,
-            v_ref=out[:, 5].copy(),
-            omega_ref=out[:, 6].copy(),
-        )
+                out = out[:, :first]
+            out[3:5, -1] = 0.0
+            duration = p.control_dt * out.shape[1]
+        else:
+            duration = p.decision_duration_s
+        yaws = out[2]
+        if wrap:
+            yaws += math.pi
+            yaws %= _TWO_PI
+            yaws -= math.pi
+        x, y, yaw = float(out[0, -1]), float(out[1, -1]), float(yaws[-1])
+        self._x, self._y, self._yaw = x, y, yaw
+        self.time += duration
+        return DecisionResult._make(
+            (x, y, yaw), out[:2].T, yaws, out[8], out[3], out[4], duration,
+            float(out[7, -1]), collided, None, out[5], out[6])

@@ -116,6 +116,7 @@ class MujocoBackend(Backend):
         self._odo = [x, y, yaw]
         self._enc_prev = d.sensordata[self._enc].copy()
         self._gyro_prev = float(d.sensordata[self._gyro])
+        self._v_meas = 0.0
         self.odometry_pose = (x, y, yaw)
 
     # ---------------------------------------------------------- decision
@@ -133,8 +134,9 @@ class MujocoBackend(Backend):
                     out.append((m.geom(a).name, m.geom(b).name))
         return out
 
-    def _run_decision(self) -> DecisionResult:
+    def _run_decision(self, heading: float, step: float) -> DecisionResult:
         p = self.params
+        self.tracker.start_decision(heading, step, self._v_meas, self._gyro_prev)
         m, d = self.model, self.data
         n, dt, sub = p.ticks_per_decision, p.control_dt, p.substeps
         r = p.wheel_radius
@@ -187,9 +189,11 @@ class MujocoBackend(Backend):
             mujoco.mj_forward(m, d)
             self.tracker.reset()
             self._gyro_prev = 0.0
+            self._v_meas = 0.0
             out[-1, 3:5] = 0.0
         else:
             self._gyro_prev = g_prev
+            self._v_meas = ds / dt
         if self.check_warnings:
             self._raise_on_warning()
         if not np.isfinite(out).all():

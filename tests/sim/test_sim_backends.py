@@ -40,8 +40,9 @@ def test_straight_driving_reaches_speed_within_limits(name, hall):
         rs, t, v, yaw, vref = _run(b, [0.0] * 5)
     dt = P.control_dt
     v = np.concatenate([[0.0], v])
-    # reaches the commanded (max) speed within 5 % and stays there
-    assert np.all(np.abs(v[-50:] - P.max_speed) < 0.05 * P.max_speed)
+    # rest-to-rest: every decision covers its 1 m and ends at rest
+    n = P.ticks_per_decision
+    assert np.all(np.abs(v[n::n]) < 0.01) and v.max() > 0.7
     # never exceeds max speed / acceleration / jerk on the logged (ground-truth) trajectory
     acc = np.diff(v) / dt
     jerk = np.diff(acc) / dt
@@ -58,15 +59,16 @@ def test_straight_driving_reaches_speed_within_limits(name, hall):
     assert np.abs(np.diff(np.diff(vr) / dt) / dt).max() <= P.max_jerk + 1e-6
     # straight
     assert np.abs(yaw).max() < 0.01
-    assert all(r.distance_m == pytest.approx(1.0, abs=0.02) for r in rs[2:])
+    assert all(r.distance_m == pytest.approx(1.0, abs=0.01) for r in rs)
 
 
 @pytest.mark.parametrize("name", BACKENDS)
 def test_heading_step_90_deg_settles(name, hall):
-    """Documented: settles within +-2 deg in 1.6 s, overshoot < 3 deg (README)."""
+    """Documented: settles within +-2 deg in 1.6 s, overshoot < 3 deg (README), within
+    the first (rest-to-rest) decision."""
     with make_backend(name, hall) as b:
         b.reset(20, 20, 0)
-        rs, t, v, yaw, _ = _run(b, [math.pi / 2] * 3)
+        rs, t, v, yaw, _ = _run(b, [math.pi / 2] * 2)
     err = np.degrees(math.pi / 2 - np.unwrap(yaw))
     settled = t >= 1.6
     assert np.abs(err[settled]).max() < 2.0
@@ -174,20 +176,23 @@ def test_results_are_consistent(layout):
         b.reset(3, 3, 0)
         r1 = b.step_decision(math.pi / 4, 1.0)
         r2 = b.step_decision(math.pi / 4, 1.0)
-    assert r1.positions.shape == (50, 2) and r1.times.shape == (50,)
-    assert r1.times[0] == pytest.approx(0.02) and r2.times[-1] == pytest.approx(2.0)
-    assert r1.duration_s == 1.0 and not r1.collided and r1.odometry_pose is None
+    assert r1.positions.shape == (150, 2) and r1.times.shape == (150,)
+    assert r1.times[0] == pytest.approx(0.02) and r2.times[-1] == pytest.approx(6.0)
+    assert r1.duration_s == 3.0 and not r1.collided and r1.odometry_pose is None
     np.testing.assert_allclose(r2.positions[-1], r2.pose[:2])
+    for f in ("yaws", "speeds", "yaw_rates", "v_ref", "omega_ref"):
+        assert getattr(r2, f).shape == (150,) and np.isfinite(getattr(r2, f)).all()
     step = np.linalg.norm(np.diff(np.vstack([r1.positions[-1:], r2.positions]), axis=0), axis=1)
-    assert r2.distance_m == pytest.approx(step.sum())
+    # distance_m is the interpolated cumulative length of the tabulated path
+    assert r2.distance_m == pytest.approx(step.sum(), rel=1e-4)
 
 
 def test_agreement_kinematic_vs_mujoco():
-    """Per-decision end-of-decision agreement on random sequences (README: mean ~0.035 m,
-    ~1 deg)."""
+    """Per-decision end-of-decision agreement on random sequences, both from the same pose
+    at rest (README: mean ~0.035 m, ~1 deg)."""
     from camp_mujoco.sim.agreement import compare_backends
 
-    a = compare_backends(n_sequences=2, decisions=8, seed=5).summary()
+    a = compare_backends(n_sequences=2, decisions=6, seed=5).summary()
     assert a["per_decision_pos_mean_m"] < 0.08
     assert a["per_decision_pos_max_m"] < 0.25
     assert a["per_decision_yaw_mean_deg"] < 3.0
@@ -211,3 +216,53 @@ def test_start_touching_a_shelf_face(name, layout):
 def test_mujoco_rejects_params_that_contradict_the_mjcf(layout):
     with pytest.raises(RobotConfigError, match="wheel_radius"):
         make_backend("mujoco", layout, params=P.replace(wheel_radius=0.2))
+
+
+def test_mujoco_decisions_end_at_rest(hall):
+    """Rest-to-rest in real physics: at the end of every decision |v| < 0.02 m/s and
+    |omega| < 0.05 rad/s (README: measured residuals)."""
+    rng = np.random.default_rng(11)
+    with make_backend("mujoco", hall) as b:
+        b.reset(20, 20, 0.3)
+        for h in list(rng.integers(0, 8, 8) * math.pi / 4) + [math.pi, 0.0]:
+            r = b.step_decision(float(h), 1.0)
+            assert abs(r.speeds[-1]) < 0.02 and abs(r.yaw_rates[-1]) < 0.05
+
+
+def test_table_agrees_with_exact_loop(hall):
+    """The tabulated closed loop against the per-tick loop at random start yaw and heading:
+    end pose < 1 mm / 0.05 deg at most e0; whole path within 1 mm median (README)."""
+    rng = np.random.default_rng(2)
+    with make_backend("kinematic", hall) as t, make_backend("kinematic", hall, exact=True) as e:
+        end_pos, end_yaw, path = [], [], []
+        for _ in range(40):
+            yaw0, h = rng.uniform(-math.pi, math.pi, 2)
+            t.reset(20, 20, yaw0)
+            e.reset(20, 20, yaw0)
+            a, b = t.step_decision(h, 1.0), e.step_decision(h, 1.0)
+            assert a.positions.shape == b.positions.shape
+            end_pos.append(math.dist(a.pose[:2], b.pose[:2]))
+            end_yaw.append(abs((a.pose[2] - b.pose[2] + math.pi) % (2 * math.pi) - math.pi))
+            path.append(np.abs(a.positions - b.positions).max())
+            np.testing.assert_allclose(a.times, b.times)
+    end_pos, end_yaw = np.array(end_pos), np.degrees(end_yaw)
+    assert np.median(end_pos) < 1e-3 and np.median(end_yaw) < 0.05
+    # measured 75 % of random e0 within both; the closed loop has steep transitions
+    # (wheel-clamp / Ruckig profile switches) that 0.5 deg bins do not resolve
+    assert np.mean((end_pos < 1e-3) & (end_yaw < 0.05)) > 0.6
+    assert end_pos.max() < 0.02 and end_yaw.max() < 1.0 and np.median(path) < 1e-3
+
+
+def test_kinematic_results_do_not_depend_on_history(hall):
+    """Table entries are pure functions of their key: the same decision from the same pose
+    gives the same result after any history, in any backend of the process."""
+    with make_backend("kinematic", hall) as a:
+        a.reset(20, 20, 0.1)
+        r1 = a.step_decision(1.0, 1.0)
+        for h in (2.0, -1.0, 3.0):
+            a.step_decision(h, 1.0)
+        with make_backend("kinematic", hall) as b:
+            b.reset(20, 20, 0.1)
+            r2 = b.step_decision(1.0, 1.0)
+    np.testing.assert_array_equal(r1.positions, r2.positions)
+    np.testing.assert_array_equal(r1.yaws, r2.yaws)
