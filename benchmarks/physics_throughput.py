@@ -139,6 +139,10 @@ def main() -> None:
     mj = make_backend("mujoco", sc.layout, base_stations=sc.base_stations,
                       radio_map=sc.radio_map)
     kin = make_backend("kinematic", sc.layout)
+    kin_exact = make_backend("kinematic", sc.layout, exact=True)
+    t0 = time.perf_counter()
+    kin.warm_up(1.0)
+    warm_s = time.perf_counter() - t0
     p = mj.params
     sub = p.substeps
 
@@ -149,6 +153,7 @@ def main() -> None:
         rw, rc, steps = (sum(r[i] for r in raw) for i in range(3))
         assert steps == ticks * sub
         kw, kc, kticks = run_decisions(kin, args.kinematic_decisions, rng)
+        ew, ec, _ = run_decisions(kin_exact, max(20, args.kinematic_decisions // 100), rng)
         rounds.append({
             "raw_steps_per_s": steps / rw, "raw_steps_per_cpu_s": steps / rc,
             "mujoco_dec_per_s": args.mujoco_decisions / mw,
@@ -156,6 +161,8 @@ def main() -> None:
             "overhead_wall": mw / rw - 1.0, "overhead_cpu": mc / rc - 1.0,
             "kin_dec_per_s": args.kinematic_decisions / kw,
             "kin_dec_per_cpu_s": args.kinematic_decisions / kc,
+            "kin_us_per_dec": 1e6 * kw / args.kinematic_decisions,
+            "exact_dec_per_s": max(20, args.kinematic_decisions // 100) / ew,
         })
     med = {k: statistics.median(r[k] for r in rounds) for k in rounds[0]}
 
@@ -179,6 +186,7 @@ def main() -> None:
         fps_hq = {cam: render_fps(hq, cam, max(5, args.frames // 6), bursts=3)
                   for cam in ("follow", "top_down")}
     kin.close()
+    kin_exact.close()
 
     L = [
         "# Physics throughput (camp-mujoco)",
@@ -209,6 +217,10 @@ def main() -> None:
         f"{100 * med['overhead_cpu']:+.1f} % |",
         f"| kinematic backend decisions/s (wall) | {med['kin_dec_per_s']:,.0f} |",
         f"| kinematic backend decisions/s (process CPU) | {med['kin_dec_per_cpu_s']:,.0f} |",
+        f"| kinematic (table) time per decision after warm-up (wall) | "
+        f"{med['kin_us_per_dec']:.1f} us |",
+        f"| kinematic exact per-tick loop decisions/s (wall) | {med['exact_dec_per_s']:,.0f} |",
+        f"| kinematic table warm-up (all 721 bins, step 1 m) | {warm_s:.2f} s |",
         f"| kinematic speed-up over MuJoCo | {med['kin_dec_per_s'] / med['mujoco_dec_per_s']:.0f}x |",
         "",
         "Per round: " + "; ".join(
@@ -219,7 +231,7 @@ def main() -> None:
         "## Kinematic vs MuJoCo agreement",
         "",
         "5 random sequences x 10 decisions (compass or random headings, step 1 m), empty "
-        "40 m hall. Per decision: kinematic set to MuJoCo's state at the decision start; "
+        "40 m hall. Per decision: kinematic placed at MuJoCo's pose (both at rest) at the decision start; "
         "open loop: both run the whole sequence on their own.",
         "",
         f"| metric | identified lags {KINEMATIC_LAG} | no lag (pure unicycle) |",
