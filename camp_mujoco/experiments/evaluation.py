@@ -88,16 +88,18 @@ def shortest_length_m(layout, start: Start) -> float:
 
 
 class _LengthCache:
-    """A* lengths per (layout, start); a layout is keyed by its identity."""
+    """A* lengths per (layout, start); a layout is keyed by its identity (the cache holds a
+    reference to it, so the id cannot be reused by another layout)."""
 
     def __init__(self):
-        self._store: dict[tuple, float] = {}
+        self._store: dict[tuple, tuple[object, float]] = {}
 
     def __call__(self, layout, start: Start) -> float:
         key = (id(layout), float(start[0]), float(start[1]))
-        if key not in self._store:
-            self._store[key] = shortest_length_m(layout, start)
-        return self._store[key]
+        hit = self._store.get(key)
+        if hit is None or hit[0] is not layout:
+            hit = self._store[key] = (layout, shortest_length_m(layout, start))
+        return hit[1]
 
 
 _lengths = _LengthCache()
