@@ -26,6 +26,12 @@ HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
 #: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
 RADIO_STRIDE = 2
 
+#: Documented agreement of the two backends: the same 10 decisions from the same start end
+#: within this distance [m] and heading [rad] of each other (measured: about 0.13 m and
+#: under 1 degree, benchmarks/results/physics_throughput.md).
+BACKEND_POSITION_TOLERANCE_M = 0.3
+BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
+
 _RESET_OPTIONS = {"start"}
 _RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
 
@@ -39,12 +45,16 @@ class CampNavEnv(gym.Env):
     warehouse with shelf racks, while the 5G link matters: the reward favours strong
     serving-cell RSRP and penalises handovers between cells (thesis §3.3.1, §4.2, eq. 4.1
     and 4.2). The radio map is unknown to the agent: it only sees what it measures. Each
-    decision picks one of 8 compass headings; a Ruckig-smoothed heading tracker drives the
-    robot for one fixed decision period (``RobotParams.decision_duration_s``, 1.0 s by
-    default: 50 control ticks at 50 Hz) toward that heading, aiming at ``step_length``
-    metres (at 1.0 m/s top speed and 1.0 m/s^2 acceleration a step from rest covers about
-    0.4 m, a step continuing straight on about 1.0 m). This class runs the kinematic
-    backend (unicycle with the same tracker and limits, collisions on the geometry); the
+    decision picks one of 8 compass headings; a Ruckig-smoothed heading tracker turns the
+    robot toward it and drives ``step_length`` metres (1.0 m by default). Decisions are
+    rest-to-rest and last a fixed ``RobotParams.decision_duration_s`` (3.0 s: 150 control
+    ticks at 50 Hz): the robot starts at rest settled on its previous heading and ends at
+    rest settled on the new one, so a decision's outcome depends on the position and the
+    heading change only (the thesis's position state is Markov up to the heading). A turn
+    of up to 45 degrees covers the full step, 90 degrees about 0.7-0.8 m, a reversal about
+    0.25 m (turning costs time). 1000 decisions are 3000 s of simulated time. This class
+    runs the kinematic backend (the exact closed loop of the same tracker and limits,
+    tabulated over the heading change, collisions on the inflated occupancy grid); the
     subclass `CampNavMujocoEnv` runs MuJoCo physics.
 
     ## Action Space
@@ -123,7 +133,7 @@ class CampNavEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / 3.0}  # one frame a decision
     backend_name = "kinematic"
     render_views: tuple[str, ...] = ("map",)
     default_render_view = "map"

@@ -214,3 +214,25 @@ def test_info_fields():
         assert key in info
     assert 0.0 < info["distance_m"] < 2.0
     assert len(HEADINGS_RAD) == 8
+
+
+@pytest.mark.slow
+def test_same_decisions_on_both_backends_end_within_tolerance():
+    from camp_mujoco.envs.camp_nav import (BACKEND_HEADING_TOLERANCE_RAD,
+                                           BACKEND_POSITION_TOLERANCE_M)
+
+    for seq_seed in range(3):
+        actions = np.random.default_rng(seq_seed).integers(8, size=10)
+        ends = []
+        for env_id in ALL_IDS:
+            env = gym.make(env_id, scenario="open_hall").unwrapped
+            env.reset(seed=0, options={"start": (20.0, 20.0, 0.0)})
+            for action in actions:
+                _, _, terminated, _, info = env.step(int(action))
+                assert not terminated
+            ends.append(info["pose"])
+            env.close()
+        (xk, yk, yaw_k), (xm, ym, yaw_m) = ends
+        assert math.hypot(xk - xm, yk - ym) < BACKEND_POSITION_TOLERANCE_M
+        dyaw = (yaw_k - yaw_m + math.pi) % (2 * math.pi) - math.pi
+        assert abs(dyaw) < BACKEND_HEADING_TOLERANCE_RAD
