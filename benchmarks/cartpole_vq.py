@@ -67,13 +67,18 @@ def configs() -> list[dict]:
                                        sigma0=max(lat) / 2.0, sigma_decay=0.9999, sigma_min=0.0),
                         agent=dict(BASE, vq_every=10, vq_step=0.1, vq_step_decay=0.99,
                                    replay_capacity=10_000, replay_batch=0, vq_replay_batch=32)))
-    for kmax in (16, 64):
-        out.append(dict(method="oda", K=kmax,
-                        quantizer=dict(dim=3, K_max=kmax, T_max=9.0, T_min=1e-3, gamma=0.8,
-                                       divergence="euclidean", update_mode="batch"),
-                        agent=dict(BASE, vq_every=2)))
+    # ODA: thesis §5.1.1 found an update every other step best; after the first study we
+    # added an update at every step (tried on 6 seeds of the first study, so not independent)
+    for every, kmaxes in ((2, (16, 64)), (1, (16, 64, 100))):
+        for kmax in kmaxes:
+            out.append(dict(method="oda", K=kmax, variant="" if every == 2 else "every1",
+                            quantizer=dict(dim=3, K_max=kmax, T_max=9.0, T_min=1e-3, gamma=0.8,
+                                           divergence="euclidean", update_mode="batch"),
+                            agent=dict(BASE, vq_every=every)))
     for c in out:
-        c["name"] = f"{c['method']}_K{c['K']}"
+        v = c.get("variant", "")
+        c["name"] = f"{c['method']}_K{c['K']}" + (f"_{v}" if v else "")
+        c["label"] = c["method"].upper() + (f" ({v})" if v else "")
     return out
 
 
@@ -133,6 +138,21 @@ def run_one(cfg: dict, seed: int, episodes: int, eval_every: int, eval_episodes:
                 curve=" ".join(f"{c:.0f}" for c in curve))
 
 
+def load_rows(path: Path) -> dict:
+    """Rows of an earlier CSV keyed by (config, seed), with numeric fields converted."""
+    if not path.is_file():
+        return {}
+    out = {}
+    with path.open() as fh:
+        for r in csv.DictReader(fh):
+            r["K_nominal"], r["seed"], r["final_K"] = int(r["K_nominal"]), int(r["seed"]), int(r["final_K"])
+            r["final_mean_length"], r["wall_s"] = float(r["final_mean_length"]), float(r["wall_s"])
+            r["train_steps"] = int(r["train_steps"])
+            r["episodes_to_475"] = int(r["episodes_to_475"]) if r["episodes_to_475"] else ""
+            out[(r["config"], r["seed"])] = r
+    return out
+
+
 def ci95(values) -> tuple[float, float]:
     v = np.asarray(values, dtype=float)
     if v.size < 2:
@@ -169,7 +189,7 @@ def summarise(rows: list[dict], cfgs: list[dict]) -> list[dict]:
         mean, half = ci95([r["final_mean_length"] for r in rs])
         kmean, khalf = ci95([r["final_K"] for r in rs])
         reached = [r["episodes_to_475"] for r in rs if r["episodes_to_475"] != ""]
-        out.append(dict(config=cfg["name"], method=cfg["method"], K_mean=kmean, K_ci=khalf,
+        out.append(dict(config=cfg["name"], method=cfg["method"], label=cfg["label"], K_mean=kmean, K_ci=khalf,
                         K_max=max(r["final_K"] for r in rs), length_mean=mean, length_ci=half,
                         seeds=len(rs), seeds_ge_475=sum(r["final_mean_length"] >= SOLVED for r in rs),
                         reached_475=len(reached),
@@ -190,7 +210,8 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
     lines = [
         "# CartPole-v1: hybrid Q-learning with grid, SVQ, SOM and ODA state aggregation", "",
         f"Command: `{args_line}`", "",
-        f"Machine: {machine()}; 1 worker process; total wall time {elapsed / 60:.1f} min.", "",
+        f"Machine: {machine()}; 1 worker process; sum of the per-run wall times "
+        f"{sum(r['wall_s'] for r in rows) / 60:.1f} min (this invocation {elapsed / 60:.1f} min).", "",
         f"Budget: {args.episodes} training episodes per run, {args.seeds} seeds per configuration "
         f"(seeds 0..{args.seeds - 1}); greedy evaluation every {args.eval_every} episodes on "
         f"{args.eval_episodes} fixed-seed episodes, final evaluation on {args.final_episodes}. "
@@ -220,14 +241,18 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
     except ImportError:  # plotting is optional (bench extra)
         return
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for method, marker in (("grid", "s"), ("svq", "^"), ("som", "o"), ("oda", "D")):
-        ss = [s for s in summary if s["method"] == method]
-        if ss:
-            ax.errorbar([s["K_mean"] for s in ss], [s["length_mean"] for s in ss],
-                        yerr=[0 if np.isnan(s["length_ci"]) else s["length_ci"] for s in ss],
-                        marker=marker, capsize=3, label=method.upper())
+    markers = {"grid": "s", "svq": "^", "som": "o", "oda": "D"}
+    for label in dict.fromkeys(s["label"] for s in summary):
+        ss = [s for s in summary if s["label"] == label]
+        ax.errorbar([s["K_mean"] for s in ss], [s["length_mean"] for s in ss],
+                    yerr=[0 if np.isnan(s["length_ci"]) else s["length_ci"] for s in ss],
+                    marker=markers[ss[0]["method"]], capsize=3, label=label)
     ax.axhline(SOLVED, color="grey", ls="--", lw=0.8)
     ax.set_xscale("log")
+    ticks = sorted({int(round(s["K_mean"])) for s in summary})
+    ax.set_xticks(ticks)
+    ax.set_xticklabels([str(t) for t in ticks], fontsize=8)
+    ax.minorticks_off()
     ax.set_xlabel("number of codevectors K")
     ax.set_ylabel("greedy mean episode length (of 500)")
     ax.set_title(f"CartPole-v1, {args.episodes} episodes, {args.seeds} seeds (95% CI)")
@@ -248,6 +273,8 @@ def main(argv=None) -> int:
     p.add_argument("--final-episodes", type=int, default=20)
     p.add_argument("--configs", default="", help="comma-separated config names (default: all)")
     p.add_argument("--out-dir", type=Path, default=Path(__file__).resolve().parent / "results")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the (config, seed) rows already in out-dir/cartpole_vq.csv (runs are deterministic)")
     args = p.parse_args(argv)
     cfgs = configs()
     if args.configs:
@@ -258,9 +285,13 @@ def main(argv=None) -> int:
         cfgs = [c for c in cfgs if c["name"] in wanted]
     args_line = "python benchmarks/cartpole_vq.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     t0 = time.perf_counter()
+    done = load_rows(args.out_dir / "cartpole_vq.csv") if args.resume else {}
     rows = []
     for cfg in cfgs:
         for seed in range(args.seeds):
+            if (cfg["name"], seed) in done:
+                rows.append(done[(cfg["name"], seed)])
+                continue
             r = run_one(cfg, seed, args.episodes, args.eval_every, args.eval_episodes, args.final_episodes)
             rows.append(r)
             print(f"{r['config']:>10} seed {seed}: final {r['final_mean_length']:6.1f}  K {r['final_K']:4d}  "
