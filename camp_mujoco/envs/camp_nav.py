@@ -273,7 +273,7 @@ class CampNavEnv(gym.Env):
             d_after = math.hypot(goal.x - result.pose[0], goal.y - result.pose[1])
 
         handovers, path_rsrp, path_dt, rsrp = self._radio_along(path, times)
-        mean_rsrp = float(path_rsrp.mean())
+        mean_rsrp = float(path_rsrp.sum()) / len(path_rsrp)
         terms = reward_terms(distance_before=d_before, distance_after=d_after,
                              step_length=self.step_length, reached_goal=reached,
                              collided=collided, mean_rsrp_dbm=mean_rsrp, handovers=handovers,
@@ -302,7 +302,7 @@ class CampNavEnv(gym.Env):
                       RADIO_STRIDE)
         samples, sample_times = path[picks], times[picks]
         rsrp = self.radio_map.rsrp_at(samples)  # (S, C)
-        dt = np.diff(sample_times, prepend=self._episode["time_s"])
+        dt = sample_times - np.concatenate(([self._episode["time_s"]], sample_times[:-1]))
         handovers, serving = self._handover.update_path(rsrp, dt)
         if handovers:
             path_rsrp = rsrp[np.arange(len(samples)), serving]

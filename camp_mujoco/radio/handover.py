@@ -109,10 +109,10 @@ class A3HandoverTracker:
             raise RuntimeError("call reset() before update_path()")
         r = np.asarray(rsrp, dtype=float)
         dt = np.asarray(dt_s, dtype=float).reshape(-1)
-        if r.ndim != 2 or r.shape != (len(dt), self.n_cells) or not np.isfinite(r).all():
+        if r.ndim != 2 or r.shape != (len(dt), self.n_cells) or not np.isfinite(r.sum()):
             raise ValueError(f"rsrp must be finite with shape ({len(dt)}, {self.n_cells}), "
                              f"got {r.shape}")
-        if (dt < 0).any():
+        if len(dt) and dt.min() < 0:
             raise ValueError(f"dt_s must be >= 0, got {dt.min()}")
         p = self.serving
         entering = r - self.hysteresis_db > r[:, p:p + 1] + self.offset_db
