@@ -249,7 +249,8 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
                     marker=markers[ss[0]["method"]], capsize=3, label=label)
     ax.axhline(SOLVED, color="grey", ls="--", lw=0.8)
     ax.set_xscale("log")
-    ticks = sorted({int(round(s["K_mean"])) for s in summary})
+    ticks = [t for t in (16, 32, 64, 100, 200, 500, 1000) if min(s["K_mean"] for s in summary) / 1.5 <= t
+             <= max(s["K_mean"] for s in summary) * 1.5]
     ax.set_xticks(ticks)
     ax.set_xticklabels([str(t) for t in ticks], fontsize=8)
     ax.minorticks_off()
