@@ -6,6 +6,7 @@ Each env is made with ``gym.make`` (so the registry's wrappers are included), re
 fixed seed and stepped with uniformly random actions (seeded), resetting at episode end.
 The raw backend alone (``backend.step_decision`` with the same random headings, no radio,
 reward or wrappers) is timed in the same run as the baseline the env overhead is relative to.
+The kinematic backend's decision table is filled before timing (``warm_up``).
 """
 
 from __future__ import annotations
@@ -28,8 +29,17 @@ from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
 from _machine import machine_line  # noqa: E402
 
 
+def warm_up(env) -> None:
+    """Fill the kinematic backend's lazily built decision table (a one-off ~2.5 s per
+    process), so the timing measures steady state; MuJoCo has nothing to warm."""
+    backend = env.unwrapped.backend
+    if hasattr(backend, "warm_up"):
+        backend.warm_up(env.unwrapped.step_length)
+
+
 def time_env(env_id: str, scenario: str, decisions: int, seed: int = 0) -> float:
     env = gym.make(env_id, scenario=scenario)
+    warm_up(env)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     for _ in range(10):  # warm-up
@@ -47,6 +57,7 @@ def time_env(env_id: str, scenario: str, decisions: int, seed: int = 0) -> float
 
 def time_backend(env_id: str, scenario: str, decisions: int, seed: int = 0) -> float:
     env = gym.make(env_id, scenario=scenario).unwrapped
+    warm_up(env)
     env.reset(seed=seed)
     backend = env.backend
     start_pose = backend.pose

@@ -240,13 +240,15 @@ class RadioMap:
             return (w @ table[[i, i + 1, i + nx, i + nx + 1]])[None, :]
         if xy.ndim == 1:
             xy = xy.reshape(1, 2)
-        fx = np.clip((xy[:, 0] - lut["x0"]) * lut["inv"], 0.0, nx - 1)
-        fy = np.clip((xy[:, 1] - lut["y0"]) * lut["inv"], 0.0, ny - 1)
-        ix = np.minimum(fx.astype(np.intp), nx - 2)
-        iy = np.minimum(fy.astype(np.intp), ny - 2)
-        tx = (fx - ix)[:, None]
-        ty = (fy - iy)[:, None]
-        i = iy * nx + ix
+        # Plain ufuncs (np.clip and fancy helpers cost several µs each in the env's loop).
+        f = (xy - (lut["x0"], lut["y0"])) * lut["inv"]
+        np.maximum(f, 0.0, out=f)
+        np.minimum(f, (nx - 1.0, ny - 1.0), out=f)
+        i2 = np.minimum(f.astype(np.intp), (nx - 2, ny - 2))
+        t = f - i2
+        tx = t[:, 0:1]
+        ty = t[:, 1:2]
+        i = i2[:, 1] * nx + i2[:, 0]
         a = table[i]
         b = table[i + 1]
         c = table[i + nx]
