@@ -20,7 +20,7 @@ import numpy as np
 
 from camp_mujoco.world.layout import Layout
 
-__all__ = ["GridPath", "NoPathError", "astar_cells", "shortest_path"]
+__all__ = ["AStarPolicy", "GridPath", "NoPathError", "astar_cells", "shortest_path"]
 
 _SQRT2 = math.sqrt(2.0)
 _MOVES = ((1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0),
@@ -126,3 +126,69 @@ def shortest_path(layout: Layout, start_xy, goal_xy=None) -> GridPath:
     waypoints = raw[kept]
     return GridPath(waypoints=waypoints, length_m=_polyline_length(waypoints),
                     grid_length_m=grid_length)
+
+
+def distance_field(free: np.ndarray, goal: tuple[int, int], resolution: float) -> np.ndarray:
+    """Geodesic distance [m] from every free cell to ``goal`` over the 8-connected grid
+    (Dijkstra from the goal, the same moves and costs as `astar_cells`); inf where the goal
+    cannot be reached. ``free``: (ny, nx) bool."""
+    ny, nx = free.shape
+    dist = np.full(free.shape, np.inf)
+    if not free[goal]:
+        raise NoPathError(f"goal cell {goal} is blocked")
+    dist[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        d, (iy, ix) = heapq.heappop(heap)
+        if d > dist[iy, ix]:
+            continue
+        for dy, dx, step in _MOVES:
+            jy, jx = iy + dy, ix + dx
+            if not (0 <= jy < ny and 0 <= jx < nx) or not free[jy, jx]:
+                continue
+            if dy and dx and not (free[iy + dy, ix] and free[iy, ix + dx]):
+                continue
+            nd = d + step * resolution
+            if nd < dist[jy, jx]:
+                dist[jy, jx] = nd
+                heapq.heappush(heap, (nd, (jy, jx)))
+    return dist
+
+
+class AStarPolicy:
+    """Network-blind shortest-path following for a CampNav env (the A* baseline).
+
+    The geodesic distance to the goal over the inflated occupancy grid (the field A*
+    searches, computed once by Dijkstra from the goal) is the cost-to-go; at each decision
+    every heading is simulated from the robot's true pose with the kinematic decision model,
+    colliding ones are dropped, and the heading whose end point has the smallest cost-to-go
+    is taken. It ignores the radio entirely. Privileged by design: it reads the pose.
+    """
+
+    def __init__(self, env):
+        from camp_mujoco.sim import make_backend
+
+        self.env = env.unwrapped
+        layout = self.layout = self.env.layout
+        free = ~layout.occupancy(inflate=True)
+        goal_cell = tuple(int(v) for v in layout.to_cell(layout.goal.xy))
+        self.cost_to_go = distance_field(free, goal_cell, layout.resolution)
+        self._probe = make_backend("kinematic", layout, params=self.env.robot_params)
+
+    def __call__(self, obs) -> int:
+        x, y, yaw = self.env.backend.pose
+        goal = self.layout.goal
+        best, best_cost = 0, np.inf
+        for action in range(8):
+            self._probe.set_pose((x, y, yaw))
+            result = self._probe.step_decision(action * math.pi / 4, self.env.step_length)
+            if result.collided:
+                continue
+            path = result.positions
+            if (np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y) <= goal.tolerance).any():
+                return action
+            iy, ix = self.layout.to_cell(result.pose[:2])
+            cost = self.cost_to_go[iy, ix]
+            if cost < best_cost - 1e-9:
+                best, best_cost = action, cost
+        return best

@@ -93,3 +93,37 @@ def test_path_around_a_rack_has_the_known_length():
     assert path.length_m < path.grid_length_m
     for a, b in zip(path.waypoints, path.waypoints[1:]):
         assert not layout.segment_in_collision(a, b)
+
+
+def test_distance_field_equals_astar_costs():
+    from camp_mujoco.planners.astar import distance_field
+
+    rng = np.random.default_rng(3)
+    free = rng.random((12, 12)) > 0.25
+    free[0, 0] = free[11, 11] = True
+    field = distance_field(free, (11, 11), resolution=0.5)
+    for start in [(0, 0), (5, 3), (2, 9)]:
+        if not free[start]:
+            continue
+        try:
+            path = astar_cells(free, start, (11, 11))
+        except NoPathError:
+            assert np.isinf(field[start])
+            continue
+        cost = sum(math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in zip(path, path[1:]))
+        assert field[start] == pytest.approx(0.5 * cost)
+
+
+def test_astar_policy_reaches_the_goal_in_the_thesis_hall():
+    import gymnasium as gym
+
+    import camp_mujoco  # noqa: F401
+    from camp_mujoco.experiments.evaluation import evaluation_starts, run_episode
+    from camp_mujoco.planners.astar import AStarPolicy
+
+    env = gym.make("camp_mujoco/CampNav-v0", scenario="thesis")
+    policy = AStarPolicy(env)
+    for start in evaluation_starts(env.unwrapped.layout, 3, 12345):
+        infos, _ = run_episode(env, policy, start)
+        assert infos[-1]["is_success"], start
+        assert len(infos) < 60
