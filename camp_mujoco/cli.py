@@ -144,6 +144,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_train_parser(commands)
     add_eval_parser(commands)
+
+    from camp_mujoco.io.commands import add_record_parser, add_video_parser
+
+    add_video_parser(commands)
+    add_record_parser(commands)
     return parser
 
 
