@@ -13,29 +13,21 @@ models/husky/README.md.
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import camp_mujoco  # noqa: E402,F401  (MUJOCO_GL=egl before mujoco)
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from _machine import cpu_model  # noqa: E402
 
 from camp_mujoco.robot.calibrate import CALIBRATION_COMMANDS, run_calibration  # noqa: E402
 from camp_mujoco.robot.params import RobotParams  # noqa: E402
 
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:

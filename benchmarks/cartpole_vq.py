@@ -26,7 +26,6 @@ import os
 import platform
 import shlex
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -36,6 +35,7 @@ from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from camp_mujoco.agents import HybridQAgent, make_quantizer  # noqa: E402
+from camp_mujoco.io.atomic import atomic_write_bytes  # noqa: E402
 
 SOLVED = 475.0
 # Q-learning settings: thesis §3.6 defaults (gamma 0.99, alpha 0.5, epsilon 1 -> 0.01) with
@@ -162,10 +162,7 @@ def ci95(values) -> tuple[float, float]:
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data)
-    os.replace(tmp, path)
+    atomic_write_bytes(path, data)
 
 
 def machine() -> str:

@@ -31,24 +31,17 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import camp_mujoco  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco is imported)
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+from _machine import cpu_model  # noqa: E402
 
 from camp_mujoco.scenario import load_scenario  # noqa: E402
 from camp_mujoco.sim import KINEMATIC_LAG, make_backend  # noqa: E402
 from camp_mujoco.sim.agreement import compare_backends  # noqa: E402
 
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
