@@ -42,7 +42,7 @@ def add_video_parser(commands) -> argparse.ArgumentParser:
     _add_policy_args(p)
     p.add_argument("-o", "--output", default="rollout.webm", metavar="FILE",
                    help="FILE.webm or FILE.mp4 (default: %(default)s)")
-    p.add_argument("--frames-per-decision", type=int, default=15, metavar="F",
+    p.add_argument("--frames-per-decision", type=int, default=6, metavar="F",
                    help="frames per decision; fps = F / 3 s (default: %(default)s)")
     p.add_argument("--size", default="1280x480", metavar="WxH",
                    help="frame size in pixels (default: %(default)s)")

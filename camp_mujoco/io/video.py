@@ -129,7 +129,7 @@ def _hud(t: float, rsrp: float, state: dict) -> list[str]:
 
 
 def write_video(path: str | os.PathLike, env, policy, *, seed: int | None = None, start=None,
-                max_decisions: int | None = None, frames_per_decision: int = 15,
+                max_decisions: int | None = None, frames_per_decision: int = 6,
                 size: tuple[int, int] = (1280, 480), progress: bool | None = None,
                 still: str | os.PathLike | None = None) -> dict:
     """Roll ``policy`` out in the MuJoCo ``env`` and write the video to ``path`` (atomically).
