@@ -1,0 +1,85 @@
+"""Sweeps: results per run keyed by the spec, resumable, the same on every backend."""
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from camp_mujoco.experiments.sweep import RunSpec, SweepError, load_results, run_sweep
+
+TINY = ("training.episodes=2", "training.eval_every=2", "training.eval_starts=2",
+        "training.checkpoint_every=2")
+
+
+def _specs():
+    return [RunSpec("grid", "open_hall", seed=s, overrides=TINY, label="grid") for s in (0, 1)]
+
+
+def test_keys_are_stable_and_distinct():
+    a, b = _specs()
+    assert a.key != b.key and len(a.key) == 16
+    assert RunSpec("grid", "open_hall", 0, TINY, "grid").key == a.key
+
+
+def test_resume_computes_only_missing_runs(tmp_path):
+    specs = _specs()
+    first = run_sweep(specs[:1], tmp_path, backend="serial", progress=False)
+    assert first["computed"] == [specs[0].key]
+    stored = (tmp_path / "runs" / f"{specs[0].key}.json").read_text()
+    second = run_sweep(specs, tmp_path, backend="serial", progress=False)
+    assert second["skipped"] == [specs[0].key] and second["computed"] == [specs[1].key]
+    assert (tmp_path / "runs" / f"{specs[0].key}.json").read_text() == stored
+    assert [r["key"] for r in second["results"]] == [s.key for s in specs]
+    assert all("success_rate" in r["summary"] for r in second["results"])
+
+
+def test_process_pool_equals_serial(tmp_path):
+    specs = _specs()
+    serial = run_sweep(specs, tmp_path / "s", backend="serial", progress=False)["results"]
+    pooled = run_sweep(specs, tmp_path / "p", backend="process", workers=2,
+                       progress=False)["results"]
+    for a, b in zip(serial, pooled):
+        assert a["per_start"] == b["per_start"]
+        assert a["summary"] == b["summary"]
+
+
+def test_planner_runs(tmp_path):
+    spec = RunSpec("astar", "open_hall", seed=0, label="astar")
+    (record,) = run_sweep([spec], tmp_path, backend="serial", progress=False)["results"]
+    assert record["summary"]["success_rate"] == 1.0
+    assert len(record["per_start"]) == 10
+
+
+def test_killed_sweep_resumes_without_repeating(tmp_path):
+    specs = [RunSpec("grid", "open_hall", seed=s, overrides=TINY, label="grid") for s in range(4)]
+    script = (
+        "import sys\n"
+        "from camp_mujoco.experiments.sweep import RunSpec, run_sweep\n"
+        f"specs = [RunSpec('grid', 'open_hall', seed=s, overrides={TINY!r}, label='grid') "
+        "for s in range(4)]\n"
+        f"run_sweep(specs, {str(tmp_path)!r}, backend='serial', progress=False)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((tmp_path / "runs").glob("*.json")):
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    done_before = {p.name: p.read_text() for p in (tmp_path / "runs").glob("*.json")}
+    assert 1 <= len(done_before) < 4, "the sweep should have been killed mid-way"
+    result = run_sweep(specs, tmp_path, backend="serial", progress=False)
+    assert set(result["skipped"]) == {n[:-5] for n in done_before}
+    assert len(result["computed"]) == 4 - len(done_before)
+    for name, text in done_before.items():
+        assert (tmp_path / "runs" / name).read_text() == text
+    assert len(load_results(tmp_path, specs)) == 4
+    assert not list((tmp_path / "runs").glob(".*"))  # no temporary files left behind
+
+
+def test_bad_sweeps_raise(tmp_path):
+    with pytest.raises(SweepError, match="backend"):
+        run_sweep(_specs(), tmp_path, backend="slurm")
+    with pytest.raises(SweepError, match="twice"):
+        run_sweep(_specs()[:1] * 2, tmp_path, backend="serial")
