@@ -44,3 +44,29 @@ def test_input_errors_are_one_line_exit_2(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err.strip()
     assert err.startswith("camp: error:") and message in err and "\n" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_trained_checkpoint_records_and_films(tmp_path):
+    """The whole chain a user runs: camp train, then camp record and camp video from its
+    checkpoint."""
+    from mcap.reader import make_reader
+
+    from camp_mujoco.cli import main
+
+    run = tmp_path / "run"
+    assert main(["train", "--config", "grid", "--out", str(run), "--set", "training.episodes=2",
+                 "--set", "training.eval_every=2", "--set", "training.eval_starts=1",
+                 "--set", "training.checkpoint_every=2"]) == 0
+    mcap_path = tmp_path / "agent.mcap"
+    assert main(["record", "--checkpoint", str(run / "agent.npz"), "--backend", "kinematic",
+                 "--max-decisions", "3", "--no-progress", "-o", str(mcap_path)]) == 0
+    with open(mcap_path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n
+              for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts["/planner/decision"] == 3
+    video_path = tmp_path / "agent.webm"
+    assert main(["video", "--checkpoint", str(run / "agent.npz"), "--max-decisions", "1",
+                 "--frames-per-decision", "2", "--size", "320x160", "--no-progress",
+                 "-o", str(video_path)]) == 0
+    assert video_path.stat().st_size > 1000

@@ -1,6 +1,7 @@
 """Videos: reopen with OpenCV (frame count, size, fps); bad input leaves no file."""
 
 import importlib.util
+import sys
 
 import cv2
 import pytest
@@ -52,8 +53,8 @@ def test_bad_extension_and_path_leave_nothing(mujoco_spec, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(importlib.util.find_spec("av") is not None, reason="PyAV is installed")
-def test_mp4_without_pyav_names_the_extra(mujoco_spec, tmp_path):
+def test_mp4_without_pyav_names_the_extra(mujoco_spec, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "av", None)  # `import av` now raises ImportError
     with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
         write_video(tmp_path / "run.mp4", mujoco_spec.env, mujoco_spec.policy)
     assert list(tmp_path.iterdir()) == []
