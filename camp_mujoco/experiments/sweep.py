@@ -102,15 +102,19 @@ def run_one(spec: RunSpec, work_dir: str | os.PathLike) -> dict:
     start = time.perf_counter()
     record = {"key": spec.key, **asdict(spec), "overrides": list(spec.overrides)}
     if spec.method in PLANNERS:
-        kwargs = {}
-        for item in spec.overrides:  # planners accept env overrides only
+        kwargs, evaluation = {}, dict(PLANNER_EVAL)
+        for item in spec.overrides:  # planners take the reward and the evaluation starts
             name, _, value = item.partition("=")
-            if not name.startswith("env.reward_weights"):
-                raise SweepError(f"planner runs take only env.reward_weights overrides, got {item!r}")
-            kwargs["reward_weights"] = tuple(json.loads(value))
+            if name == "env.reward_weights":
+                kwargs["reward_weights"] = tuple(json.loads(value))
+            elif name in ("training.eval_starts", "training.eval_seed"):
+                evaluation[name.split(".")[1]] = int(value)
+            else:
+                raise SweepError(f"planner runs take env.reward_weights, training.eval_starts "
+                                 f"and training.eval_seed overrides only, got {item!r}")
         env = gym.make("camp_mujoco/CampNav-v0", scenario=spec.scenario, **kwargs)
         policy = _planner_policy(spec.method, env)
-        starts = evaluation_starts(env, PLANNER_EVAL["eval_starts"], PLANNER_EVAL["eval_seed"])
+        starts = evaluation_starts(env, evaluation["eval_starts"], evaluation["eval_seed"])
         metrics = evaluate(policy, env, starts)
         env.close()
         record["summary"] = summarize(metrics)
