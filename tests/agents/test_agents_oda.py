@@ -193,3 +193,26 @@ def test_i_divergence_oda_on_positive_islands():
     with pytest.raises(ObservationError, match="positive"):
         q.done = False
         q.update(np.array([-1.0, 1.0]))
+
+
+def test_track_step_keeps_following_the_data_after_annealing():
+    from camp_mujoco.agents.quantizers import make_quantizer
+
+    rng = np.random.default_rng(0)
+    first = rng.normal([0.0, 0.0], 0.3, size=(4000, 2))
+    later = rng.normal([5.0, 0.0], 0.3, size=(4000, 2))  # the distribution moves
+    frozen = make_quantizer("oda", dim=2, K_max=4, T_max=10.0, T_min=0.5, seed=0)
+    tracking = make_quantizer("oda", dim=2, K_max=4, T_max=10.0, T_min=0.5, track_step=0.01,
+                              seed=0)
+    for q in (frozen, tracking):
+        q.update(first)
+        assert q.done
+    before = frozen.codevectors.copy()
+    k_before = tracking.K
+    for q in (frozen, tracking):
+        q.update(later)
+    np.testing.assert_array_equal(frozen.codevectors, before)  # the published behaviour
+    assert tracking.K == k_before  # no more splits, merges or prunes
+    assert tracking.codevectors[:, 0].max() > 4.0  # some codevector moved to the new data
+    with pytest.raises(Exception, match="track_step"):
+        make_quantizer("oda", dim=2, track_step=1.5)

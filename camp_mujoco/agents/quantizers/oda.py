@@ -19,7 +19,7 @@ The level converges when ``max_k d(mu_k_before, mu_k_after) < conv_tol * T * (1 
 after ``max_level_steps`` samples if that is set. Then codevectors closer than
 ``merge_threshold * T`` are merged (the pair that did not bifurcate), codevectors with
 ``rho < prune_threshold`` are pruned, and T <- gamma T (the first levels use
-``gamma_schedule``, then ``gamma``). Training ends (codevectors frozen, ``done`` True) after
+``gamma_schedule``, then ``gamma``). Annealing ends (``done`` True; codevectors frozen unless ``track_step`` > 0) after
 the level at T <= T_min, or once K == K_max at the end of a level.
 
 Temperatures are real temperatures in divergence units. The reference package and the
@@ -75,6 +75,9 @@ class ODAQuantizer(Quantizer):
     update_mode : "batch" | "sequential"
     init_codevector : (d,) or None  the single codevector before any data; default: the
         first sample seen
+    track_step : float in [0, 1)  0 (default, the algorithm as published): the codebook
+        freezes when annealing ends. > 0: it keeps following the data with this constant
+        SA step at the final temperature, K fixed (see ``_track``)
     """
 
     name = "oda"
@@ -82,7 +85,8 @@ class ODAQuantizer(Quantizer):
     def __init__(self, dim, K_max=64, T_max=9.0, T_min=1e-3, gamma=0.8, gamma_schedule=(),
                  divergence="euclidean", divergence_params=None, perturb=0.1, merge_threshold=0.5,
                  prune_threshold=1e-4, conv_tol=0.01, conv_count=5, bb_init=0.9, bb_step=0.9,
-                 max_level_steps=None, update_mode="batch", init_codevector=None, seed=0):
+                 max_level_steps=None, update_mode="batch", init_codevector=None,
+                 track_step=0.0, seed=0):
         super().__init__(dim, seed)
         self.K_max = check_int("K_max", K_max, minimum=1)
         self.T_max = check_positive("T_max", T_max)
@@ -107,6 +111,9 @@ class ODAQuantizer(Quantizer):
         if update_mode not in ("batch", "sequential"):
             raise AgentConfigError(f"update_mode must be 'batch' or 'sequential', got {update_mode!r}")
         self.update_mode = update_mode
+        self.track_step = check_nonnegative("track_step", track_step)
+        if self.track_step >= 1.0:
+            raise AgentConfigError(f"track_step must lie in [0, 1), got {track_step!r}")
         if init_codevector is None:
             self.init_codevector = None
             mu0 = np.zeros((1, self.dim))
@@ -239,6 +246,9 @@ class ODAQuantizer(Quantizer):
         events: list[Event] = []
         for row in x:
             if self.done:
+                if self.track_step > 0.0:
+                    self._track(row)
+                    continue
                 break
             if self.divergence_name == "i_divergence" and np.any(row <= 0):
                 raise ObservationError(f"the generalised I-divergence needs positive states, got {row.tolist()}")
@@ -268,6 +278,17 @@ class ODAQuantizer(Quantizer):
                 events.extend(self._end_level())
         return events
 
+    def _track(self, row: np.ndarray) -> None:
+        """After annealing: the same soft SA update at the final temperature with the
+        constant step ``track_step`` (no splits, merges or prunes), so the codebook follows
+        a visitation distribution that keeps changing (a learner's state distribution does)."""
+        self.n_samples += 1
+        self.divergence.observe(row)
+        if self.update_mode == "batch":
+            self._sa_batch(row, self.track_step)
+        else:
+            self._sa_sequential(row, self.track_step)
+
     def distortion(self, x: np.ndarray) -> float:
         """Mean hard distortion ``mean_n min_k d(x_n, mu_k)`` over states x (n, d)."""
         x = np.atleast_2d(self._check_x(x))
@@ -282,7 +303,7 @@ class ODAQuantizer(Quantizer):
             "prune_threshold": self.prune_threshold, "conv_tol": self.conv_tol,
             "conv_count": self.conv_count, "bb_init": self.bb_init, "bb_step": self.bb_step,
             "max_level_steps": self.max_level_steps, "update_mode": self.update_mode,
-            "init_codevector": self.init_codevector,
+            "init_codevector": self.init_codevector, "track_step": self.track_step,
         }
 
     _SCALARS = ("T", "level", "n_level", "bb", "conv_hits", "perturbed", "done", "initialized", "n_samples")
