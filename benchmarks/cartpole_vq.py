@@ -211,8 +211,8 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
         f"{sum(r['wall_s'] for r in rows) / 60:.1f} min (this invocation {elapsed / 60:.1f} min).", "",
         f"Budget: {args.episodes} training episodes per run, {args.seeds} seeds per configuration "
         f"(seeds 0..{args.seeds - 1}); greedy evaluation every {args.eval_every} episodes on "
-        f"{args.eval_episodes} fixed-seed episodes, final evaluation on {args.final_episodes}. "
-        "Scaled down from the thesis's 2000 episodes to keep the study under 30 min on one core.", "",
+        f"{args.eval_episodes} fixed-seed episodes, final evaluation on {args.final_episodes}."
+        + (" Scaled down from the thesis's 2000 episodes." if args.episodes < 2000 else ""), "",
         f"Setup: observation (x_dot, theta, theta_dot) / {SCALE} for every method (thesis §4.1.2 drops "
         f"the cart position); Q-learning {BASE}. Quantizer and agent parameters of each configuration "
         "are in `configs()` of the script.", "",
