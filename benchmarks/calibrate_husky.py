@@ -24,6 +24,7 @@ import camp_mujoco  # noqa: E402,F401  (MUJOCO_GL=egl before mujoco)
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import cpu_model  # noqa: E402
+from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
 
 from camp_mujoco.robot.calibrate import CALIBRATION_COMMANDS, run_calibration  # noqa: E402
 from camp_mujoco.robot.params import RobotParams  # noqa: E402
@@ -83,7 +84,7 @@ def main() -> None:
     text = "\n".join(lines)
     print(text)
     if args.out:
-        Path(args.out).write_text(text)
+        atomic_write_text(args.out, text)
 
 
 if __name__ == "__main__":

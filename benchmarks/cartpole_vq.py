@@ -161,10 +161,6 @@ def ci95(values) -> tuple[float, float]:
     return float(v.mean()), float(half)
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    atomic_write_bytes(path, data)
-
-
 def machine() -> str:
     cpu = "unknown CPU"
     try:
@@ -202,7 +198,7 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
     w = csv.DictWriter(buf, fieldnames=fields)
     w.writeheader()
     w.writerows(rows)
-    _atomic_write_bytes(out_dir / "cartpole_vq.csv", buf.getvalue().encode())
+    atomic_write_bytes(out_dir / "cartpole_vq.csv", buf.getvalue().encode())
 
     lines = [
         "# CartPole-v1: hybrid Q-learning with grid, SVQ, SOM and ODA state aggregation", "",
@@ -229,7 +225,7 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
     ok = [s for s in summary if s["K_max"] <= 100 and s["seeds_ge_475"] >= 0.7 * s["seeds"]]
     lines += ["", "Target (mean >= 475 with <= 100 codevectors in >= 7 of 10 seeds): "
               + ("met by " + ", ".join(s["config"] for s in ok) if ok else "NOT met by any configuration"), ""]
-    _atomic_write_bytes(out_dir / "cartpole_vq.md", ("\n".join(lines) + "\n").encode())
+    atomic_write_bytes(out_dir / "cartpole_vq.md", ("\n".join(lines) + "\n").encode())
 
     try:
         import matplotlib
@@ -259,7 +255,7 @@ def write_results(out_dir: Path, rows, summary, args_line: str, elapsed: float, 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    _atomic_write_bytes(out_dir / "cartpole_vq.png", buf.getvalue())
+    atomic_write_bytes(out_dir / "cartpole_vq.png", buf.getvalue())
 
 
 def main(argv=None) -> int:

@@ -233,7 +233,7 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     import camp_mujoco  # noqa: F401
     from camp_mujoco.agents import HybridQAgent
     from camp_mujoco.experiments.evaluation import evaluation_starts, run_episode
-    from camp_mujoco.experiments.sweep import _planner_policy
+    from camp_mujoco.experiments.sweep import planner_policy
 
     env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
     u = env.unwrapped
@@ -252,7 +252,7 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
         if r["seed"] != 0 or r["label"] in shown:
             continue
         if r["method"] in PLANNER_METHODS:
-            policy = _planner_policy(r["method"], env)
+            policy = planner_policy(r["method"], env)
         else:
             agent_path = out / "work" / r["key"] / "agent.npz"
             if not agent_path.is_file():

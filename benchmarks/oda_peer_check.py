@@ -25,10 +25,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import os
 import shlex
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -37,6 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from camp_mujoco.agents import ODAQuantizer  # noqa: E402
+from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cartpole_vq import machine  # noqa: E402
@@ -139,13 +138,6 @@ def per_sample_time_ref(x, K, n, repeats, rng):
     return best
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--samples", type=int, default=20_000, help="max samples per annealing run")
@@ -188,7 +180,7 @@ def main(argv=None) -> int:
               "arithmetic but a Python loop over k; the reference recomputes all K divergences for "
               "each of the K codevectors (O(K^2 d)) inside numba.", ""]
     args.out_dir.mkdir(parents=True, exist_ok=True)
-    _atomic_write(args.out_dir / "oda_peer_check.md", "\n".join(lines) + "\n")
+    atomic_write_text(args.out_dir / "oda_peer_check.md", "\n".join(lines) + "\n")
     return 0
 
 

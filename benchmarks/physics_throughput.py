@@ -37,6 +37,7 @@ import camp_mujoco  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco is impo
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import cpu_model  # noqa: E402
+from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
 
 from camp_mujoco.scenario import load_scenario  # noqa: E402
 from camp_mujoco.sim import KINEMATIC_LAG, make_backend  # noqa: E402
@@ -250,7 +251,7 @@ def main() -> None:
     text = "\n".join(L)
     print(text)
     if args.out:
-        Path(args.out).write_text(text)
+        atomic_write_text(args.out, text)
 
 
 if __name__ == "__main__":

@@ -64,7 +64,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -139,7 +139,6 @@ class Scenario:
     base_stations: tuple[BaseStation, ...]
     radio_config: RadioConfig
     hash: str
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def radio_map_path(self) -> Path:

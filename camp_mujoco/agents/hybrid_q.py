@@ -42,7 +42,6 @@ from .errors import (
     ObservationError,
     check_in_unit_interval,
     check_int,
-    check_nonnegative,
 )
 from .normalization import WelfordNormalizer
 from .quantizers import Quantizer, apply_events, make_quantizer

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from camp_mujoco.io.atomic import atomic_write_text
 
-__all__ = ["PLANNERS", "PLANNER_EVAL", "RunSpec", "SweepError", "run_one", "run_sweep",
+__all__ = ["PLANNERS", "PLANNER_EVAL", "RunSpec", "SweepError", "planner_policy", "run_one", "run_sweep",
            "load_results"]
 
 PLANNERS = ("astar", "oracle")
@@ -73,7 +73,9 @@ class RunSpec:
         return self.label or self.method
 
 
-def _planner_policy(name: str, env):
+def planner_policy(name: str, env):
+    """The map-aware planner ``name`` (`PLANNERS`) as a policy for ``env`` (the oracle is
+    solved here, about 20 s per scenario)."""
     if name == "astar":
         from camp_mujoco.planners.astar import AStarPolicy
 
@@ -113,7 +115,7 @@ def run_one(spec: RunSpec, work_dir: str | os.PathLike) -> dict:
                 raise SweepError(f"planner runs take env.reward_weights, training.eval_starts "
                                  f"and training.eval_seed overrides only, got {item!r}")
         env = gym.make("camp_mujoco/CampNav-v0", scenario=spec.scenario, **kwargs)
-        policy = _planner_policy(spec.method, env)
+        policy = planner_policy(spec.method, env)
         starts = evaluation_starts(env, evaluation["eval_starts"], evaluation["eval_seed"])
         metrics = evaluate(policy, env, starts)
         env.close()

@@ -43,7 +43,7 @@ from tqdm.auto import tqdm
 import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.agents import CheckpointError, HybridQAgent
 from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
-from camp_mujoco.experiments.config import RunConfig, config_from_dict
+from camp_mujoco.experiments.config import RunConfig
 from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
 from camp_mujoco.io.atomic import atomic_path, atomic_write_text
 

@@ -85,7 +85,6 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
     hys, off = radio_config.hysteresis_db, radio_config.a3_offset_db
     ttt = radio_config.time_to_trigger_s
     span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
-    rows = np.arange(n_pos)
 
     def d_goal_sq(rel: np.ndarray) -> np.ndarray:
         return (centers[:, 0] + (rel[0] - goal.x)) ** 2 + (centers[:, 1] + (rel[1] - goal.y)) ** 2
