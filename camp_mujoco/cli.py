@@ -1,24 +1,28 @@
 """The ``camp`` command.
 
-    camp run [--scenario NAME|PATH] [--out DIR]     the main job on the default scenario
+    camp run [--scenario NAME|PATH] [--out DIR] [--episodes N] [--seed S] [--no-mujoco]
+             [--quick]                              the main job: Q-ODA vs grid, A*, oracle
+    camp benchmark [--scenarios ...] [--methods ...] [--seeds N] ...   the grid-vs-ODA sweep
+    camp train / camp eval                          one learner run / evaluate a checkpoint
+    camp video / camp record                        a rollout as a video / an MCAP log
     camp scenario list                              shipped scenarios, one line each
     camp scenario show NAME|PATH                    summary of layout and radio map
     camp scenario render NAME|PATH -o FILE.png      heatmap picture of the scenario
     camp scenario build [NAME|PATH ...] [--all]     regenerate the stored radio maps
 
-Errors in user input (a malformed scenario, a missing file) print one line naming the file
-and field and exit with status 2; anything else is a bug and shows its traceback.
+Errors in user input (a malformed scenario or config, an unknown method, an unreadable
+checkpoint, a missing file) print one line naming the file and field and exit with status
+2; anything else is a bug and shows its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from camp_mujoco import __version__
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser", "run_guarded"]
 
 
 def _scenario_summary(scenario) -> dict:
@@ -93,18 +97,9 @@ def _cmd_scenario_build(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from camp_mujoco.scenario import load_scenario
-    from camp_mujoco.viz.map_view import render_scenario_png
+    from camp_mujoco.experiments.report import cmd_run
 
-    scenario = load_scenario(args.scenario)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    print(f"camp-mujoco {__version__}: scenario '{scenario.name}' ({scenario.path})")
-    _print_summary(_scenario_summary(scenario))
-    png = out / f"{scenario.name}_radio_map.png"
-    render_scenario_png(scenario, png)
-    print(f"wrote {png}")
-    return 0
+    return cmd_run(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -113,14 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"camp-mujoco {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    run = commands.add_parser("run", help="the main job on a scenario (default: the default one)",
-                              description="Build the scenario's radio map, print its summary "
-                                          "and write its picture.")
-    run.add_argument("--scenario", default="default",
-                     help="shipped scenario name or path to a TOML file (default: %(default)s)")
-    run.add_argument("--out", default="camp_results",
-                     help="output directory, created if missing (default: %(default)s)")
-    run.set_defaults(func=_cmd_run)
+    from camp_mujoco.experiments.report import add_run_parser
+
+    add_run_parser(commands, func=_cmd_run)
 
     scenario = commands.add_parser("scenario", help="inspect and render scenarios")
     sub = scenario.add_subparsers(dest="scenario_command", required=True, metavar="ACTION")
@@ -140,10 +130,12 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("--all", action="store_true", help="every shipped scenario")
     build.set_defaults(func=_cmd_scenario_build)
 
+    from camp_mujoco.experiments.benchmark import add_benchmark_parser
     from camp_mujoco.experiments.commands import add_eval_parser, add_train_parser
 
     add_train_parser(commands)
     add_eval_parser(commands)
+    add_benchmark_parser(commands)
 
     from camp_mujoco.io.commands import add_record_parser, add_video_parser
 
@@ -152,23 +144,36 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``camp`` console script; returns the exit status."""
+def _error(exc: BaseException) -> None:
+    text = " ".join(str(exc).split())  # one line, whatever the message
+    print(f"camp: error: {text}", file=sys.stderr)
+
+
+def run_guarded(args) -> int:
+    """Run ``args.func(args)``; user errors become one line on stderr and status 2."""
     from camp_mujoco.scenario import ScenarioError
 
-    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, FileNotFoundError) as exc:
-        print(f"camp: error: {exc}", file=sys.stderr)
+    except (ScenarioError, FileNotFoundError, NotADirectoryError, IsADirectoryError) as exc:
+        _error(exc)
         return 2
     except ValueError as exc:
-        # RadioMapError and the other input errors of the library are ValueErrors with a
-        # message naming the file and field.
+        # ConfigError, CheckpointError, SweepError, RadioMapError and the other input errors
+        # of the library are ValueErrors with a message naming the file and field.
         if type(exc).__module__.startswith("camp_mujoco"):
-            print(f"camp: error: {exc}", file=sys.stderr)
+            _error(exc)
             return 2
         raise
+    except KeyboardInterrupt:
+        print("camp: interrupted (finished runs are kept; re-run the command to resume)",
+              file=sys.stderr)
+        return 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``camp`` console script; returns the exit status."""
+    return run_guarded(build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,5 +1,7 @@
-"""The camp command: scenario list/show/render/build and the main job."""
+"""The camp command: scenario list/show/render/build, help of every command (the main
+job itself runs end to end in tests/experiments/test_main_job.py)."""
 
+import argparse
 import subprocess
 import sys
 
@@ -7,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from camp_mujoco.cli import main
+from camp_mujoco.cli import build_parser, main
 from camp_mujoco.radio.io import load_radio_map
 from camp_mujoco.scenario import load_scenario
 
@@ -61,16 +63,43 @@ def test_unwritable_render_output_is_clear_error(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-def test_main_job_runs_from_the_console_script(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "camp_mujoco", "run", "--out",
-                             str(tmp_path)], capture_output=True, text=True)
+def test_console_script_entry_point(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "camp_mujoco", "run", "--help"],
+                            capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert "scenario 'thesis'" in result.stdout
-    assert (tmp_path / "thesis_radio_map.png").is_file()
+    assert "--quick" in result.stdout and "--no-mujoco" in result.stdout
 
 
 def test_help_lists_every_command(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     out = capsys.readouterr().out
-    assert "run" in out and "scenario" in out
+    for command in ("run", "benchmark", "train", "eval", "scenario", "video", "record"):
+        assert command in out
+
+
+def _subparser(name):
+    parser = build_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return commands.choices[name]
+
+
+@pytest.mark.parametrize("command", ["run", "benchmark", "train", "eval", "video", "record"])
+def test_help_documents_every_option(command, capsys):
+    sub = _subparser(command)
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    options = [a for a in sub._actions if a.option_strings and a.dest != "help"]
+    assert options
+    for action in options:
+        assert action.help and action.help.strip(), action.option_strings
+        assert any(o in text for o in action.option_strings), action.option_strings
+    if command in ("run", "benchmark"):
+        for flag in {"run": ["--scenario", "--out", "--episodes", "--seed", "--no-mujoco",
+                             "--quick"],
+                     "benchmark": ["--scenarios", "--methods", "--seeds", "--episodes",
+                                   "--eval-starts", "--reward-variants", "--backend",
+                                   "--workers", "--out", "--set"]}[command]:
+            assert flag in text

@@ -20,8 +20,10 @@ def add_train_parser(commands) -> argparse.ArgumentParser:
         "train", help="train a hybrid Q-learning agent (Q-ODA, grid, SVQ, SOM) on CampNav",
         description="Train a hybrid Q-learning agent from a run configuration (TOML). Writes "
                     "checkpoint.npz (periodic), agent.npz (final agent), curve.csv (greedy "
-                    "learning curve), final_eval.json and config.json into --out. Re-running "
-                    "the same command resumes from the checkpoint.")
+                    "learning curve), final_eval.json, final_trajectories.npz (the final "
+                    "greedy rollouts) and config.json into --out. Re-running the same command "
+                    "resumes from the checkpoint; an unreadable checkpoint or one written with "
+                    "another config is an error that leaves --out untouched.")
     p.add_argument("--config", default="oda", metavar="NAME|PATH",
                    help="shipped config name (oda, grid, svq, som) or path to a TOML file "
                         "(default: %(default)s)")

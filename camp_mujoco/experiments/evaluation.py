@@ -5,6 +5,10 @@ Q-learning, the map-aware planners) is scored on the same poses; ``run_episode``
 policy (any callable ``obs -> action``) out from one start; ``evaluate`` turns the rollouts
 into `EpisodeMetrics` under the full reward, with path efficiency measured against the
 network-blind A* length from the start to the goal circle.
+
+``save_trajectories`` / ``load_trajectories`` store the rollouts of an evaluation compactly
+(``final_trajectories.npz``: the starts and, per start, the positions thinned to at most
+`TRAJECTORY_POINTS` points, float32, first and last point kept), for figures drawn later.
 """
 
 from __future__ import annotations
@@ -15,7 +19,14 @@ import numpy as np
 
 from camp_mujoco.experiments.metrics import EpisodeMetrics, episode_metrics, iqm
 
-__all__ = ["evaluation_starts", "run_episode", "evaluate", "shortest_length_m", "summarize"]
+__all__ = ["evaluation_starts", "run_episode", "evaluate", "shortest_length_m", "summarize",
+           "save_trajectories", "load_trajectories", "thin_trajectory", "TRAJECTORIES",
+           "TRAJECTORY_POINTS"]
+
+#: File name of stored evaluation trajectories (in a run's directory).
+TRAJECTORIES = "final_trajectories.npz"
+#: At most this many points are stored per trajectory.
+TRAJECTORY_POINTS = 2000
 
 Start = tuple[float, float, float]
 
@@ -141,3 +152,44 @@ def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:
         "mean_time_below_poor_s": float(np.mean([m.time_below_poor_s for m in metrics])),
         "mean_handovers": float(np.mean([m.handovers for m in metrics])),
     }
+
+
+def thin_trajectory(trajectory, max_points: int = TRAJECTORY_POINTS) -> np.ndarray:
+    """Every n-th point of an (N, 2) trajectory, n chosen so that at most ``max_points``
+    remain; the first and the last point are always kept."""
+    xy = np.asarray(trajectory, float).reshape(-1, 2)
+    if len(xy) <= max_points:
+        return xy
+    step = -(-(len(xy) - 1) // (max_points - 1))  # ceil
+    idx = np.arange(0, len(xy), step)
+    if idx[-1] != len(xy) - 1:
+        idx = np.append(idx, len(xy) - 1)
+    return xy[idx]
+
+
+def save_trajectories(path, starts: Sequence[Start], trajectories: Sequence[np.ndarray],
+                      max_points: int = TRAJECTORY_POINTS) -> None:
+    """Write the evaluation ``starts`` (n, 3) and their trajectories (``traj_<i>``, thinned,
+    float32) to ``path`` (.npz, atomically, no pickle)."""
+    from camp_mujoco.io.atomic import atomic_path
+
+    if len(starts) != len(trajectories):
+        raise ValueError(f"{len(starts)} starts but {len(trajectories)} trajectories")
+    arrays = {"starts": np.asarray(starts, float).reshape(-1, 3)}
+    for i, trajectory in enumerate(trajectories):
+        arrays[f"traj_{i}"] = thin_trajectory(trajectory, max_points).astype(np.float32)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+
+
+def load_trajectories(path) -> tuple[list[Start], list[np.ndarray]]:
+    """(starts, trajectories) written by `save_trajectories`. Raises ``ValueError`` naming
+    the file when it is unreadable."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            starts = [tuple(float(v) for v in row) for row in data["starts"]]
+            trajectories = [np.asarray(data[f"traj_{i}"], float) for i in range(len(starts))]
+    except (OSError, KeyError, ValueError) as exc:
+        raise ValueError(f"{path}: unreadable trajectories file ({exc})") from None
+    return starts, trajectories

@@ -15,6 +15,17 @@ planners `PLANNER_EVAL`) and scored with the full reward.
 
 Backends: ``"serial"`` (in this process), ``"process"`` (a local process pool, the default)
 and ``"ray"`` (optional extra; connects to ``RAY_ADDRESS`` when it is set).
+
+Bad input fails before any run starts and before anything is written: `run_sweep` first
+checks every spec (`check_specs`: the method exists, the scenario loads, the config with the
+spec's overrides validates), raising `SweepError`, ``ScenarioError`` or ``ConfigError``
+(all ValueErrors naming the offending method, file or field). A run that fails while it
+executes (e.g. an unreadable checkpoint in its work directory) stops the sweep with that
+error; no result file is written for it (finished runs keep theirs, complete).
+
+Besides the record, each run leaves its evaluation trajectories in
+``<work_dir>/final_trajectories.npz`` (see `camp_mujoco.experiments.evaluation`), so that
+figures need not roll the policies out again (nor solve the oracle again).
 """
 
 from __future__ import annotations
@@ -30,8 +41,9 @@ from pathlib import Path
 
 from camp_mujoco.io.atomic import atomic_write_text
 
-__all__ = ["PLANNERS", "PLANNER_EVAL", "RunSpec", "SweepError", "planner_policy", "run_one", "run_sweep",
-           "load_results"]
+__all__ = ["PLANNERS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
+           "learner_config", "planner_policy", "run_one", "run_sweep", "load_results",
+           "result_path"]
 
 PLANNERS = ("astar", "oracle")
 #: Evaluation starts of planner runs, matching the shipped training configs.
@@ -40,7 +52,8 @@ BACKENDS = ("serial", "process", "ray")
 
 
 class SweepError(ValueError):
-    """A sweep specification is invalid (unknown method, scenario or backend)."""
+    """A sweep specification is invalid (unknown method, bad override or backend), or a stored
+    result file is unreadable."""
 
 
 @dataclass(frozen=True)
@@ -91,57 +104,138 @@ def planner_policy(name: str, env):
     return OraclePolicy(env, solution)
 
 
-def run_one(spec: RunSpec, work_dir: str | os.PathLike) -> dict:
+def run_one(spec: RunSpec, work_dir: str | os.PathLike, progress: bool | None = False,
+            position: int | None = None) -> dict:
     """Execute one run and return its result record (spec, summary, per-start metrics,
-    wall time). Training artefacts go to ``work_dir``."""
+    final K and episodes for learners, wall time). Training artefacts and the evaluation
+    trajectories go to ``work_dir``. ``progress``/``position``: the training bar (see
+    `train`)."""
     import gymnasium as gym
 
     import camp_mujoco  # noqa: F401  (registers the envs)
-    from camp_mujoco.experiments.config import load_config
-    from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
+    from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
+                                                    save_trajectories, summarize)
     from camp_mujoco.experiments.training import train
 
     start = time.perf_counter()
     record = {"key": spec.key, **asdict(spec), "overrides": list(spec.overrides)}
     if spec.method in PLANNERS:
-        kwargs, evaluation = {}, dict(PLANNER_EVAL)
-        for item in spec.overrides:  # planners take the reward and the evaluation starts
-            name, _, value = item.partition("=")
-            if name == "env.reward_weights":
-                kwargs["reward_weights"] = tuple(json.loads(value))
-            elif name in ("training.eval_starts", "training.eval_seed"):
-                evaluation[name.split(".")[1]] = int(value)
-            else:
-                raise SweepError(f"planner runs take env.reward_weights, training.eval_starts "
-                                 f"and training.eval_seed overrides only, got {item!r}")
+        kwargs, evaluation = _planner_options(spec)
         env = gym.make("camp_mujoco/CampNav-v0", scenario=spec.scenario, **kwargs)
         policy = planner_policy(spec.method, env)
         starts = evaluation_starts(env, evaluation["eval_starts"], evaluation["eval_seed"])
-        metrics = evaluate(policy, env, starts)
+        metrics, trajectories = evaluate(policy, env, starts, return_trajectories=True)
         env.close()
+        Path(work_dir).mkdir(parents=True, exist_ok=True)
+        save_trajectories(Path(work_dir) / TRAJECTORIES, starts, trajectories)
         record["summary"] = summarize(metrics)
         record["per_start"] = [{"start": list(s), **m.as_dict()} for s, m in zip(starts, metrics)]
     else:
-        overrides = list(spec.overrides) + [f'env.scenario="{spec.scenario}"',
-                                            f"training.seed={spec.seed}"]
-        config = load_config(spec.method, overrides)
-        final = train(config, Path(work_dir), resume=True, progress=False)
+        config = learner_config(spec)
+        final = train(config, Path(work_dir), resume=True, progress=progress, desc=spec.name,
+                      position=position)
         record["summary"] = final["summary"]
         record["per_start"] = final["per_start"]
+        record["K"] = final["K"]
+        record["episodes"] = final["episodes"]
     record["wall_s"] = time.perf_counter() - start
     return record
 
 
-def _result_path(out_dir: Path, spec: RunSpec) -> Path:
-    return out_dir / "runs" / f"{spec.key}.json"
+def _planner_options(spec: RunSpec) -> tuple[dict, dict]:
+    """(env kwargs, evaluation starts) of a planner run from its overrides."""
+    kwargs, evaluation = {}, dict(PLANNER_EVAL)
+    for item in spec.overrides:  # planners take the reward and the evaluation starts
+        name, _, value = item.partition("=")
+        name = name.strip()
+        if name not in ("env.reward_weights", "training.eval_starts", "training.eval_seed"):
+            raise SweepError(f"planner {spec.method!r}: takes env.reward_weights, "
+                             f"training.eval_starts and training.eval_seed overrides only, "
+                             f"got {item!r}")
+        try:
+            if name == "env.reward_weights":
+                weights = tuple(float(w) for w in json.loads(value))
+                if len(weights) != 3:
+                    raise ValueError("need [delay, signal, handover]")
+                kwargs["reward_weights"] = weights
+            else:
+                number = int(value)
+                if number < (1 if name == "training.eval_starts" else 0):
+                    raise ValueError("out of range")
+                evaluation[name.split(".")[1]] = number
+        except (TypeError, ValueError) as exc:
+            raise SweepError(f"planner {spec.method!r}: bad override {item!r} ({exc})") from None
+    return kwargs, evaluation
 
 
-def _execute(spec_dict: dict, out_dir: str) -> dict:
+def _learner_overrides(spec: RunSpec) -> list[str]:
+    return list(spec.overrides) + [f'env.scenario="{spec.scenario}"', f"training.seed={spec.seed}"]
+
+
+def learner_config(spec: RunSpec):
+    """The validated `RunConfig` a learner spec trains with (its config, its overrides, its
+    scenario and seed); raises ``ConfigError`` naming a bad key or value."""
+    from camp_mujoco.experiments.config import load_config
+
+    if spec.method in PLANNERS:
+        raise SweepError(f"{spec.method!r} is a planner; it has no training config")
+    return load_config(spec.method, _learner_overrides(spec))
+
+
+def _known_methods() -> str:
+    from camp_mujoco.experiments.config import list_configs
+
+    return (f"a planner ({', '.join(PLANNERS)}), a shipped config ({', '.join(list_configs())}) "
+            "or a path to a config .toml file")
+
+
+def check_specs(specs: Iterable[RunSpec]) -> None:
+    """Validate every spec without running it: method, seed, scenario and resolved config.
+
+    Raises `SweepError` (unknown method, bad seed, bad planner override), ``ScenarioError``
+    (unknown or malformed scenario) or ``ConfigError`` (unknown key or bad value in the
+    config or an override), each naming what is wrong. Specs that differ only in their
+    seed are checked once.
+    """
+    from camp_mujoco.experiments.config import list_configs, load_config
+    from camp_mujoco.scenario import load_scenario
+
+    seen_scenarios, seen_configs = set(), set()
+    configs = set(list_configs())
+    for spec in specs:
+        if not isinstance(spec.method, str) or not spec.method:
+            raise SweepError(f"run {spec.name!r}: method {spec.method!r}; use {_known_methods()}")
+        if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
+            raise SweepError(f"run {spec.name!r}: seed {spec.seed!r} must be an integer >= 0")
+        if spec.scenario not in seen_scenarios:
+            load_scenario(spec.scenario)
+            seen_scenarios.add(spec.scenario)
+        if spec.method in PLANNERS:
+            _planner_options(spec)
+            continue
+        is_path = spec.method.endswith(".toml") or os.sep in spec.method
+        if not is_path and spec.method not in configs:
+            raise SweepError(f"unknown method {spec.method!r}; use {_known_methods()}")
+        if is_path and not Path(spec.method).is_file():
+            raise SweepError(f"method {spec.method!r}: no such config file")
+        check = (spec.method, spec.scenario, spec.overrides)
+        if check not in seen_configs:
+            load_config(spec.method, _learner_overrides(spec))  # ConfigError names the field
+            seen_configs.add(check)
+
+
+def result_path(out_dir: str | os.PathLike, spec: RunSpec) -> Path:
+    """Where the result record of ``spec`` is stored under a sweep's ``out_dir``."""
+    return Path(out_dir) / "runs" / f"{spec.key}.json"
+
+
+def _execute(spec_dict: dict, out_dir: str, progress: bool | None = False,
+             position: int | None = None) -> dict:
     """Worker entry point (module level so process pools can pickle it)."""
     spec = RunSpec(**{**spec_dict, "overrides": tuple(spec_dict["overrides"])})
     out = Path(out_dir)
-    record = run_one(spec, out / "work" / spec.key)
-    atomic_write_text(_result_path(out, spec), json.dumps(record, sort_keys=True, default=float))
+    record = run_one(spec, out / "work" / spec.key, progress=progress, position=position)
+    atomic_write_text(result_path(out, spec), json.dumps(record, sort_keys=True, default=float))
     return record
 
 
@@ -150,42 +244,70 @@ def load_results(out_dir: str | os.PathLike, specs: Iterable[RunSpec] | None = N
     given; specs without a result are skipped)."""
     out = Path(out_dir)
     if specs is None:
-        paths = sorted((out / "runs").glob("*.json"))
+        # pathlib's "*" also matches hidden names: skip in-flight temporary files
+        paths = sorted(p for p in (out / "runs").glob("*.json") if not p.name.startswith("."))
     else:
-        paths = [p for p in (_result_path(out, s) for s in specs) if p.is_file()]
-    return [json.loads(p.read_text()) for p in paths]
+        paths = [p for p in (result_path(out, s) for s in specs) if p.is_file()]
+    records = []
+    for path in paths:
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise SweepError(f"{path}: unreadable result record ({exc}); delete it to "
+                             "compute the run again") from None
+        if not isinstance(record, dict) or record.get("key") != path.stem or "summary" not in record:
+            raise SweepError(f"{path}: not a result record of this run; delete it to compute "
+                             "the run again")
+        records.append(record)
+    return records
 
 
 def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str = "process",
-              workers: int | None = None, progress: bool | None = None) -> dict:
+              workers: int | None = None, progress: bool | None = None,
+              run_progress: bool | None = False) -> dict:
     """Run every spec that has no stored result yet.
 
+    ``progress``: a bar over the runs (None: only on a terminal). ``run_progress``: also a
+    training bar per learner run, one line each (serial and process backends; None: only
+    on a terminal).
+
     Returns ``{"computed": [keys run now], "skipped": [keys found stored],
-    "results": [records in spec order]}``.
+    "results": [records in spec order]}``. Every spec is validated (`check_specs`) before
+    anything is run or written.
     """
     if backend not in BACKENDS:
         raise SweepError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
         raise SweepError("the sweep lists the same run twice")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise SweepError(f"workers {workers!r}: must be an integer >= 1")
+    check_specs(specs)
     out = Path(out_dir)
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    pending = [s for s in specs if not _result_path(out, s).is_file()]
-    skipped = [s.key for s in specs if _result_path(out, s).is_file()]
+    pending = [s for s in specs if not result_path(out, s).is_file()]
+    skipped = [s.key for s in specs if result_path(out, s).is_file()]
     payloads = [{**asdict(s), "overrides": list(s.overrides)} for s in pending]
     from tqdm import tqdm
 
-    bar = tqdm(total=len(pending), desc="runs", disable=None if progress is None else not progress)
+    bar = tqdm(total=len(pending), desc="runs", disable=None if progress is None else not progress,
+               position=0)
     if backend == "serial" or not pending:
-        for payload in payloads:
-            _execute(payload, str(out))
+        for i, payload in enumerate(payloads):
+            _execute(payload, str(out), run_progress, i + 1)
             bar.update()
     elif backend == "process":
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            futures = [pool.submit(_execute, payload, str(out)) for payload in payloads]
+        pool = ProcessPoolExecutor(max_workers=min(workers or os.cpu_count() or 1, len(payloads)),
+                                   initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),))
+        try:
+            futures = [pool.submit(_execute, payload, str(out), run_progress, i + 1)
+                       for i, payload in enumerate(payloads)]
             for future in as_completed(futures):
                 future.result()
                 bar.update()
+        finally:  # on an error, do not start the runs still queued
+            pool.shutdown(wait=True, cancel_futures=True)
     else:
         _run_on_ray(payloads, str(out), workers, bar)
     bar.close()
@@ -210,7 +332,15 @@ def _run_on_ray(payloads: list[dict], out_dir: str, workers: int | None, bar) ->
         refs = [remote.remote(payload, out_dir) for payload in payloads]
         while refs:
             done, refs = ray.wait(refs, num_returns=1)
-            ray.get(done)
+            try:
+                ray.get(done)
+            except ray.exceptions.RayTaskError as exc:
+                for ref in refs:  # do not start the runs still queued
+                    ray.cancel(ref)
+                cause = getattr(exc, "cause", None)
+                if isinstance(cause, Exception):
+                    raise cause from None  # the run's own error (e.g. CheckpointError)
+                raise
             bar.update()
     finally:
         if started_here:

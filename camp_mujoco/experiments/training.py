@@ -11,10 +11,13 @@
    adds a row to the learning curve (``curve.csv``); every ``checkpoint_every`` episodes the
    agent and the loop state go into ``checkpoint.npz``;
 4. the end: ``agent.npz`` (final agent + loop state), ``curve.csv``, ``final_eval.json``
-   (per-start metrics and aggregates) and ``config.json`` (resolved configuration).
+   (per-start metrics and aggregates), ``final_trajectories.npz`` (the final greedy
+   rollouts, thinned) and ``config.json`` (resolved configuration).
 
-Every file is written atomically. A checkpoint is the agent's own ``.npz`` (loadable with
-``HybridQAgent.load``) plus one JSON entry ``training_state`` holding the resolved config,
+Every file is written atomically, and nothing is written before the checkpoint to resume
+from (if any) has been read and checked against the config: an unreadable checkpoint or a
+different config leaves ``out_dir`` as it was. A checkpoint is the agent's own ``.npz``
+(loadable with ``HybridQAgent.load``) plus one JSON entry ``training_state`` holding the resolved config,
 the next episode, the curve so far and the counters; resuming from it gives exactly the
 Q-table, codevectors and curve of an uninterrupted run (wall times aside).
 
@@ -44,7 +47,8 @@ import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.agents import CheckpointError, HybridQAgent
 from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
 from camp_mujoco.experiments.config import RunConfig
-from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
+from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
+                                                save_trajectories, summarize)
 from camp_mujoco.io.atomic import atomic_path, atomic_write_text
 
 __all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
@@ -153,21 +157,20 @@ def _json_safe(value):
 
 # ----------------------------------------------------------------------------- the run
 def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
-          progress: bool | None = None, stop_after: int | None = None) -> dict:
+          progress: bool | None = None, stop_after: int | None = None,
+          desc: str | None = None, position: int | None = None) -> dict:
     """Train per ``config`` into ``out_dir``; returns the final evaluation summary.
 
     ``resume``: continue from ``out_dir/checkpoint.npz`` if it exists (its config must
     match, except ``training.episodes`` and ``training.checkpoint_every``); otherwise start
-    afresh. ``progress``: tqdm bar (None: only on a terminal). ``stop_after``: stop after
-    this many episodes of this call, leaving a checkpoint and no final artefacts (for
+    afresh. ``progress``: tqdm bar (None: only on a terminal), labelled ``desc`` (default:
+    the run name) on line ``position`` (for several bars at once). ``stop_after``: stop
+    after this many episodes of this call, leaving a checkpoint and no final artefacts (for
     tests of resumption).
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     tr = config.training
     resolved = config.to_dict()
-    _write_json(out / "config.json", {**resolved, "source": config.source,
-                                      "overrides": list(config.overrides)})
 
     # -- env, evaluation env, fixed evaluation starts
     env = make_env(config)
@@ -193,20 +196,24 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         counters = {"train_decisions": 0, "train_wall_s": 0.0, "wall_s": 0.0,
                     "returns_since_eval": []}
 
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "config.json", {**resolved, "source": config.source,
+                                      "overrides": list(config.overrides)})
+
     def loop_state(episode: int) -> dict:
         return {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
                 "eval_starts": [list(s) for s in starts]}
 
-    def greedy_eval():
-        return evaluate(agent.greedy_action, eval_env, starts)
+    def greedy_eval(trajectories: bool = False):
+        return evaluate(agent.greedy_action, eval_env, starts, return_trajectories=trajectories)
 
     # -- the loop
     t_call = time.perf_counter()
     wall0 = counters["wall_s"]
     end = tr.episodes if stop_after is None else min(tr.episodes, start_episode + stop_after)
     bar = tqdm(range(start_episode, end), initial=start_episode, total=tr.episodes,
-               disable=(not progress) if progress is not None else None, desc=config.run_name(),
-               unit="ep", dynamic_ncols=True)
+               disable=(not progress) if progress is not None else None,
+               desc=desc or config.run_name(), unit="ep", dynamic_ncols=True, position=position)
     for episode in bar:
         t0 = time.perf_counter()
         ret, decisions = train_episode(agent, env, episode_seed(tr.seed, episode))
@@ -245,7 +252,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     # -- final artefacts
     if start_episode >= tr.episodes and not ckpt.exists():  # pragma: no cover - defensive
         save_checkpoint(ckpt, agent, loop_state(agent.episodes))
-    metrics = greedy_eval()
+    metrics, trajectories = greedy_eval(trajectories=True)
     summary = summarize(metrics)
     counters["wall_s"] = wall0 + time.perf_counter() - t_call
     save_checkpoint(out / FINAL_AGENT, agent, loop_state(agent.episodes))
@@ -261,6 +268,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         "per_start": [{"start": list(s), **{k: _json_safe(v) for k, v in m.as_dict().items()}}
                       for s, m in zip(starts, metrics)],
     }
+    save_trajectories(out / TRAJECTORIES, starts, trajectories)
     _write_json(out / "final_eval.json", final)
     env.close()
     eval_env.close()

@@ -49,3 +49,34 @@ def test_run_episode_and_evaluate(env):
     assert [m.full_return for m in again] == [m.full_return for m in metrics]
     summary = summarize(metrics)
     assert summary["episodes"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
+
+
+def test_thin_trajectory_keeps_ends_and_bounds_size():
+    from camp_mujoco.experiments.evaluation import thin_trajectory
+
+    xy = np.stack([np.arange(10_001.0), -np.arange(10_001.0)], 1)
+    thin = thin_trajectory(xy, max_points=100)
+    assert len(thin) <= 100
+    np.testing.assert_array_equal(thin[0], xy[0])
+    np.testing.assert_array_equal(thin[-1], xy[-1])
+    assert np.all(np.diff(thin[:, 0]) > 0)
+    np.testing.assert_array_equal(thin_trajectory(xy[:50], 100), xy[:50])
+
+
+def test_trajectories_round_trip_and_bad_file(tmp_path):
+    from camp_mujoco.experiments.evaluation import load_trajectories, save_trajectories
+
+    starts = [(1.0, 2.0, 0.5), (3.0, 4.0, -1.0)]
+    tracks = [np.array([[1.0, 2.0], [1.5, 2.5]]), np.array([[3.0, 4.0]])]
+    path = tmp_path / "t.npz"
+    save_trajectories(path, starts, tracks)
+    got_starts, got = load_trajectories(path)
+    assert got_starts == starts
+    for a, b in zip(got, tracks):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    with pytest.raises(ValueError):
+        save_trajectories(path, starts, tracks[:1])
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"nope")
+    with pytest.raises(ValueError, match=str(bad)):
+        load_trajectories(bad)

@@ -5,9 +5,12 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
+from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
 from camp_mujoco.experiments.sweep import RunSpec, SweepError, load_results, run_sweep
+from camp_mujoco.scenario import load_scenario
 
 TINY = ("training.episodes=2", "training.eval_every=2", "training.eval_starts=2",
         "training.checkpoint_every=2")
@@ -50,6 +53,48 @@ def test_planner_runs(tmp_path):
     (record,) = run_sweep([spec], tmp_path, backend="serial", progress=False)["results"]
     assert record["summary"]["success_rate"] == 1.0
     assert len(record["per_start"]) == 10
+    starts, tracks = load_trajectories(tmp_path / "work" / spec.key / TRAJECTORIES)
+    assert starts == [tuple(p["start"]) for p in record["per_start"]]
+    goal = load_scenario("open_hall").layout.goal
+    for track, start in zip(tracks, starts):  # from the start to within the goal circle
+        np.testing.assert_allclose(track[0], start[:2], atol=1e-4)
+        assert np.hypot(*(track[-1] - goal.xy)) <= goal.tolerance + 1e-3
+
+
+def test_learner_records_and_trajectories(tmp_path):
+    (spec,) = _specs()[:1]
+    (record,) = run_sweep([spec], tmp_path, backend="serial", progress=False)["results"]
+    assert record["episodes"] == 2 and record["K"] == 121
+    starts, tracks = load_trajectories(tmp_path / "work" / spec.key / TRAJECTORIES)
+    assert starts == [tuple(p["start"]) for p in record["per_start"]] and len(tracks) == 2
+
+
+@pytest.mark.parametrize("spec, match", [
+    (RunSpec("dqn", "open_hall"), "unknown method 'dqn'"),
+    (RunSpec("grid", "atlantis"), "atlantis"),
+    (RunSpec("grid", "open_hall", overrides=("agent.alpah=0.5",)), "agent.alpah"),
+    (RunSpec("grid", "open_hall", seed=-1), "seed -1"),
+    (RunSpec("astar", "open_hall", overrides=("agent.alpha=0.5",)), "planner 'astar'"),
+    (RunSpec("oracle", "open_hall", overrides=("training.eval_starts=0",)), "eval_starts=0"),
+    (RunSpec("missing/config.toml", "open_hall"), "no such config file"),
+])
+def test_invalid_specs_fail_before_anything_is_written(tmp_path, spec, match):
+    good = _specs()[0]
+    with pytest.raises(ValueError, match=match):
+        run_sweep([good, spec], tmp_path / "out", backend="serial", progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_unreadable_result_record_is_named(tmp_path):
+    spec = _specs()[0]
+    path = tmp_path / "runs" / f"{spec.key}.json"
+    path.parent.mkdir(parents=True)
+    path.write_text("[1, 2")
+    with pytest.raises(SweepError, match="unreadable result record"):
+        load_results(tmp_path, [spec])
+    path.write_text('{"key": "someone-else", "summary": {}}')
+    with pytest.raises(SweepError, match="not a result record"):
+        load_results(tmp_path, [spec])
 
 
 def test_killed_sweep_resumes_without_repeating(tmp_path):
@@ -63,11 +108,15 @@ def test_killed_sweep_resumes_without_repeating(tmp_path):
     )
     proc = subprocess.Popen([sys.executable, "-c", script])
     deadline = time.time() + 120
-    while time.time() < deadline and not list((tmp_path / "runs").glob("*.json")):
+
+    def finished():  # pathlib's "*" also matches the writer's hidden temporary files
+        return [p for p in (tmp_path / "runs").glob("*.json") if not p.name.startswith(".")]
+
+    while time.time() < deadline and not finished():
         time.sleep(0.05)
     proc.kill()
     proc.wait()
-    done_before = {p.name: p.read_text() for p in (tmp_path / "runs").glob("*.json")}
+    done_before = {p.name: p.read_text() for p in finished()}
     assert 1 <= len(done_before) < 4, "the sweep should have been killed mid-way"
     result = run_sweep(specs, tmp_path, backend="serial", progress=False)
     assert set(result["skipped"]) == {n[:-5] for n in done_before}

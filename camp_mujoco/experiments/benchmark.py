@@ -1,0 +1,538 @@
+"""``camp benchmark``: Q-ODA against grid Q-learning, SVQ, SOM and the map-aware planners.
+
+    camp benchmark [--scenarios a,b] [--methods grid_K49,...,oracle] [--seeds 10]
+        [--episodes 400] [--eval-starts 10] [--reward-variants] [--set KEY=VALUE]
+        [--backend process|ray|serial] [--workers N] [--no-figures] [--out DIR]
+
+(``python benchmarks/grid_vs_oda.py`` is the same command with ``--out`` defaulting to
+``benchmarks/results/grid_vs_oda``.)
+
+Every run is a `RunSpec` executed by `camp_mujoco.experiments.sweep` (one result file per
+run, keyed by the spec, so an interrupted sweep resumes where it stopped and a finished one
+is only re-aggregated). Learners are trained on the kinematic env with the shipped configs
+(grid-like quantizers span each hall; grids at three budgets, K = 49, 121, 400) and
+evaluated greedily on the same seeded starts as the planners; every method is scored with
+the thesis's full reward (all terms weighted 1). ``--reward-variants`` adds Q-ODA trained
+with the motion-only and motion + signal rewards (thesis Fig. 5.13 / 5.15), still scored
+with the full reward.
+
+Outputs in ``--out``: ``runs/`` (one JSON per run), ``work/`` (training artefacts and
+evaluation trajectories), ``results.csv`` (every run), ``results.md`` (IQM over seeds of the
+per-seed mean full return with 95 % bootstrap CIs, success rates, fraction of the oracle's
+return) and, with matplotlib installed (``pip install 'camp-mujoco[plot]'``), figures:
+``curves_<scenario>.png`` (learning curves with CI bands), ``trajectories_<scenario>.png``
+(each method from the same starts over the RSRP map), ``oda_voronoi_<scenario>.png`` (ODA
+codevectors, Voronoi cells and greedy actions), ``oda_K_<scenario>.png`` (codevectors over
+training). Without matplotlib the tables are written and the figures skipped, with a
+message.
+
+Bad input (an unknown method or scenario, an unknown config key in ``--set``, a bad
+number) is an error naming it before anything is run or written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import os
+import platform
+import shlex
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from camp_mujoco.experiments.metrics import iqm_ci
+from camp_mujoco.experiments.sweep import BACKENDS, PLANNERS, RunSpec, SweepError, run_sweep
+from camp_mujoco.io.atomic import atomic_write_bytes, atomic_write_text
+
+__all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
+           "build_specs", "aggregate", "attach_training_info", "write_tables", "write_figures",
+           "run_benchmark", "add_benchmark_parser", "cmd_benchmark", "main", "pyplot_or_none",
+           "draw_map", "draw_tracks", "codebook_figure", "save_figure", "machine_line"]
+
+METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "astar", "oracle")
+GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
+REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
+DEFAULT_OUT = "camp_results/benchmark"
+PLOT_HINT = "pip install 'camp-mujoco[plot]'"
+
+
+# ---------------------------------------------------------------------------- specs
+def bounds_overrides(method: str, scenario: str) -> list[str]:
+    """Grid-like quantizers (grid, SVQ, SOM) span the hall of the scenario."""
+    from camp_mujoco.scenario import load_scenario
+
+    layout = load_scenario(scenario).layout
+    if method.startswith("grid") or method in ("svq", "som"):
+        return ["quantizer.params.low=[0.0, 0.0]",
+                f"quantizer.params.high=[{layout.width}, {layout.depth}]"]
+    return []
+
+
+def _positive(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise SweepError(f"{name} {value!r}: must be an integer >= 1")
+    return value
+
+
+def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
+                reward_variants: bool, overrides=()) -> list[RunSpec]:
+    """The runs of a benchmark: every scenario x method (x seed for learners).
+
+    ``overrides`` (``KEY=VALUE``) are applied to every learner run after the benchmark's own.
+    Raises `SweepError` for an unknown method or a bad count.
+    """
+    scenarios, methods = list(scenarios), list(methods)
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise SweepError(f"unknown methods {unknown}; known: {', '.join(METHODS)}")
+    if not scenarios or not methods:
+        raise SweepError("give at least one scenario and one method")
+    seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
+                                    _positive("--eval-starts", eval_starts))
+    training = [f"training.episodes={episodes}", f"training.eval_every={max(1, episodes // 8)}",
+                f"training.checkpoint_every={max(1, episodes // 4)}",
+                f"training.eval_starts={eval_starts}"]
+    specs = []
+    for scenario in scenarios:
+        for method in methods:
+            if method in PLANNERS:  # the same evaluation starts as the learners
+                specs.append(RunSpec(method, scenario, 0,
+                                     (f"training.eval_starts={eval_starts}",), method))
+                continue
+            config = "grid" if method.startswith("grid") else method
+            extra = bounds_overrides(method, scenario)
+            if method in GRID_BINS:
+                b = GRID_BINS[method]
+                extra.append(f"quantizer.params.bins=[{b}, {b}]")
+            for seed in range(seeds):
+                specs.append(RunSpec(config, scenario, seed,
+                                     tuple(training + extra + list(overrides)), method))
+        if reward_variants and "oda" in methods:
+            for label, weights in REWARD_VARIANTS.items():
+                for seed in range(seeds):
+                    specs.append(RunSpec("oda", scenario, seed,
+                                         tuple(training + [f"env.reward_weights={weights}"]
+                                               + list(overrides)), label))
+    return specs
+
+
+# ---------------------------------------------------------------------------- tables
+def attach_training_info(records: list[dict], out: Path) -> None:
+    """Final K and the learning curve of each learner run, from its work directory."""
+    for r in records:
+        curve = Path(out) / "work" / r["key"] / "curve.csv"
+        if curve.is_file():
+            with open(curve) as f:
+                rows = list(csv.DictReader(f))
+            r["curve"] = rows
+            if r.get("K") is not None:
+                r["final_K"] = float(r["K"])
+            elif rows:
+                r["final_K"] = float(rows[-1]["K"])
+        elif r.get("K") is not None:
+            r["final_K"] = float(r["K"])
+
+
+def _final_k(runs: list[dict]) -> float:
+    ks = [r.get("final_K", r.get("K")) for r in runs]
+    ks = [k for k in ks if k is not None]
+    return float(np.mean(ks)) if ks else float("nan")
+
+
+def aggregate(records: list[dict]) -> list[dict]:
+    """One row per (scenario, label): IQM over seeds of each seed's mean full return, with
+    a 95 % bootstrap CI, mean success rate and mean final K; ``fraction_of_oracle`` is the
+    row's IQM over the oracle's (NaN without an oracle row or when it is 0)."""
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for r in records:
+        groups[(r["scenario"], r["label"] or r["method"])].append(r)
+    rows = []
+    for (scenario, label), runs in sorted(groups.items()):
+        returns = np.array([r["summary"]["mean_full_return"] for r in runs])
+        point, low, high = iqm_ci(returns)
+        rows.append({
+            "scenario": scenario, "method": label, "seeds": len(runs),
+            "iqm_full_return": point, "ci_low": low, "ci_high": high,
+            "success_rate": float(np.mean([r["summary"]["success_rate"] for r in runs])),
+            "mean_handovers": float(np.mean([r["summary"]["mean_handovers"] for r in runs])),
+            "mean_rsrp_dbm": float(np.mean([r["summary"]["mean_rsrp_dbm"] for r in runs])),
+            "K": _final_k(runs),
+        })
+    oracle = {r["scenario"]: r["iqm_full_return"] for r in rows if r["method"] == "oracle"}
+    for row in rows:
+        ref = oracle.get(row["scenario"])
+        row["fraction_of_oracle"] = (row["iqm_full_return"] / ref
+                                     if ref not in (None, 0) else float("nan"))
+    return rows
+
+
+def machine_line() -> str:
+    """One line: CPU model, logical cores, Python and key package versions."""
+    import gymnasium
+    import mujoco
+
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f
+                        if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    return (f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}, "
+            f"numpy {np.__version__}, mujoco {mujoco.__version__}, "
+            f"gymnasium {gymnasium.__version__}")
+
+
+CSV_FIELDS = ("key", "scenario", "label", "method", "seed", "success_rate", "mean_full_return",
+              "iqm_full_return", "collision_rate", "mean_decisions", "mean_relative_path_length",
+              "mean_rsrp_dbm", "mean_time_below_poor_s", "mean_handovers", "final_K", "wall_s")
+
+
+def write_tables(records: list[dict], rows: list[dict], out: Path, command: str) -> None:
+    """``results.csv`` (one row per run) and ``results.md`` (the aggregated table)."""
+    out = Path(out)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore",
+                            lineterminator="\n")
+    writer.writeheader()
+    for r in records:
+        writer.writerow({**r, **r["summary"], "final_K": r.get("final_K", "")})
+    atomic_write_text(out / "results.csv", buf.getvalue())
+
+    lines = [
+        "# Q-ODA vs grid Q-learning vs map-aware planners (full reward)", "",
+        f"Command: `{command}`", "",
+        f"Machine: {machine_line()}.", "",
+        "IQM over seeds of each seed's mean full return on the fixed evaluation starts, "
+        "with 95 % percentile-bootstrap CIs; success rate averaged over seeds; K = final "
+        "number of codevectors (table rows for grids). Planners are deterministic (one row).",
+        "",
+        "| scenario | method | seeds | K | IQM full return [95 % CI] | fraction of oracle | "
+        "success | handovers | mean RSRP [dBm] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        k = "-" if math.isnan(row["K"]) else f"{row['K']:.0f}"
+        frac = "-" if math.isnan(row["fraction_of_oracle"]) else f"{row['fraction_of_oracle']:.2f}"
+        lines.append(
+            f"| {row['scenario']} | {row['method']} | {row['seeds']} | {k} | "
+            f"{row['iqm_full_return']:.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] | "
+            f"{frac} | {row['success_rate']:.2f} | {row['mean_handovers']:.2f} | "
+            f"{row['mean_rsrp_dbm']:.1f} |")
+    atomic_write_text(out / "results.md", "\n".join(lines) + "\n")
+
+
+# ---------------------------------------------------------------------------- figures
+def pyplot_or_none(what: str = "figures"):
+    """``matplotlib.pyplot`` (Agg backend), or None after printing how to install it."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print(f"matplotlib is not installed ({PLOT_HINT}): {what} skipped")
+        return None
+    return plt
+
+
+def save_figure(fig, path: Path, plt) -> Path:
+    """Write ``fig`` as a PNG atomically and close it."""
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
+
+
+def draw_map(ax, env, plt, alpha: float = 1.0):
+    """Serving-cell RSRP heatmap, racks, goal and start region of ``env``'s scenario."""
+    u = env.unwrapped
+    image = ax.imshow(u.radio_map.serving_rsrp_dbm, origin="lower", extent=u.radio_map.extent,
+                      cmap="turbo", vmin=-115, vmax=-65, alpha=alpha)
+    for box in u.layout.obstacles:
+        ax.add_patch(plt.Rectangle((box.xmin, box.ymin), box.width, box.depth, color="0.3"))
+    region = u.layout.start_region
+    ax.add_patch(plt.Rectangle((region.xmin, region.ymin), region.xmax - region.xmin,
+                               region.ymax - region.ymin, fill=False, ec="w", lw=1))
+    goal = u.layout.goal
+    ax.add_patch(plt.Circle(goal.xy, goal.tolerance, fill=False, ec="w", lw=1.5))
+    ax.plot(*goal.xy, "w*", ms=12)
+    ax.set_xlim(0, u.layout.width)
+    ax.set_ylim(0, u.layout.depth)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    return image
+
+
+def draw_tracks(ax, tracks: dict, colors=None, styles=None) -> None:
+    """``tracks``: label -> list of (N, 2) trajectories, one colour per label."""
+    import matplotlib
+
+    palette = colors or matplotlib.colormaps["tab10"].colors
+    for i, (label, trajectories) in enumerate(tracks.items()):
+        color = palette[i % len(palette)]
+        style = (styles or {}).get(label, "-")
+        for j, xy in enumerate(trajectories):
+            xy = np.asarray(xy, float)
+            ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=1.5,
+                    label=label if j == 0 else None)
+            ax.plot(*xy[0], "o", color=color, ms=4)
+    ax.legend(fontsize=7, loc="upper left")
+
+
+def codebook_figure(agent, env, path: Path, plt, title: str) -> Path:
+    """The agent's codevectors with their Voronoi cells and greedy actions (arrows) over
+    the RSRP map (the thesis's explainability figure)."""
+    u = env.unwrapped
+    mu = np.asarray(agent.quantizer.codevectors, float)
+    xx, yy = np.meshgrid(np.linspace(0, u.layout.width, 300), np.linspace(0, u.layout.depth, 300))
+    cells = np.asarray(agent.quantizer.assign(np.stack([xx.ravel(), yy.ravel()], 1))).reshape(xx.shape)
+    edges = np.zeros(cells.shape, bool)
+    edges[:, 1:] |= cells[:, 1:] != cells[:, :-1]
+    edges[1:, :] |= cells[1:, :] != cells[:-1, :]
+    fig, ax = plt.subplots(figsize=(6.5, 6.5 * u.layout.depth / u.layout.width + 0.5))
+    draw_map(ax, env, plt, alpha=0.6)
+    ax.imshow(np.ma.masked_where(~edges, edges), origin="lower", extent=(0, u.layout.width, 0,
+              u.layout.depth), cmap="gray_r", vmin=0, vmax=1, interpolation="nearest")
+    best = np.asarray(agent.q_table).argmax(1)
+    ax.quiver(mu[:, 0], mu[:, 1], np.cos(best * math.pi / 4), np.sin(best * math.pi / 4),
+              color="w", scale=30)
+    ax.plot(mu[:, 0], mu[:, 1], "k.", ms=4)
+    ax.set_title(title, fontsize=9)
+    return save_figure(fig, path, plt)
+
+
+def _stored_tracks(out: Path, record: dict, n: int):
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
+
+    path = Path(out) / "work" / record["key"] / TRAJECTORIES
+    if not path.is_file():
+        return None
+    return load_trajectories(path)[1][:n]
+
+
+def write_figures(records: list[dict], out: Path) -> list[Path]:
+    """The figures listed in the module docstring; [] (and a message) without matplotlib."""
+    plt = pyplot_or_none()
+    if plt is None:
+        return []
+    written = []
+    by_scenario: dict[str, list[dict]] = defaultdict(list)
+    for r in records:
+        by_scenario[r["scenario"]].append(r)
+    for scenario, runs in by_scenario.items():
+        fig, ax = plt.subplots(figsize=(7, 4))
+        curves: dict[str, list] = defaultdict(list)
+        for r in runs:
+            if r.get("curve"):
+                curves[r["label"]].append(r["curve"])
+        for label, group in sorted(curves.items()):
+            n = min(len(c) for c in group)
+            episodes = np.array([float(group[0][i]["episode"]) for i in range(n)])
+            values = np.array([[float(c[i]["eval_mean_full_return"]) for i in range(n)]
+                               for c in group])
+            mean = values.mean(0)
+            half = (1.96 * values.std(0, ddof=1) / math.sqrt(len(values))
+                    if len(values) > 1 else np.zeros_like(mean))
+            ax.plot(episodes, mean, label=label)
+            ax.fill_between(episodes, mean - half, mean + half, alpha=0.2)
+        for r in runs:
+            if r["method"] in PLANNERS:
+                ax.axhline(r["summary"]["mean_full_return"], ls="--", lw=1,
+                           label=r["method"], color="k" if r["method"] == "oracle" else "gray")
+        ax.set_xlabel("training episodes")
+        ax.set_ylabel("greedy mean full return")
+        ax.set_title(f"{scenario}: learning curves (mean, 95 % CI over seeds)")
+        ax.legend(fontsize=7)
+        written.append(save_figure(fig, out / f"curves_{scenario}.png", plt))
+        ks = [r for r in runs if r["label"] == "oda" and r.get("curve")]
+        if ks:
+            fig, ax = plt.subplots(figsize=(6, 3.5))
+            for r in ks:
+                ax.plot([float(c["episode"]) for c in r["curve"]],
+                        [float(c["K"]) for c in r["curve"]], alpha=0.7)
+            ax.set_xlabel("training episodes")
+            ax.set_ylabel("codevectors K")
+            ax.set_title(f"{scenario}: ODA codevectors over training (one line per seed)")
+            written.append(save_figure(fig, out / f"oda_K_{scenario}.png", plt))
+        written += _trajectory_and_voronoi_figures(scenario, runs, Path(out), plt)
+    return written
+
+
+def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, plt) -> list[Path]:
+    """Greedy trajectories of seed 0 of every method from the first three evaluation
+    starts (stored by the runs), over the RSRP map; and ODA's codevectors with Voronoi
+    cells and greedy actions."""
+    import gymnasium as gym
+
+    import camp_mujoco  # noqa: F401
+    from camp_mujoco.agents import HybridQAgent
+
+    env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
+    u = env.unwrapped
+    tracks = {}
+    for r in runs:
+        if r["seed"] != 0 or r["label"] in tracks:
+            continue
+        stored = _stored_tracks(out, r, 3)
+        if stored is None:
+            print(f"{scenario}/{r['label']}: no stored trajectories in work/{r['key']}; "
+                  "not drawn")
+            continue
+        tracks[r["label"]] = stored
+    fig, ax = plt.subplots(figsize=(6.5, 6.5 * u.layout.depth / u.layout.width + 0.5))
+    draw_map(ax, env, plt)
+    if tracks:
+        draw_tracks(ax, tracks)
+    ax.set_title(f"{scenario}: greedy trajectories from the same starts (seed 0)")
+    paths = [save_figure(fig, out / f"trajectories_{scenario}.png", plt)]
+
+    oda = [r for r in runs if r["label"] == "oda" and r["seed"] == 0]
+    agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
+    if agent_path is not None and agent_path.is_file():
+        agent = HybridQAgent.load(agent_path)
+        paths.append(codebook_figure(
+            agent, env, out / f"oda_voronoi_{scenario}.png", plt,
+            f"{scenario}: ODA codevectors (K = {agent.quantizer.K}), Voronoi cells, greedy actions"))
+    env.close()
+    return paths
+
+
+# ---------------------------------------------------------------------------- the command
+def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
+                  eval_starts: int = 10, reward_variants: bool = False, overrides=(),
+                  backend: str = "process", workers: int | None = None,
+                  out: str | os.PathLike = DEFAULT_OUT, figures: bool = True,
+                  command: str = "camp benchmark", progress: bool | None = None) -> dict:
+    """Build the specs, run the sweep (resuming), aggregate, write tables and figures.
+
+    Everything is validated before any run starts or any file is written. Returns
+    ``{"specs", "computed", "skipped", "records", "rows", "figures"}``.
+    """
+    from camp_mujoco.scenario import load_scenario
+
+    for scenario in scenarios:
+        load_scenario(scenario)  # ScenarioError names an unknown or malformed one
+    specs = build_specs(scenarios, methods, seeds, episodes, eval_starts, reward_variants,
+                        overrides)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {out}: exists and is not a directory")
+    result = run_sweep(specs, out, backend=backend, workers=workers, progress=progress)
+    records = result["results"]
+    attach_training_info(records, out)
+    rows = aggregate(records)
+    write_tables(records, rows, out, command)
+    written = write_figures(records, out) if figures else []
+    return {"specs": specs, "computed": result["computed"], "skipped": result["skipped"],
+            "records": records, "rows": rows, "figures": written}
+
+
+def _csv_list(text: str) -> list[str]:
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
+    from camp_mujoco.scenario import list_scenarios
+
+    p.add_argument("--scenarios", type=_csv_list, default=list_scenarios(), metavar="A,B,...",
+                   help="comma-separated scenario names or TOML paths "
+                        f"(default: all shipped: {','.join(list_scenarios())})")
+    p.add_argument("--methods", type=_csv_list, default=list(METHODS), metavar="M1,M2,...",
+                   help=f"comma-separated methods from {','.join(METHODS)} (default: all); "
+                        "grid_K<n> is grid Q-learning with n cells, astar and oracle are the "
+                        "map-aware planners")
+    p.add_argument("--seeds", type=_positive_int, default=10, metavar="N",
+                   help="training seeds per learner, 0..N-1 (>= 10 for claims; default: "
+                        "%(default)s)")
+    p.add_argument("--episodes", type=_positive_int, default=400, metavar="N",
+                   help="training episodes per learner run (default: %(default)s)")
+    p.add_argument("--eval-starts", type=_positive_int, default=10, metavar="N",
+                   help="fixed evaluation starts, the same for every method (default: "
+                        "%(default)s)")
+    p.add_argument("--reward-variants", action="store_true",
+                   help="also train Q-ODA on the motion-only and motion+signal rewards "
+                        "(scored with the full reward)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="config override for every learner run, e.g. --set agent.alpha=0.3 "
+                        "(checked before anything runs); repeatable")
+    p.add_argument("--backend", default="process", choices=BACKENDS,
+                   help="where runs execute: a local process pool (default), Ray (needs the "
+                        "'ray' extra; connects to RAY_ADDRESS when set) or this process")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="parallel runs (default: the number of cores)")
+    p.add_argument("--no-figures", dest="figures", action="store_false",
+                   help="write the tables only")
+    p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
+                   help="no progress bar")
+    p.add_argument("--out", default=default_out, metavar="DIR",
+                   help="output directory; re-running with the same DIR resumes and reuses "
+                        "finished runs (default: %(default)s)")
+
+
+def add_benchmark_parser(commands, default_out: str = DEFAULT_OUT) -> argparse.ArgumentParser:
+    p = commands.add_parser(
+        "benchmark", help="the grid-vs-ODA comparison: scenarios x methods x seeds, resumable",
+        description=("Train and evaluate every method on every scenario (learners for each "
+                     "seed) and write results.md (IQM with 95 %% bootstrap CIs, fraction of "
+                     "the oracle's return), results.csv and figures into --out. Runs are "
+                     "stored one file each under DIR/runs, so an interrupted benchmark resumes "
+                     "without redoing finished runs."))
+    _add_arguments(p, default_out)
+    p.set_defaults(func=cmd_benchmark, prog="camp benchmark")
+    return p
+
+
+def _command_line(args) -> str:
+    parts = ["--scenarios", ",".join(args.scenarios), "--methods",
+             ",".join(args.methods), "--seeds", str(args.seeds), "--episodes", str(args.episodes),
+             "--eval-starts", str(args.eval_starts)]
+    if args.reward_variants:
+        parts.append("--reward-variants")
+    for item in args.overrides:
+        parts += ["--set", item]
+    parts += ["--backend", args.backend]
+    return " ".join([args.prog] + [shlex.quote(p) for p in parts])
+
+
+def cmd_benchmark(args) -> int:
+    out = Path(args.out)
+    result = run_benchmark(args.scenarios, args.methods, seeds=args.seeds,
+                           episodes=args.episodes, eval_starts=args.eval_starts,
+                           reward_variants=args.reward_variants, overrides=args.overrides,
+                           backend=args.backend, workers=args.workers, out=out,
+                           figures=args.figures, command=_command_line(args),
+                           progress=args.progress)
+    print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
+    for path in result["figures"]:
+        print(f"wrote {path}")
+    print(f"wrote {out / 'results.md'} and {out / 'results.csv'}")
+    return 0
+
+
+def main(argv: list[str] | None = None, prog: str = "camp benchmark",
+         default_out: str = DEFAULT_OUT) -> int:
+    """``camp benchmark`` as a standalone program (``benchmarks/grid_vs_oda.py``); user
+    errors print one line and return 2, like ``camp``."""
+    from camp_mujoco.cli import run_guarded
+
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
+    _add_arguments(parser, default_out)
+    parser.set_defaults(func=cmd_benchmark, prog=prog)
+    return run_guarded(parser.parse_args(argv))

@@ -1,0 +1,141 @@
+"""Bad input to camp benchmark / train / eval / run: one clear line, status 2, no result file.
+
+Each case names the offending thing (method, scenario, config key, checkpoint file) and
+leaves no partial output: no ``runs/*.json``, no ``results.md`` / ``results.csv``, no
+report, no eval JSON.
+"""
+
+import numpy as np
+import pytest
+
+from camp_mujoco.cli import main
+from camp_mujoco.experiments.benchmark import build_specs
+
+TINY_BENCH = ["--scenarios", "open_hall", "--methods", "grid_K49", "--seeds", "1",
+              "--episodes", "2", "--eval-starts", "2", "--no-figures", "--no-progress"]
+
+
+def _one_line_error(capsys, *names):
+    err = capsys.readouterr().err
+    assert err.startswith("camp: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for name in names:
+        assert str(name) in err, (name, err)
+    return err
+
+
+def _no_results(out):
+    if not out.exists():
+        return
+    assert not list(out.glob("runs/*.json"))
+    for name in ("results.md", "results.csv", "report.md", "report.json"):
+        assert not (out / name).exists()
+    assert not [p for p in out.rglob(".*") if p.is_file()]  # no temporary files
+
+
+@pytest.mark.parametrize("args, names", [
+    (["--methods", "dqn"], ["unknown methods", "dqn"]),
+    (["--scenarios", "atlantis"], ["atlantis", "no such shipped scenario"]),
+    (["--set", "agent.alpah=0.5"], ["agent.alpah", "unknown agent argument"]),
+    (["--set", "training.episodes=-1"], ["training.episodes", "-1"]),
+    (["--backend", "serial", "--set", "quantizer.params.bins=[0,0]"], ["quantizer.params"]),
+])
+def test_benchmark_bad_input_writes_nothing(tmp_path, capsys, args, names):
+    out = tmp_path / "bench"
+    assert main(["benchmark", *TINY_BENCH, "--out", str(out), *args]) == 2
+    _one_line_error(capsys, *names)
+    assert not out.exists()  # rejected before the output directory is made
+
+
+def test_benchmark_config_file_with_unknown_key(tmp_path, capsys):
+    from camp_mujoco.experiments.sweep import RunSpec, run_sweep
+
+    bad = tmp_path / "mine.toml"
+    bad.write_text("[training]\nepisodes = 2\nepisodez = 3\n")
+    out = tmp_path / "sweep"
+    with pytest.raises(ValueError) as err:
+        run_sweep([RunSpec(str(bad), "open_hall", 0)], out, backend="serial", progress=False)
+    assert str(bad) in str(err.value) and "training.episodez" in str(err.value)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("backend", ["serial", "process"])
+def test_benchmark_corrupt_checkpoint_names_it_and_stores_no_result(tmp_path, capsys, backend):
+    out = tmp_path / "bench"
+    (spec,) = build_specs(["open_hall"], ["grid_K49"], 1, 2, 2, False)
+    ckpt = out / "work" / spec.key / "checkpoint.npz"
+    ckpt.parent.mkdir(parents=True)
+    ckpt.write_bytes(b"PK\x03\x04 not really a zip")
+    assert main(["benchmark", *TINY_BENCH, "--backend", backend, "--out", str(out)]) == 2
+    _one_line_error(capsys, ckpt)
+    _no_results(out)
+    assert ckpt.read_bytes() == b"PK\x03\x04 not really a zip"  # left as it was
+
+
+def test_benchmark_corrupt_result_file_names_it(tmp_path, capsys):
+    out = tmp_path / "bench"
+    (spec,) = build_specs(["open_hall"], ["astar"], 1, 2, 2, False)
+    stored = out / "runs" / f"{spec.key}.json"
+    stored.parent.mkdir(parents=True)
+    stored.write_text('{"key": "')
+    args = [a if a != "grid_K49" else "astar" for a in TINY_BENCH]
+    assert main(["benchmark", *args, "--backend", "serial", "--out", str(out)]) == 2
+    _one_line_error(capsys, stored, "delete it")
+    assert not (out / "results.md").exists() and not (out / "results.csv").exists()
+
+
+def test_train_bad_input(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--config", "dqn", "--out", str(out)]) == 2
+    _one_line_error(capsys, "dqn", "no shipped config")
+    assert main(["train", "--config", "grid", "--set", "env.scenario=atlantis",
+                 "--out", str(out)]) == 2
+    _one_line_error(capsys, "env.scenario", "atlantis")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[quantizer]\nname = 'grid'\n[quantizer.params]\nbinz = [4, 4]\n")
+    assert main(["train", "--config", str(bad), "--out", str(out)]) == 2
+    _one_line_error(capsys, bad, "quantizer.params.binz")
+    assert not out.exists()
+
+
+def test_train_on_a_corrupt_checkpoint_leaves_the_directory_alone(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    ckpt = out / "checkpoint.npz"
+    ckpt.write_bytes(b"garbage")
+    assert main(["train", "--config", "grid", "--set", "training.episodes=2",
+                 "--out", str(out)]) == 2
+    _one_line_error(capsys, ckpt)
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.npz"]  # no config.json either
+
+
+def test_eval_bad_input_writes_no_report(tmp_path, capsys):
+    report = tmp_path / "eval.json"
+    bad = tmp_path / "agent.npz"
+    np.savez(bad, something=np.zeros(3))  # a valid .npz, but not an agent
+    assert main(["eval", "--checkpoint", str(bad), "--out", str(report)]) == 2
+    _one_line_error(capsys, bad)
+    truncated = tmp_path / "cut.npz"
+    truncated.write_bytes(bad.read_bytes()[:40])
+    assert main(["eval", "--checkpoint", str(truncated), "--out", str(report)]) == 2
+    _one_line_error(capsys, truncated)
+    assert not report.exists()
+
+
+def test_run_bad_input_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "results"
+    assert main(["run", "--quick", "--scenario", "atlantis", "--out", str(out)]) == 2
+    _one_line_error(capsys, "atlantis")
+    assert not out.exists()
+    bad = tmp_path / "hall.toml"
+    bad.write_text("name = 'x'\n[hall]\nsize = [10, 10]\nshape = 'round'\n")
+    assert main(["run", "--quick", "--scenario", str(bad), "--out", str(out)]) == 2
+    _one_line_error(capsys, bad)
+    assert not out.exists()
+    afile = tmp_path / "a_file"
+    afile.write_text("")
+    assert main(["run", "--quick", "--out", str(afile)]) == 2
+    _one_line_error(capsys, afile, "not a directory")
+    with pytest.raises(SystemExit) as exc:  # argparse: usage error, status 2
+        main(["run", "--episodes", "0"])
+    assert exc.value.code == 2

@@ -1,0 +1,92 @@
+"""camp benchmark: specs, aggregation by hand, tables, figures without matplotlib, wrapper."""
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from camp_mujoco.experiments import benchmark
+from camp_mujoco.experiments.benchmark import aggregate, build_specs, write_figures, write_tables
+from camp_mujoco.experiments.sweep import PLANNER_EVAL, SweepError
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_build_specs_covers_scenarios_methods_seeds():
+    specs = build_specs(["thesis", "long_hall"], ["grid_K49", "oda", "astar"], seeds=2,
+                        episodes=16, eval_starts=4, reward_variants=True,
+                        overrides=["agent.alpha=0.3"])
+    # per scenario: 2 grid + 2 oda + 1 astar + 2 x 2 reward variants
+    assert len(specs) == 2 * (2 + 2 + 1 + 4)
+    assert len({s.key for s in specs}) == len(specs)
+    grid = [s for s in specs if s.label == "grid_K49" and s.scenario == "long_hall"]
+    assert [s.seed for s in grid] == [0, 1] and grid[0].method == "grid"
+    assert "quantizer.params.bins=[7, 7]" in grid[0].overrides
+    assert "quantizer.params.high=[60.0, 15.0]" in grid[0].overrides
+    assert grid[0].overrides[-1] == "agent.alpha=0.3"  # user overrides come last
+    assert "training.episodes=16" in grid[0].overrides
+    (astar,) = [s for s in specs if s.method == "astar" and s.scenario == "thesis"]
+    assert astar.overrides == ("training.eval_starts=4",)  # planners: only the starts
+    variants = {s.label for s in specs if s.label.startswith("oda_")}
+    assert variants == {"oda_motion", "oda_motion_signal"}
+    with pytest.raises(SweepError, match="unknown methods"):
+        build_specs(["thesis"], ["oda", "dqn"], 1, 1, 1, False)
+    with pytest.raises(SweepError, match="--seeds"):
+        build_specs(["thesis"], ["oda"], 0, 1, 1, False)
+    assert PLANNER_EVAL["eval_starts"] == 10  # the CLI default matches the planners'
+
+
+def _record(label, seed, mean, success=1.0, k=None, scenario="thesis"):
+    method = label if label in ("astar", "oracle") else "oda"
+    r = {"key": f"{label}{seed}", "scenario": scenario, "label": label, "method": method,
+         "seed": seed, "wall_s": 1.0,
+         "summary": {"mean_full_return": mean, "success_rate": success, "mean_handovers": 1.0,
+                     "mean_rsrp_dbm": -90.0, "iqm_full_return": mean, "collision_rate": 0.0,
+                     "mean_decisions": 30.0, "mean_relative_path_length": 1.1,
+                     "mean_time_below_poor_s": 0.0}}
+    if k is not None:
+        r["K"] = k
+    return r
+
+
+def test_aggregate_by_hand(tmp_path):
+    records = [_record("oda", s, m, success=sr, k=k)
+               for s, (m, sr, k) in enumerate([(10, 0.0, 100), (20, 1.0, 110), (30, 1.0, 120),
+                                               (40, 1.0, 130)])]
+    records.append(_record("oracle", 0, 50.0))
+    rows = {r["method"]: r for r in aggregate(records)}
+    oda = rows["oda"]
+    assert oda["seeds"] == 4
+    assert oda["iqm_full_return"] == pytest.approx(25.0)  # middle 50 % of 10, 20, 30, 40
+    assert oda["ci_low"] <= 25.0 <= oda["ci_high"]
+    assert oda["success_rate"] == pytest.approx(0.75)
+    assert oda["K"] == pytest.approx(115.0)
+    assert oda["fraction_of_oracle"] == pytest.approx(0.5)
+    assert rows["oracle"]["fraction_of_oracle"] == pytest.approx(1.0)
+
+    write_tables(records, list(rows.values()), tmp_path, "camp benchmark --test")
+    with open(tmp_path / "results.csv") as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == 5 and table[0]["mean_full_return"] == "10"
+    md = (tmp_path / "results.md").read_text()
+    assert "`camp benchmark --test`" in md
+    assert "| thesis | oda | 4 | 115 | 25.0 [" in md and "| 0.50 | 0.75 |" in md
+
+
+def test_figures_are_skipped_without_matplotlib(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
+    assert benchmark.pyplot_or_none() is None
+    assert write_figures([_record("oda", 0, 1.0)], tmp_path) == []
+    out = capsys.readouterr().out
+    assert "matplotlib is not installed" in out and "camp-mujoco[plot]" in out
+    assert not list(tmp_path.iterdir())
+
+
+def test_wrapper_script_is_camp_benchmark():
+    run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "grid_vs_oda.py"), "--help"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    text = " ".join(run.stdout.split())
+    assert "benchmarks/results/grid_vs_oda" in text and "--backend" in text
