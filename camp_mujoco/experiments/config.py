@@ -48,7 +48,8 @@ from typing import Any
 
 __all__ = [
     "ConfigError", "EnvConfig", "QuantizerConfig", "TrainingConfig", "RunConfig",
-    "load_config", "config_from_dict", "apply_override", "list_configs", "SECTIONS",
+    "load_config", "config_from_dict", "apply_override", "list_configs", "config_digest",
+    "SECTIONS",
 ]
 
 
@@ -184,6 +185,18 @@ def _read_toml(name_or_path: str | Path) -> tuple[dict, str]:
         return tomllib.loads(data.decode("utf-8")), source
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(source, "<file>", Path(source).name, f"not valid TOML ({exc})") from None
+
+
+def config_digest(name_or_path: str | Path) -> str:
+    """16 hex digits of SHA-256 of a config file's parsed content (comments and layout do
+    not count): a sweep keys its runs with it, so editing a config means new runs, never a
+    stale stored result. Raises ``ConfigError`` like `load_config`."""
+    import hashlib
+    import json
+
+    raw, _ = _read_toml(name_or_path)
+    text = json.dumps(raw, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _parse_value(text: str) -> Any:

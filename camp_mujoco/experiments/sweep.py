@@ -4,8 +4,9 @@ A run is a `RunSpec` (method, scenario, seed, config overrides). `run_one(spec, 
 is a pure function of the spec (training is seeded, evaluation starts are fixed), so a
 sweep can execute runs in any order, on any worker, and an interrupted sweep picks up
 where it stopped: `run_sweep` stores each result as ``<out>/runs/<key>.json`` (atomically,
-as soon as the run ends), where ``key`` is a hash of the spec, and skips every spec whose
-result file exists.
+as soon as the run ends), where ``key`` is a hash of the spec and of the content of its
+config file, and skips every spec whose result file exists (editing a config therefore
+gives new runs, not stale results).
 
 Methods: a shipped or user training config (``"grid"``, ``"svq"``, ``"som"``, ``"oda"`` or
 a TOML path; the agent is trained, then evaluated greedily), or a map-aware planner
@@ -77,8 +78,18 @@ class RunSpec:
 
     @property
     def key(self) -> str:
-        """Stable identifier of the spec: 16 hex digits of SHA-256 of its JSON."""
-        text = json.dumps(asdict(self), sort_keys=True)
+        """Stable identifier of the run: 16 hex digits of SHA-256 of the spec's JSON and, for
+        a learner, of its config file's content (`config_digest`), so that a retuned config
+        gives new runs instead of reusing results stored with the old one."""
+        payload = asdict(self)
+        if self.method not in PLANNERS:
+            from camp_mujoco.experiments.config import ConfigError, config_digest
+
+            try:
+                payload["config_digest"] = config_digest(self.method)
+            except ConfigError:  # not a config: check_specs reports it before any use
+                pass
+        text = json.dumps(payload, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @property
@@ -277,12 +288,12 @@ def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str
     """
     if backend not in BACKENDS:
         raise SweepError(f"unknown backend {backend!r}; choose one of {BACKENDS}")
-    keys = [s.key for s in specs]
-    if len(set(keys)) != len(keys):
-        raise SweepError("the sweep lists the same run twice")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise SweepError(f"workers {workers!r}: must be an integer >= 1")
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):
+        raise SweepError("the sweep lists the same run twice")
     check_specs(specs)
     out = Path(out_dir)
     (out / "runs").mkdir(parents=True, exist_ok=True)

@@ -132,3 +132,14 @@ def test_bad_sweeps_raise(tmp_path):
         run_sweep(_specs(), tmp_path, backend="slurm")
     with pytest.raises(SweepError, match="twice"):
         run_sweep(_specs()[:1] * 2, tmp_path, backend="serial")
+
+
+def test_key_follows_the_config_content_not_its_comments(tmp_path):
+    mine = tmp_path / "mine.toml"
+    mine.write_text("[training]\nepisodes = 2\n")
+    key = RunSpec(str(mine), "open_hall").key
+    mine.write_text("# a comment\n[training]\nepisodes = 2   # same value\n")
+    assert RunSpec(str(mine), "open_hall").key == key
+    mine.write_text("[training]\nepisodes = 3\n")
+    assert RunSpec(str(mine), "open_hall").key != key
+    assert RunSpec("astar", "open_hall").key == RunSpec("astar", "open_hall").key
