@@ -44,8 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
-from camp_mujoco.experiments.metrics import iqm_ci
-from camp_mujoco.experiments.sweep import BACKENDS, PLANNERS, RunSpec, SweepError, run_sweep
+from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
+from camp_mujoco.experiments.sweep import (BACKENDS, PLANNERS, RunSpec, SweepError, load_results,
+                                          run_sweep)
 from camp_mujoco.io.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
@@ -170,6 +171,32 @@ def aggregate(records: list[dict]) -> list[dict]:
     return rows
 
 
+def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
+    """Per scenario with an ``oda`` row and grid rows: ODA against the grid budget whose
+    K is nearest to ODA's mean final K. Returns rows with the IQM difference of the
+    per-seed mean full returns (ODA - grid) and its 95 % bootstrap CI (seeds resampled
+    independently), and both success rates."""
+    by_label: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in records:
+        by_label[(r["scenario"], r["label"] or r["method"])].append(r["summary"]["mean_full_return"])
+    table = {(r["scenario"], r["method"]): r for r in rows}
+    out = []
+    for scenario in sorted({r["scenario"] for r in rows}):
+        oda = table.get((scenario, "oda"))
+        grids = [r for (sc, m), r in table.items() if sc == scenario and m.startswith("grid")
+                 and not math.isnan(r["K"])]
+        if oda is None or not grids or math.isnan(oda["K"]):
+            continue
+        grid = min(grids, key=lambda r: (abs(r["K"] - oda["K"]), r["K"]))
+        diff, low, high = iqm_difference_ci(by_label[(scenario, "oda")],
+                                            by_label[(scenario, grid["method"])])
+        out.append({"scenario": scenario, "grid": grid["method"], "grid_K": grid["K"],
+                    "oda_K": oda["K"], "difference": diff, "ci_low": low, "ci_high": high,
+                    "oda_success": oda["success_rate"], "grid_success": grid["success_rate"],
+                    "oda_seeds": oda["seeds"], "grid_seeds": grid["seeds"]})
+    return out
+
+
 def machine_line() -> str:
     """One line: CPU model, logical cores, Python and key package versions."""
     import gymnasium
@@ -223,6 +250,23 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
             f"{row['iqm_full_return']:.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] | "
             f"{frac} | {row['success_rate']:.2f} | {row['mean_handovers']:.2f} | "
             f"{row['mean_rsrp_dbm']:.1f} |")
+    comparison = oda_vs_equal_k_grid(records, rows)
+    if comparison:
+        lines += [
+            "", "## Q-ODA vs the grid budget nearest in K", "",
+            "IQM(ODA) - IQM(grid) of the per-seed mean full returns, 95 % bootstrap CI "
+            "(seeds of each method resampled independently); an interval that excludes 0 "
+            "is a difference at that level.", "",
+            "| scenario | ODA K | grid | grid K | IQM difference [95 % CI] | ODA success | "
+            "grid success | seeds (ODA / grid) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for c in comparison:
+            lines.append(
+                f"| {c['scenario']} | {c['oda_K']:.0f} | {c['grid']} | {c['grid_K']:.0f} | "
+                f"{c['difference']:+.1f} [{c['ci_low']:+.1f}, {c['ci_high']:+.1f}] | "
+                f"{c['oda_success']:.2f} | {c['grid_success']:.2f} | "
+                f"{c['oda_seeds']} / {c['grid_seeds']} |")
     atomic_write_text(out / "results.md", "\n".join(lines) + "\n")
 
 
@@ -409,7 +453,8 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
                   eval_starts: int = 10, reward_variants: bool = False, overrides=(),
                   backend: str = "process", workers: int | None = None,
                   out: str | os.PathLike = DEFAULT_OUT, figures: bool = True,
-                  command: str = "camp benchmark", progress: bool | None = None) -> dict:
+                  command: str = "camp benchmark", progress: bool | None = None,
+                  report_only: bool = False) -> dict:
     """Build the specs, run the sweep (resuming), aggregate, write tables and figures.
 
     Everything is validated before any run starts or any file is written. Returns
@@ -424,14 +469,23 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {out}: exists and is not a directory")
-    result = run_sweep(specs, out, backend=backend, workers=workers, progress=progress)
-    records = result["results"]
+    if report_only:  # tables and figures from the runs already stored, none computed
+        records = load_results(out, specs)
+        stored = {r["key"] for r in records}
+        result = {"computed": [], "skipped": sorted(stored), "results": records,
+                  "missing": [s.key for s in specs if s.key not in stored]}
+        if not records:
+            raise SweepError(f"--report-only: none of the {len(specs)} runs is stored in {out}")
+    else:
+        result = run_sweep(specs, out, backend=backend, workers=workers, progress=progress)
+        result["missing"] = []
+        records = result["results"]
     attach_training_info(records, out)
     rows = aggregate(records)
     write_tables(records, rows, out, command)
     written = write_figures(records, out) if figures else []
     return {"specs": specs, "computed": result["computed"], "skipped": result["skipped"],
-            "records": records, "rows": rows, "figures": written}
+            "missing": result["missing"], "records": records, "rows": rows, "figures": written}
 
 
 def _csv_list(text: str) -> list[str]:
@@ -477,6 +531,9 @@ def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
                         "'ray' extra; connects to RAY_ADDRESS when set) or this process")
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="parallel runs (default: the number of cores)")
+    p.add_argument("--report-only", action="store_true",
+                   help="compute nothing: write the tables and figures from the runs of this "
+                        "selection already stored in --out (the seeds column shows how many)")
     p.add_argument("--no-figures", dest="figures", action="store_false",
                    help="write the tables only")
     p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
@@ -508,6 +565,8 @@ def _command_line(args) -> str:
     for item in args.overrides:
         parts += ["--set", item]
     parts += ["--backend", args.backend]
+    if args.report_only:
+        parts.append("--report-only")
     return " ".join([args.prog] + [shlex.quote(p) for p in parts])
 
 
@@ -518,8 +577,10 @@ def cmd_benchmark(args) -> int:
                            reward_variants=args.reward_variants, overrides=args.overrides,
                            backend=args.backend, workers=args.workers, out=out,
                            figures=args.figures, command=_command_line(args),
-                           progress=args.progress)
+                           progress=args.progress, report_only=args.report_only)
     print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
+    if result["missing"]:
+        print(f"{len(result['missing'])} runs of this selection are not stored yet (not in the tables)")
     for path in result["figures"]:
         print(f"wrote {path}")
     print(f"wrote {out / 'results.md'} and {out / 'results.csv'}")

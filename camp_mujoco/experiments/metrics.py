@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["EpisodeMetrics", "episode_metrics", "iqm", "iqm_ci", "full_return"]
+__all__ = ["EpisodeMetrics", "episode_metrics", "iqm", "iqm_ci", "iqm_difference_ci", "full_return"]
 
 #: RSRP below which the link counts as poor [dBm] (3GPP quality bands: poor < -100).
 POOR_RSRP_DBM = -100.0
@@ -118,4 +118,22 @@ def iqm_ci(values: np.ndarray, confidence: float = 0.95, n_resamples: int = 2000
     res = stats.bootstrap((x,), lambda s, axis: stats.trim_mean(s, 0.25, axis=axis),
                           confidence_level=confidence, n_resamples=n_resamples,
                           method="percentile", random_state=np.random.default_rng(seed))
+    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def iqm_difference_ci(a: np.ndarray, b: np.ndarray, confidence: float = 0.95,
+                      n_resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """IQM(a) - IQM(b) for two independent samples (e.g. one score per seed of two
+    methods) and its percentile-bootstrap CI, each sample resampled on its own. Returns
+    ``(difference, low, high)``; with fewer than 2 values in either sample, or no spread,
+    the interval is the point itself."""
+    x, y = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    point = iqm(x) - iqm(y)
+    if min(len(x), len(y)) < 2 or (np.all(x == x[0]) and np.all(y == y[0])):
+        return point, point, point
+    res = stats.bootstrap((x, y), lambda s, t, axis: (stats.trim_mean(s, 0.25, axis=axis)
+                                                      - stats.trim_mean(t, 0.25, axis=axis)),
+                          confidence_level=confidence, n_resamples=n_resamples,
+                          method="percentile", paired=False,
+                          random_state=np.random.default_rng(seed))
     return point, float(res.confidence_interval.low), float(res.confidence_interval.high)

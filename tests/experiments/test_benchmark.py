@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from camp_mujoco.experiments import benchmark
-from camp_mujoco.experiments.benchmark import aggregate, build_specs, write_figures, write_tables
+from camp_mujoco.experiments.benchmark import (aggregate, build_specs, oda_vs_equal_k_grid,
+                                                run_benchmark, write_figures, write_tables)
 from camp_mujoco.experiments.sweep import PLANNER_EVAL, SweepError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -90,3 +91,40 @@ def test_wrapper_script_is_camp_benchmark():
     assert run.returncode == 0, run.stderr
     text = " ".join(run.stdout.split())
     assert "benchmarks/results/grid_vs_oda" in text and "--backend" in text
+
+
+def test_oda_is_compared_with_the_grid_nearest_in_k(tmp_path):
+    records = [_record("oda", s, m, k=130) for s, m in enumerate([10.0, 20.0, 30.0, 40.0])]
+    records += [_record("grid_K121", s, m, success=0.5, k=121)
+                for s, m in enumerate([0.0, 5.0, 10.0, 15.0])]
+    records += [_record("grid_K400", s, 100.0, k=400) for s in range(4)]
+    rows = aggregate(records)
+    (row,) = oda_vs_equal_k_grid(records, rows)
+    assert row["grid"] == "grid_K121" and row["grid_K"] == 121 and row["oda_K"] == 130
+    assert row["difference"] == pytest.approx(25.0 - 7.5)  # IQM 25 vs IQM 7.5
+    assert row["ci_low"] <= row["difference"] <= row["ci_high"]
+    assert (row["oda_success"], row["grid_success"]) == (1.0, 0.5)
+    write_tables(records, rows, tmp_path, "camp benchmark --test")
+    md = (tmp_path / "results.md").read_text()
+    assert "## Q-ODA vs the grid budget nearest in K" in md
+    assert "| thesis | 130 | grid_K121 | 121 | +17.5 [" in md
+    assert oda_vs_equal_k_grid([r for r in records if r["label"] != "oda"], rows[:0]) == []
+
+
+def test_report_only_tabulates_stored_runs_and_computes_none(tmp_path):
+    import json
+
+    specs = build_specs(["thesis"], ["grid_K49"], seeds=2, episodes=8, eval_starts=2,
+                        reward_variants=False)
+    with pytest.raises(SweepError, match="none of the 2 runs is stored"):
+        run_benchmark(["thesis"], ["grid_K49"], seeds=2, episodes=8, eval_starts=2,
+                      out=tmp_path, figures=False, report_only=True)
+    assert not (tmp_path / "results.md").exists()
+    stored = {**_record("grid_K49", 0, 12.5, k=49), "key": specs[0].key, "method": "grid"}
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / f"{specs[0].key}.json").write_text(json.dumps(stored))
+    result = run_benchmark(["thesis"], ["grid_K49"], seeds=2, episodes=8, eval_starts=2,
+                           out=tmp_path, figures=False, report_only=True)
+    assert result["computed"] == [] and result["missing"] == [specs[1].key]
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [f"{specs[0].key}.json"]
+    assert "| thesis | grid_K49 | 1 | 49 | 12.5 [12.5, 12.5] |" in (tmp_path / "results.md").read_text()

@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from camp_mujoco.experiments.metrics import episode_metrics, full_return, iqm, iqm_ci
+from camp_mujoco.experiments.metrics import (episode_metrics, full_return, iqm, iqm_ci,
+                                             iqm_difference_ci)
 
 
 def _info(delay, signal, handover, n_ho, dist, t, rsrp, dt, success=False, collided=False):
@@ -50,3 +51,15 @@ def test_iqm_by_hand():
     assert point == pytest.approx(4.5) and low <= point <= high
     assert iqm_ci([3.0, 3.0, 3.0]) == (3.0, 3.0, 3.0)
     assert iqm_ci(np.arange(1, 9), seed=1) == iqm_ci(np.arange(1, 9), seed=1)
+
+
+def test_iqm_difference_ci_by_hand():
+    a, b = np.arange(1.0, 9.0) + 10.0, np.arange(1.0, 9.0)
+    diff, low, high = iqm_difference_ci(a, b, seed=3)
+    assert diff == pytest.approx(10.0)  # IQMs 14.5 and 4.5
+    assert 0.0 < low <= diff <= high  # samples that far apart: the interval excludes 0
+    d0, l0, h0 = iqm_difference_ci(b, b, seed=3)
+    assert d0 == 0.0 and l0 < 0.0 < h0  # the same sample: 0 inside the interval
+    assert iqm_difference_ci([2.0, 2.0], [1.0, 1.0]) == (1.0, 1.0, 1.0)
+    assert iqm_difference_ci([5.0], b) == (5.0 - 4.5, 0.5, 0.5)
+    assert iqm_difference_ci(a, b, seed=3) == iqm_difference_ci(a, b, seed=3)
