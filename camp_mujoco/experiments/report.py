@@ -54,6 +54,10 @@ __all__ = ["QUICK", "METHOD_LABELS", "main_job_specs", "run_main_job", "add_run_
 
 #: ``--quick``: a tiny budget for smoke tests (not for conclusions).
 QUICK = {"episodes": 3, "eval_starts": 3, "mujoco_decisions": 5}
+#: MuJoCo decisions of the main job's physics rollout: ~11 s at 18 decisions/s, and more
+#: than five times the 25-36 decisions A* needs from the evaluation starts of the default
+#: scenario, so a policy that reaches the goal at all does so well within it.
+MUJOCO_DECISIONS = 200
 #: Report label -> config or planner name.
 METHOD_LABELS = {"Q-ODA": "oda", "grid Q-learning": "grid", "A*": "astar", "oracle": "oracle"}
 ROLLOUT_FIELDS = ("backend", "decision", "time_s", "x_m", "y_m", "yaw_rad", "serving_cell",
@@ -317,6 +321,8 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
     if quick:
         episodes = QUICK["episodes"] if episodes is None else episodes
         mujoco_decisions = QUICK["mujoco_decisions"] if mujoco_decisions is None else mujoco_decisions
+    elif mujoco_decisions is None:
+        mujoco_decisions = MUJOCO_DECISIONS
     specs = main_job_specs(scenario, seed, episodes, QUICK["eval_starts"] if quick else None)
     check_specs(specs.values())
     out = Path(out)
@@ -489,8 +495,8 @@ def add_run_parser(commands, func=None) -> argparse.ArgumentParser:
     p.add_argument("--no-mujoco", dest="mujoco", action="store_false",
                    help="skip the MuJoCo rollout")
     p.add_argument("--mujoco-decisions", type=_positive_int, default=None, metavar="N",
-                   help="stop the MuJoCo episode after N decisions (default: the episode's own "
-                        "end, at most 1000 decisions, about 18 per second)")
+                   help="stop the MuJoCo episode after N decisions, about 18 per second "
+                        f"(default: {MUJOCO_DECISIONS}, or the episode's end if sooner)")
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="parallel runs in the process pool (default: the number of cores)")
     p.add_argument("--quick", action="store_true",
