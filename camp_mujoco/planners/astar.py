@@ -177,6 +177,10 @@ class AStarPolicy:
 
     def __call__(self, obs) -> int:
         x, y, yaw = self.env.backend.pose
+        return self.action_at(x, y, yaw)
+
+    def action_at(self, x: float, y: float, yaw: float) -> int:
+        """The action from pose ``(x, y, yaw)`` (what `__call__` does at the env's pose)."""
         goal = self.layout.goal
         best, best_cost = 0, np.inf
         for action in range(8):
