@@ -99,7 +99,8 @@ class RunSpec:
 
 def planner_policy(name: str, env):
     """The map-aware planner ``name`` (`PLANNERS`) as a policy for ``env`` (the oracle is
-    solved here, about 20 s per scenario)."""
+    solved here: 5-60 s per scenario on this 2-core machine, and its evaluation simulates
+    every start twice, so it is the slowest planner to evaluate)."""
     if name == "astar":
         from camp_mujoco.planners.astar import AStarPolicy
 
