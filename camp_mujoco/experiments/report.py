@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from camp_mujoco.experiments.benchmark import int_at_least
 from camp_mujoco.experiments.sweep import RunSpec, SweepError
 
 __all__ = ["QUICK", "METHOD_LABELS", "main_job_specs", "run_main_job", "add_run_parser",
@@ -450,24 +451,7 @@ def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
 
 
 # ---------------------------------------------------------------------------- CLI
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 0")
-    return value
+_positive_int, _nonnegative_int = int_at_least(1), int_at_least(0)
 
 
 def add_run_parser(commands, func=None) -> argparse.ArgumentParser:
