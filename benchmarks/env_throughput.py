@@ -1,17 +1,25 @@
 """Random-policy throughput of the registered CAMP environments, in decisions per second.
 
-    python benchmarks/env_throughput.py [--decisions N] [--scenario NAME] [--out FILE.md]
+    python benchmarks/env_throughput.py [--decisions N] [--repeats R] [--scenario NAME]
+                                        [--out FILE.md]
 
 Each env is made with ``gym.make`` (so the registry's wrappers are included), reset with a
 fixed seed and stepped with uniformly random actions (seeded), resetting at episode end.
 The raw backend alone (``backend.step_decision`` with the same random headings, no radio,
 reward or wrappers) is timed in the same run as the baseline the env overhead is relative to.
 The kinematic backend's decision table is filled before timing (``warm_up``).
+
+The kinematic env and its backend are timed ``--repeats`` times, alternating, and reported
+as the median with the range (the development machine is shared: one run can be slowed by
+other work); MuJoCo (50 ms a decision) once. The 1-minute load average before and after the
+run goes into the result file.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -72,35 +80,56 @@ def time_backend(env_id: str, scenario: str, decisions: int, seed: int = 0) -> f
     return decisions / elapsed
 
 
+def _rate(values: list[float]) -> str:
+    """Median of decisions/s, with the range when there are several runs."""
+    median = statistics.median(values)
+    if len(values) == 1:
+        return f"{median:.0f}"
+    return f"{median:.0f} ({min(values):.0f}-{max(values):.0f})"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--decisions", type=int, default=5000,
                         help="decisions timed per kinematic env (MuJoCo: a tenth)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="timed runs of the kinematic env and backend (median reported)")
     parser.add_argument("--scenario", default="thesis")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" /
                                              "env_throughput.md"))
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     rows = []
-    for env_id, n in (("camp_mujoco/CampNav-v0", args.decisions),
-                      ("camp_mujoco/CampNavMujoco-v0", max(50, args.decisions // 10))):
-        raw = time_backend(env_id, args.scenario, n)
-        full = time_env(env_id, args.scenario, n)
-        rows.append((env_id, n, full, raw))
-        print(f"{env_id:30s} env {full:9.0f} decisions/s   backend alone {raw:9.0f} "
-              f"decisions/s   env/backend {full / raw:.2f}")
+    for env_id, n, repeats in (
+            ("camp_mujoco/CampNav-v0", args.decisions, max(1, args.repeats)),
+            ("camp_mujoco/CampNavMujoco-v0", max(50, args.decisions // 10), 1)):
+        raws, fulls = [], []
+        for _ in range(repeats):
+            raws.append(time_backend(env_id, args.scenario, n))
+            fulls.append(time_env(env_id, args.scenario, n))
+        ratio = statistics.median(fulls) / statistics.median(raws)
+        rows.append((env_id, n, repeats, fulls, raws, ratio))
+        print(f"{env_id:30s} env {_rate(fulls):>20s} decisions/s   backend alone "
+              f"{_rate(raws):>20s} decisions/s   env/backend {ratio:.2f}")
+    load_after = os.getloadavg()[0]
     command = "python benchmarks/env_throughput.py " + " ".join(sys.argv[1:])
     lines = [
         "# Random-policy throughput of the CAMP environments",
         "",
         f"Command: `{command.strip()}`",
         "",
-        f"Machine: {machine_line()}; one process, one thread.",
+        f"Machine: {machine_line()}; one process, one thread; 1-minute load average "
+        f"{load_before:.2f} before and {load_after:.2f} after the run.",
         f"Scenario `{args.scenario}`, uniformly random actions (seed 0), reset at episode end.",
+        "Decisions/s: median of the runs (range in brackets); env / backend: ratio of the "
+        "medians.",
         "",
-        "| env id | decisions timed | env decisions/s | backend alone decisions/s | env / backend |",
-        "|---|---|---|---|---|",
+        "| env id | decisions timed | runs | env decisions/s | backend alone decisions/s "
+        "| env / backend |",
+        "|---|---|---|---|---|---|",
     ]
-    lines += [f"| `{e}` | {n} | {f:.0f} | {r:.0f} | {f / r:.2f} |" for e, n, f, r in rows]
+    lines += [f"| `{e}` | {n} | {k} | {_rate(f)} | {_rate(r)} | {q:.2f} |"
+              for e, n, k, f, r, q in rows]
     atomic_write_text(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 

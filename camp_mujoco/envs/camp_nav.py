@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights, combine, reward_terms
-from camp_mujoco.radio.handover import A3HandoverTracker
+from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
 from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
@@ -21,6 +21,7 @@ __all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES"]
 #: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
 HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
+_HEADINGS = tuple(HEADINGS_RAD.tolist())
 
 #: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
 #: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
@@ -31,6 +32,9 @@ RADIO_STRIDE = 2
 #: under 1 degree, benchmarks/results/physics_throughput.md).
 BACKEND_POSITION_TOLERANCE_M = 0.3
 BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
+
+#: Rounding allowance [m] of the goal pre-check (`CampNavEnv._first_goal_tick`).
+_GOAL_MARGIN_M = 1e-9
 
 _RESET_OPTIONS = {"start"}
 _RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
@@ -191,6 +195,10 @@ class CampNavEnv(gym.Env):
         self._bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
         self._handover = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
                                            radio.time_to_trigger_s, len(stations))
+        # (C, ny * nx): bilinear patches where, with that cell serving, the A3 entering
+        # condition may hold (the complement of a3_quiet_patches)
+        self._a3_loud = ~a3_quiet_patches(self.radio_map.rsrp_dbm, radio.hysteresis_db,
+                                          radio.a3_offset_db)
         self.action_space = spaces.Discrete(len(HEADINGS_RAD))
         self.observation_space = self._make_observation_space()
         self._obs_low = self.observation_space.low.tolist()
@@ -257,22 +265,22 @@ class CampNavEnv(gym.Env):
         x0, y0, _ = self.backend.pose
         d_before = math.hypot(goal.x - x0, goal.y - y0)
 
-        result = self.backend.step_decision(float(HEADINGS_RAD[action]), self.step_length)
+        result = self.backend.step_decision(_HEADINGS[action], self.step_length)
         path, times = result.positions, result.times
         distance = result.distance_m
-        to_goal = np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y)
-        hits = np.flatnonzero(to_goal <= goal.tolerance)
-        reached = hits.size > 0
+        hit, d_hit = self._first_goal_tick(path, d_before, distance)
+        reached = hit is not None
         collided = result.collided and not reached
         if reached:  # the episode ends at the first tick inside the goal
-            path, times = path[: hits[0] + 1], times[: hits[0] + 1]
+            path, times = path[: hit + 1], times[: hit + 1]
             steps = np.diff(np.vstack([[x0, y0], path]), axis=0)
             distance = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
-            d_after = float(to_goal[hits[0]])
+            d_after = d_hit
         else:
             d_after = math.hypot(goal.x - result.pose[0], goal.y - result.pose[1])
 
-        handovers, path_rsrp, path_dt, rsrp = self._radio_along(path, times)
+        handovers, path_rsrp, path_dt, rsrp = self._radio_along(path, times,
+                                                                (x0, y0, distance))
         mean_rsrp = float(path_rsrp.sum()) / len(path_rsrp)
         terms = reward_terms(distance_before=d_before, distance_after=d_after,
                              step_length=self.step_length, reached_goal=reached,
@@ -292,20 +300,52 @@ class CampNavEnv(gym.Env):
         info["path_dt_s"] = path_dt
         return obs, reward, reached or collided, False, info
 
-    def _radio_along(self, path: np.ndarray, times: np.ndarray) -> tuple[int, float, np.ndarray]:
+    def _first_goal_tick(self, path: np.ndarray, d_before: float, length: float
+                         ) -> tuple[int | None, float]:
+        """Index of the first tick of ``path`` (T, 2) [m] within the goal tolerance and its
+        distance to the goal [m], or (None, nan).
+
+        ``d_before`` is the start's distance to the goal and ``length`` the decision's path
+        length [m]: no tick is farther than ``length`` from the start, so when
+        ``d_before - length`` clears the tolerance (the common case) no tick is checked."""
+        goal = self.layout.goal
+        if d_before - length > goal.tolerance + _GOAL_MARGIN_M:
+            return None, math.nan
+        to_goal = np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y)
+        hits = np.flatnonzero(to_goal <= goal.tolerance)
+        if not hits.size:
+            return None, math.nan
+        return int(hits[0]), float(to_goal[hits[0]])
+
+    def _radio_along(self, path: np.ndarray, times: np.ndarray,
+                     within: tuple[float, float, float]
+                     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """Measure the radio every `RADIO_STRIDE` control ticks along ``path`` (T, 2) at
         ``times`` (T,) [s] (always including the last tick) and run the A3 rule on it.
+        ``within`` = (x, y, r) [m]: every tick is within r of (x, y).
 
         Returns (handovers, serving RSRP at each sample (S,) [dBm], the time each sample
         stands for (S,) [s], RSRP of every cell (C,) at the end [dBm])."""
-        picks = slice(len(path) - 1 - (len(path) - 1) // RADIO_STRIDE * RADIO_STRIDE, None,
-                      RADIO_STRIDE)
-        samples, sample_times = path[picks], times[picks]
-        rsrp = self.radio_map.rsrp_at(samples)  # (S, C)
-        dt = sample_times - np.concatenate(([self._episode["time_s"]], sample_times[:-1]))
+        first = (len(path) - 1) % RADIO_STRIDE
+        sample_times = times[first::RADIO_STRIDE]
+        dt = sample_times.copy()
+        dt[1:] -= sample_times[:-1]
+        dt[0] -= self._episode["time_s"]
+        samples = path.T[:, first::RADIO_STRIDE]  # (2, S)
+        if len(dt) > 1:
+            rsrp_t, patch = self.radio_map.rsrp_along(samples, within)  # (C, S), (S,)
+            serving = self._handover.serving
+            if not np.count_nonzero(self._a3_loud[serving].take(patch)):
+                # no neighbour can meet the A3 entering condition on this path: every
+                # timer resets, nothing else happens (exactly what update_path would do)
+                self._handover.skip_quiet()
+                return 0, rsrp_t[serving], dt, rsrp_t[:, -1]
+            rsrp = rsrp_t.T
+        else:
+            rsrp = self.radio_map.rsrp_at(samples.T)  # one sample: the scalar lookup
         handovers, serving = self._handover.update_path(rsrp, dt)
         if handovers:
-            path_rsrp = rsrp[np.arange(len(samples)), serving]
+            path_rsrp = rsrp[np.arange(len(dt)), serving]
         else:
             path_rsrp = rsrp[:, serving[0]]
         return handovers, path_rsrp, dt, rsrp[-1]
@@ -332,7 +372,7 @@ class CampNavEnv(gym.Env):
         x, y, yaw = self.backend.pose
         goal = self.layout.goal
         info = {
-            "rsrp_dbm": rsrp.astype(float).copy(),
+            "rsrp_dbm": rsrp.copy(),
             "serving_cell": int(serving),
             "serving_cell_name": self.radio_map.cell_names[serving],
             "serving_rsrp_dbm": float(rsrp[serving]),
@@ -349,7 +389,9 @@ class CampNavEnv(gym.Env):
             "pose": (float(x), float(y), float(yaw)),
         }
         if terms is not None:
-            info.update({f"reward_{k}": v for k, v in terms.items()})
+            info["reward_delay"] = terms["delay"]
+            info["reward_signal"] = terms["signal"]
+            info["reward_handover"] = terms["handover"]
         return info
 
     # --------------------------------------------------------------- render

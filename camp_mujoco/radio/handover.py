@@ -14,15 +14,57 @@ Rules, with ``p`` the serving cell and ``M`` the RSRP [dBm] passed to each ``upd
 
 Because a handover back needs ``M_p_old - Hys > M_n + Off`` the UE does not ping-pong while
 the two cells differ by less than ``Hys + Off`` (the handover region of ``derived``).
+
+`a3_quiet_patches` marks the parts of a bilinear radio map where, for a given serving cell,
+no neighbour can meet the entering condition; along a path that stays there every update
+only resets the timers, which `A3HandoverTracker.skip_quiet` does at once.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["A3HandoverTracker"]
+__all__ = ["A3HandoverTracker", "a3_quiet_patches", "QUIET_MARGIN_DB"]
 
 _EPS = 1e-9
+
+#: Safety margin [dB] of `a3_quiet_patches` against the rounding of the bilinear lookup and
+#: of the entering comparison (both far below 1e-12 dB for RSRP magnitudes under 1000 dB).
+QUIET_MARGIN_DB = 1e-6
+
+
+def a3_quiet_patches(rsrp_dbm: np.ndarray, hysteresis_db: float, offset_db: float,
+                     margin_db: float = QUIET_MARGIN_DB) -> np.ndarray:
+    """Where the A3 entering condition cannot hold anywhere inside a bilinear patch.
+
+    Args:
+        rsrp_dbm: (C, ny, nx) RSRP at the cell centres of a grid [dBm].
+        hysteresis_db, offset_db: Hys and Off [dB].
+        margin_db: how far below ``Hys + Off`` the largest difference must stay [dB].
+
+    Returns:
+        (C, ny * nx) bool, ``[p, iy * nx + ix]`` True when, with ``p`` serving, every
+        neighbour ``n`` has ``M_n - M_p < Hys + Off - margin_db`` at all four centres
+        ``(iy..iy+1, ix..ix+1)``. A bilinear value is a convex combination of those four
+        (the same weights for every cell), so ``M_n - Hys > M_p + Off`` is then false at
+        every point of the patch. The last row and column (no patch starts there) are
+        False.
+    """
+    r = np.asarray(rsrp_dbm, dtype=np.float64)
+    n_cells, ny, nx = r.shape
+    limit = float(hysteresis_db) + float(offset_db) - float(margin_db)
+    quiet = np.zeros((n_cells, ny, nx), dtype=bool)
+    for p in range(n_cells):
+        worst = np.full((ny, nx), -np.inf)  # max over neighbours of M_n - M_p
+        for n in range(n_cells):
+            if n != p:
+                np.maximum(worst, r[n] - r[p], out=worst)
+        corners = np.maximum(np.maximum(worst[:-1, :-1], worst[:-1, 1:]),
+                             np.maximum(worst[1:, :-1], worst[1:, 1:]))
+        quiet[p, :-1, :-1] = corners < limit
+    return quiet.reshape(n_cells, ny * nx)
 
 
 class A3HandoverTracker:
@@ -103,7 +145,8 @@ class A3HandoverTracker:
         Returns:
             (number of handovers, (T,) serving cell after each sample). Equal to calling
             `update` T times; when no neighbour meets the entering condition anywhere on
-            the path (the common case) it costs one vectorised comparison.
+            the path (the common case) it costs one vectorised comparison, otherwise the
+            samples from the first one where it holds run through a plain-float loop.
         """
         if self.serving is None:
             raise RuntimeError("call reset() before update_path()")
@@ -117,13 +160,50 @@ class A3HandoverTracker:
         p = self.serving
         entering = r - self.hysteresis_db > r[:, p:p + 1] + self.offset_db
         entering[:, p] = False
-        if not entering.any():
+        held = entering.any(axis=1)
+        if not held.any():
             self.timers_s[:] = 0.0
             return 0, np.full(len(r), p, dtype=int)
+        first = int(held.argmax())
+        if first:  # every update before the first entering sample resets all timers
+            self.timers_s[:] = 0.0
         serving = np.empty(len(r), dtype=int)
+        serving[:first] = p
         before = self.n_handovers
-        for k in range(len(r)):
-            self.update(r[k], float(dt[k]))
-            serving[k] = self.serving
+        self._update_rows(r[first:].tolist(), dt[first:].tolist(), serving[first:])
         return self.n_handovers - before, serving
 
+    def _update_rows(self, rows: list[list[float]], dts: list[float],
+                     serving_out: np.ndarray) -> None:
+        """`update` for each row of ``rows`` (C floats [dBm]) and ``dts`` [s], in plain
+        Python floats (the same IEEE operations, without numpy's per-call cost for a few
+        cells); writes the serving cell after each row into ``serving_out``."""
+        hys, off = self.hysteresis_db, self.offset_db
+        ready_s = self.time_to_trigger_s - _EPS
+        timers = self.timers_s.tolist()
+        p = self.serving
+        for k, (row, dt) in enumerate(zip(rows, dts)):
+            threshold = row[p] + off
+            best, best_rsrp = -1, -math.inf
+            for n, m_n in enumerate(row):
+                if n != p and m_n - hys > threshold:
+                    timers[n] += dt
+                    if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
+                        best, best_rsrp = n, m_n
+                else:
+                    timers[n] = 0.0
+            if best >= 0:
+                p = best
+                timers = [0.0] * len(row)
+                self.n_handovers += 1
+            serving_out[k] = p
+        self.serving = p
+        self.timers_s = np.array(timers)
+
+    def skip_quiet(self) -> None:
+        """`update_path` over samples on which no neighbour meets the entering condition
+        (the caller has proven it, e.g. with `a3_quiet_patches`): every timer resets, the
+        serving cell stays, no handover. O(1) whatever the number of samples."""
+        if self.serving is None:
+            raise RuntimeError("call reset() before skip_quiet()")
+        self.timers_s[:] = 0.0

@@ -18,11 +18,14 @@ UE antenna height ``RadioConfig.ue_height``):
 The serving cell, handover region and probability, SINR and throughput follow from the RSRP
 by :func:`camp_mujoco.radio.derived.derive_maps` (definitions there).
 
-Lookups at continuous positions (:meth:`RadioMap.rsrp_at`, :meth:`RadioMap.sample`) are
-bilinear between cell centres and clamped at the grid edge (points beyond the outermost
-centres, or outside the hall, take the edge values). A single point takes a scalar fast
-path. Measured on the (shared, 2-core) development machine: ``rsrp_at`` about 9 us per call
-for N = 1 and 180 us for N = 1000 (two cells); ``sample`` about 9 us and 65 us.
+Lookups at continuous positions (:meth:`RadioMap.rsrp_at`, :meth:`RadioMap.sample`,
+:meth:`RadioMap.rsrp_along`) are bilinear between cell centres and clamped at the grid edge
+(points beyond the outermost centres, or outside the hall, take the edge values). A single
+point takes a scalar fast path; N points gather all four corners of their patches in one
+``take`` from a per-map patch table. Measured on the (shared, 2-core) development machine
+at load ~2.5: ``rsrp_at`` about 4 us per call for N = 1, 13 us for N = 75 and 42 us for
+N = 1000 (two cells); ``sample`` about 4 us and 34 us; ``rsrp_along`` 9 us for the 75
+radio samples of a decision (the env's inner loop).
 """
 
 from __future__ import annotations
@@ -187,14 +190,28 @@ class RadioMap:
         ny, nx = self.shape
         res = float(self.x[1] - self.x[0])
         rsrp = np.ascontiguousarray(np.moveaxis(self.rsrp_dbm, 0, -1), dtype=np.float64)
-        floats = np.stack([self.serving_rsrp_dbm, self.sinr_db, self.throughput_mbps,
-                           self.handover_probability], axis=-1).astype(np.float64)
         object.__setattr__(self, "_lut", {
             "x0": float(self.x[0]), "y0": float(self.y[0]), "inv": 1.0 / res,
             "nx": nx, "ny": ny,
+            # (2, 1) columns for points given as (2, N) rows
+            "origin": np.array([[float(self.x[0])], [float(self.y[0])]]),
+            "f_max": np.array([[nx - 1.0], [ny - 1.0]]),
+            "i_max": np.array([[nx - 2], [ny - 2]], dtype=np.intp),
+            # points in [x0, x_last) x [y0, y_last) need no clamp; the margin [m] covers the
+            # rounding of a caller's distance bound
+            "inside": (float(self.x[0]) + 1e-9, float(self.x[-1]) - 1e-9,
+                       float(self.y[0]) + 1e-9, float(self.y[-1]) - 1e-9),
             "rsrp": rsrp.reshape(ny * nx, -1),
-            "floats": np.ascontiguousarray(floats.reshape(ny * nx, -1)),
+            # one (ny * nx, 1) table per SAMPLED_MAPS entry
+            **{name: getattr(self, name).astype(np.float64).reshape(ny * nx, 1)
+               for name in SAMPLED_MAPS},
         })
+
+    def __getstate__(self) -> dict:
+        """Pickle without the patch tables built on first lookup (4x the map; rebuilt)."""
+        state = dict(self.__dict__)
+        state["_lut"] = {k: v for k, v in self._lut.items() if not k.startswith("corners_")}
+        return state
 
     # ---------------------------------------------------------------- properties
     @property
@@ -224,11 +241,64 @@ class RadioMap:
         return self.rsrp_dbm.max(axis=0)
 
     # ------------------------------------------------------------------ lookups
-    def _bilinear(self, table: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    def _corners(self, name: str) -> np.ndarray:
+        """Bilinear patch table of ``_lut[name]`` (ny * nx, K): (4K, ny * nx) float64, column
+        ``i`` = ``[a, c, b - a, d - c]`` (K rows each) for the patch whose lower-left centre
+        has flat index ``i`` (a), with its right (b), upper (c) and upper-right (d)
+        neighbours. One gather per lookup instead of four, into contiguous rows (numpy's
+        fast loops; strided or transposed operands cost several times more per call at
+        these sizes). The differences are the ones the interpolation would form, so
+        results are bit-identical. Columns of the last grid column and row are never used
+        (the patch index is clamped to ``nx - 2``, ``ny - 2``). Built on first use."""
+        key = "corners_" + name
+        table = self._lut.get(key)
+        if table is None:
+            v = self._lut[name]
+            n, nx = v.shape[0], self._lut["nx"]
+            pad = np.vstack([v, np.zeros((nx + 1, v.shape[1]))])
+            a, b, c, d = pad[:n], pad[1:n + 1], pad[nx:n + nx], pad[nx + 1:n + nx + 1]
+            table = np.ascontiguousarray(np.hstack([a, c, b - a, d - c]).T)
+            table.setflags(write=False)
+            self._lut[key] = table
+        return table
+
+    def _patches(self, xy_t: np.ndarray, clamp: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Bilinear patch of points ``xy_t`` (2, N) [m]: flat index (N,) of its lower-left
+        cell centre and the fractions (2, N) ``(tx, ty)`` in [0, 1] inside it (clamped at
+        the grid edge; ``clamp=False`` only for points known to be inside, see
+        `rsrp_along`, where clamping changes nothing)."""
         lut = self._lut
+        f = xy_t - lut["origin"]
+        f *= lut["inv"]
+        if clamp:  # plain ufuncs: np.clip costs several µs per call at these sizes
+            np.maximum(f, 0.0, out=f)
+            np.minimum(f, lut["f_max"], out=f)
+        i2 = f.astype(np.intp)
+        if clamp:
+            np.minimum(i2, lut["i_max"], out=i2)
+        t = f - i2
+        i = i2[1] * lut["nx"]
+        i += i2[0]
+        return i, t
+
+    def _interpolate(self, name: str, patch: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Bilinear values of table ``_lut[name]`` (ny * nx, K) in patches ``patch`` (N,)
+        at fractions ``t`` (2, N): (K, N) float64, each
+        ``(a + (b - a) tx) (1 - ty) + (c + (d - c) tx) ty``."""
+        g = self._corners(name).take(patch, axis=1)  # (4K, N)
+        k = g.shape[0] // 4
+        low_high = g[2 * k:] * t[0]  # (2K, N): along x on the rows iy and iy + 1
+        low_high += g[:2 * k]
+        ty = t[1]
+        return low_high[:k] * (1.0 - ty) + low_high[k:] * ty
+
+    def _bilinear(self, name: str, xy: np.ndarray) -> np.ndarray:
+        """``_lut[name]`` (ny * nx, K) at points ``xy`` (N, 2) or (2,) [m]: (N, K)."""
+        lut = self._lut
+        table = lut[name]
         nx, ny = lut["nx"], lut["ny"]
         xy = np.asarray(xy, dtype=np.float64)
-        if xy.size == 2:  # fast scalar path (the env's inner loop): Python floats, one gather
+        if xy.size == 2:  # fast scalar path: Python floats, one gather
             px, py = xy.reshape(2).tolist()
             fx = min(max((px - lut["x0"]) * lut["inv"], 0.0), nx - 1.0)
             fy = min(max((py - lut["y0"]) * lut["inv"], 0.0), ny - 1.0)
@@ -240,26 +310,35 @@ class RadioMap:
             return (w @ table[[i, i + 1, i + nx, i + nx + 1]])[None, :]
         if xy.ndim == 1:
             xy = xy.reshape(1, 2)
-        # Plain ufuncs (np.clip and fancy helpers cost several µs each in the env's loop).
-        f = (xy - (lut["x0"], lut["y0"])) * lut["inv"]
-        np.maximum(f, 0.0, out=f)
-        np.minimum(f, (nx - 1.0, ny - 1.0), out=f)
-        i2 = np.minimum(f.astype(np.intp), (nx - 2, ny - 2))
-        t = f - i2
-        tx = t[:, 0:1]
-        ty = t[:, 1:2]
-        i = i2[:, 1] * nx + i2[:, 0]
-        a = table[i]
-        b = table[i + 1]
-        c = table[i + nx]
-        d = table[i + nx + 1]
-        return (a + (b - a) * tx) * (1.0 - ty) + (c + (d - c) * tx) * ty
+        patch, t = self._patches(xy.T)
+        return np.ascontiguousarray(self._interpolate(name, patch, t).T)
+
+    def rsrp_along(self, xy_t: np.ndarray, within: tuple[float, float, float] | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """RSRP at N >= 2 points given as rows ``xy_t`` (2, N) [m] (an x row and a y row:
+        the layout a decision's per-tick rows already have), cell-major, and the flat index
+        of the bilinear patch each point lies in (lower-left cell centre ``iy * nx + ix``,
+        the index of `camp_mujoco.radio.handover.a3_quiet_patches`).
+
+        ``within = (x, y, r)`` [m] may state that every point is within ``r`` of
+        ``(x, y)`` (a decision's start and its path length); when that disc is inside the
+        grid's centres the edge clamp is skipped, as it would change nothing.
+
+        Returns ``(rsrp (C, N) [dBm], patch (N,))``; ``rsrp.T`` is bit-identical to
+        ``rsrp_at(xy_t.T)``."""
+        clamp = True
+        if within is not None:
+            x, y, r = within
+            lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
+            clamp = not (lo_x + r <= x <= hi_x - r and lo_y + r <= y <= hi_y - r)
+        patch, t = self._patches(xy_t, clamp)
+        return self._interpolate("rsrp", patch, t), patch
 
     def rsrp_at(self, xy: np.ndarray) -> np.ndarray:
         """Per-cell RSRP [dBm] at positions ``xy`` (N, 2) or (2,) [m]: (N, C) float64.
 
         Bilinear between cell centres, clamped at the grid edge."""
-        return self._bilinear(self._lut["rsrp"], xy)
+        return self._bilinear("rsrp", xy)
 
     def sample(self, name: str, xy: np.ndarray) -> np.ndarray:
         """A float map (one of ``SAMPLED_MAPS``) at positions ``xy`` (N, 2): (N,) float64.
@@ -270,7 +349,7 @@ class RadioMap:
             k = SAMPLED_MAPS.index(name)
         except ValueError:
             raise KeyError(f"unknown map {name!r}; expected one of {SAMPLED_MAPS}") from None
-        return self._bilinear(self._lut["floats"][:, k:k + 1], xy)[:, 0]
+        return self._bilinear(SAMPLED_MAPS[k], xy)[:, 0]
 
     def serving_cell_at(self, xy: np.ndarray) -> np.ndarray:
         """(N,) int index of the strongest cell at ``xy`` (argmax of :meth:`rsrp_at`)."""
