@@ -1,4 +1,4 @@
-"""Learning core: quantizers (grid, SVQ, SOM, ODA), divergences, normalisation and the hybrid
+"""Learning core: quantizers (grid, SVQ, SOM, ODA, value-aware ODA), divergences, normalisation and the hybrid
 Q-learning agent. Imports nothing of the rest of camp_mujoco and nothing of MuJoCo; works on
 any Gymnasium environment with a 1-D Box observation and a Discrete action."""
 
@@ -10,6 +10,7 @@ from .quantizers import (
     GridQuantizer,
     Merge,
     ODAQuantizer,
+    ValueAwareODAQuantizer,
     Prune,
     Quantizer,
     SOMQuantizer,
@@ -22,7 +23,7 @@ from .replay import ReplayBuffer
 
 __all__ = [
     "HybridQAgent", "make_quantizer", "Quantizer", "GridQuantizer", "SVQQuantizer",
-    "SOMQuantizer", "ODAQuantizer", "Split", "Merge", "Prune", "apply_events",
+    "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer", "Split", "Merge", "Prune", "apply_events",
     "SquaredEuclidean", "GeneralizedI", "Mahalanobis", "make_divergence", "WelfordNormalizer",
     "OnlineCovariance", "ReplayBuffer", "AgentConfigError", "CheckpointError", "ObservationError",
 ]

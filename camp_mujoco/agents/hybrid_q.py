@@ -14,6 +14,28 @@ Per transition (``observe``):
 4. Every ``vq_every`` transitions the quantizer is updated (slow timescale) with phi(obs), or
    with ``vq_replay_batch`` stored states when that is > 0; the split / merge / prune events
    it returns are applied to ``q_table`` and ``visit_counts`` (rules in ``quantizers.base``).
+   With ``vq_priority = p > 0`` those states are drawn with probability proportional to
+   (|TD error at storage| + 1e-3)^p instead of uniformly (a prioritised quantizer feed: the
+   weighted distortion concentrates where value learning is hard).
+5. A value-aware quantizer (``voda``) is told every online transition's TD error
+   (``observe_td``): that is what its split test and its annealing pace read.
+
+Held actions (``hold_action``; SMDP Q-learning over the aggregate, Sutton, Precup & Singh
+1999): an action chosen in cell k is an option "repeat a until the state leaves cell k"
+(at most ``hold_max`` decisions). The agent keeps returning it from ``act`` while the state
+stays in k, sums the discounted rewards, and makes one update when the cell changes or the
+episode terminates: ``Q[k, a] += alpha (R + gamma^tau max_a' Q[k', a'] - Q[k, a])`` with
+R = sum_t gamma^t r_t over the tau decisions. This removes the self-transitions
+Q[k, a] <- r + gamma max Q[k, .] that make an aggregated greedy policy dither inside large
+cells, and exploration picks one random option per cell entry instead of one random heading
+per decision. The greedy policy is the same either way (one action per cell). An option
+pending when the episode ends (truncation) or when the codebook merges or prunes is
+dropped without an update.
+
+Exploration: with probability epsilon a uniform action; otherwise the greedy action, plus,
+when ``explore_bonus = c > 0`` and exploring, a count bonus: argmax_a Q[k, a] + c /
+sqrt(1 + visit_counts[k, a]) (optimism for rarely tried actions of a cell; greedy
+evaluation never adds it).
 
 Schedules, e = number of finished episodes (``end_episode``):
 
@@ -42,9 +64,10 @@ from .errors import (
     ObservationError,
     check_in_unit_interval,
     check_int,
+    check_nonnegative,
 )
 from .normalization import WelfordNormalizer
-from .quantizers import Quantizer, apply_events, make_quantizer
+from .quantizers import Merge, Prune, Quantizer, apply_events, make_quantizer
 from .replay import ReplayBuffer
 
 __all__ = ["HybridQAgent"]
@@ -73,13 +96,18 @@ class HybridQAgent:
     replay_batch : int >= 0         replayed Q updates per transition
     vq_replay_batch : int >= 0      states drawn from the buffer per quantizer update
     q_init : float                  initial Q value of every (row, action)
+    vq_priority : float >= 0        exponent of the prioritised quantizer feed (0: uniform)
+    explore_bonus : float >= 0      count bonus c of exploring greedy actions (0: none)
+    hold_action : bool              hold each action until the cell changes (SMDP updates)
+    hold_max : int >= 1             longest hold [decisions]
     seed : int                      one seed for the agent and its quantizer
     """
 
     def __init__(self, observation_space, action_space, quantizer: Quantizer, *, gamma=0.99,
                  alpha=0.5, alpha_decay=0.999, alpha_min=0.0, epsilon=1.0, epsilon_decay=0.995,
                  epsilon_min=0.01, vq_every=1, vq_step=0.05, vq_step_decay=0.99, normalize=False,
-                 replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0, seed=0):
+                 replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
+                 vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50, seed=0):
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
             raise AgentConfigError(f"observation_space must be a 1-D gymnasium Box, got {observation_space!r}")
         if not isinstance(action_space, spaces.Discrete):
@@ -121,6 +149,17 @@ class HybridQAgent:
         if not np.isfinite(q_init):
             raise AgentConfigError(f"q_init must be finite, got {q_init!r}")
         self.q_init = float(q_init)
+        self.vq_priority = check_nonnegative("vq_priority", vq_priority)
+        if self.vq_priority > 0 and not self.vq_replay_batch:
+            raise AgentConfigError("vq_priority > 0 needs vq_replay_batch > 0 (it weights the replayed feed)")
+        self.explore_bonus = check_nonnegative("explore_bonus", explore_bonus)
+        if not isinstance(hold_action, (bool, np.bool_)):
+            raise AgentConfigError(f"hold_action must be true or false, got {hold_action!r}")
+        self.hold_action = bool(hold_action)
+        self.hold_max = check_int("hold_max", hold_max, minimum=1)
+        if self.hold_action and self.replay_batch:
+            raise AgentConfigError("hold_action does not combine with replay_batch > 0 (replayed "
+                                   "single-decision updates would reintroduce self-transitions)")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -128,6 +167,12 @@ class HybridQAgent:
         self.quantizer.set_rng(np.random.default_rng(quant_ss))
         self.normalizer = WelfordNormalizer(self.obs_dim) if self.normalize else None
         self.replay = ReplayBuffer(self.replay_capacity, self.obs_dim) if self.replay_capacity else None
+        self._value_aware = hasattr(quantizer, "observe_td")
+        if self._value_aware:
+            box_low, box_high = observation_space.low, observation_space.high
+            if self.normalize:  # the feature box of standardised states is not known
+                box_low = box_high = None
+            quantizer.bind(self.n_actions, box_low, box_high)
         self.q_table = np.full((quantizer.K, self.n_actions), self.q_init)
         self.visit_counts = np.zeros((quantizer.K, self.n_actions))
         self.epsilon = self.epsilon0
@@ -136,6 +181,7 @@ class HybridQAgent:
         self.episodes = 0
         self.steps = 0
         self._version = 0  # bumped whenever the state -> index map may have changed
+        self._option: list | None = None  # pending held action: [k, a, R, gamma^tau, tau, x0]
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
 
     # ------------------------------------------------------------------ internals
@@ -170,9 +216,31 @@ class HybridQAgent:
         self.visit_counts[k, a] += 1.0
         return float(td)
 
+    def _hold(self, x, k: int, a: int, r: float, k2: int, terminated: bool) -> float:
+        """Accumulate a held action; one SMDP update when it ends (module docstring)."""
+        opt = self._option
+        if opt is None or opt[0] != k or opt[1] != a:
+            opt = self._option = [k, a, 0.0, 1.0, 0, x]
+        opt[2] += opt[3] * r
+        opt[3] *= self.gamma
+        opt[4] += 1
+        if not (terminated or k2 != k or opt[4] >= self.hold_max):
+            return 0.0
+        self._option = None
+        target = opt[2] if terminated else opt[2] + opt[3] * float(self.q_table[k2].max())
+        td = target - self.q_table[k, a]
+        self.q_table[k, a] += self.alpha * td
+        self.visit_counts[k, a] += 1.0
+        if self._value_aware:
+            self.quantizer.observe_td(self._features(opt[5]), k, a, float(td))
+        return float(td)
+
     def _apply(self, events) -> None:
+        if events and self._option is not None and any(isinstance(e, (Merge, Prune)) for e in events):
+            self._option = None  # its cell index is no longer valid
         if events:
-            self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events)
+            self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events,
+                                                          fresh_value=self.q_init)
         if self.q_table.shape[0] != self.quantizer.K:  # pragma: no cover - invariant
             raise RuntimeError(f"Q-table has {self.q_table.shape[0]} rows but quantizer K={self.quantizer.K}")
 
@@ -183,10 +251,19 @@ class HybridQAgent:
         return int(np.argmax(self.q_table[k])) + self.action_start
 
     def act(self, obs, explore: bool = True) -> int:
-        """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy."""
+        """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
+        exploring greedy choices add the count bonus; a held action is returned while the state
+        stays in its cell (module docstring)."""
+        if explore and self._option is not None:
+            if self._index(self._check_obs(obs)) == self._option[0]:
+                return self._option[1] + self.action_start
         if explore and self.rng.random() < self.epsilon:
             self._check_obs(obs)
             return int(self.rng.integers(self.n_actions)) + self.action_start
+        if explore and self.explore_bonus > 0.0:
+            k = self._index(self._check_obs(obs))
+            bonus = self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
+            return int(np.argmax(self.q_table[k] + bonus)) + self.action_start
         return self.greedy_action(obs)
 
     def observe(self, obs, action, reward, next_obs, terminated) -> float:
@@ -202,9 +279,16 @@ class HybridQAgent:
         if self.normalizer is not None:
             self.normalizer.update(x)
             self._version += 1
-        td = self._td(self._index(x), a, float(reward), self._index(x2), terminated)
+        k = self._index(x)
+        k2 = self._index(x2)
+        if self.hold_action:
+            td = self._hold(x, k, a, float(reward), k2, terminated)
+        else:
+            td = self._td(k, a, float(reward), k2, terminated)
+            if self._value_aware:
+                self.quantizer.observe_td(self._features(x), k, a, td)
         if self.replay is not None:
-            self.replay.add(x, a, reward, x2, terminated)
+            self.replay.add(x, a, reward, x2, terminated, priority=abs(td))
             if self.replay_batch and len(self.replay) >= self.replay_batch:
                 idx = self.replay.sample_indices(self.replay_batch, self.rng)
                 ks = self._indices(self.replay.obs[idx])
@@ -215,7 +299,10 @@ class HybridQAgent:
         self.steps += 1
         if self.vq_every and self.steps % self.vq_every == 0:
             if self.vq_replay_batch and self.replay is not None and len(self.replay) >= self.vq_replay_batch:
-                idx = self.replay.sample_indices(self.vq_replay_batch, self.rng)
+                if self.vq_priority > 0:
+                    idx = self.replay.sample_prioritized(self.vq_replay_batch, self.rng, self.vq_priority)
+                else:
+                    idx = self.replay.sample_indices(self.vq_replay_batch, self.rng)
                 states = self._features(self.replay.obs[idx])
             else:
                 states = self._features(x)
@@ -226,6 +313,7 @@ class HybridQAgent:
     def end_episode(self) -> None:
         """Advance the per-episode schedules of epsilon, alpha and beta (module docstring)."""
         self.episodes += 1
+        self._option = None
         e = self.episodes
         self.epsilon = max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
@@ -239,7 +327,9 @@ class HybridQAgent:
             "epsilon_min": self.epsilon_min, "vq_every": self.vq_every, "vq_step": self.vq_step0,
             "vq_step_decay": self.vq_step_decay, "normalize": self.normalize,
             "replay_capacity": self.replay_capacity, "replay_batch": self.replay_batch,
-            "vq_replay_batch": self.vq_replay_batch, "q_init": self.q_init, "seed": self.seed,
+            "vq_replay_batch": self.vq_replay_batch, "q_init": self.q_init,
+            "vq_priority": self.vq_priority, "explore_bonus": self.explore_bonus,
+            "hold_action": self.hold_action, "hold_max": self.hold_max, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -24,14 +24,16 @@ class ReplayBuffer:
         self.action = np.zeros(self.capacity, dtype=np.int64)
         self.reward = np.zeros(self.capacity)
         self.terminated = np.zeros(self.capacity, dtype=bool)
+        self.priority = np.zeros(self.capacity)  # |TD error| at storage (prioritised sampling)
         self.size = 0
         self.pos = 0
 
     def __len__(self) -> int:
         return self.size
 
-    def add(self, obs, action, reward, next_obs, terminated) -> None:
+    def add(self, obs, action, reward, next_obs, terminated, priority: float = 0.0) -> None:
         i = self.pos
+        self.priority[i] = priority
         self.obs[i] = obs
         self.next_obs[i] = next_obs
         self.action[i] = action
@@ -44,9 +46,18 @@ class ReplayBuffer:
         """``batch`` indices drawn uniformly with replacement from the stored transitions."""
         return rng.integers(0, self.size, size=batch)
 
+    def sample_prioritized(self, batch: int, rng: np.random.Generator, exponent: float) -> np.ndarray:
+        """``batch`` indices drawn with replacement, P(i) proportional to
+        (priority_i + 1e-3) ** exponent (one uniform draw per index, inverse CDF)."""
+        weights = (self.priority[: self.size] + 1e-3) ** exponent
+        cdf = np.cumsum(weights)
+        idx = np.searchsorted(cdf, rng.random(batch) * cdf[-1], side="right")
+        return np.minimum(idx, self.size - 1)
+
     def get_state(self) -> dict[str, np.ndarray]:
         return {"obs": self.obs.copy(), "next_obs": self.next_obs.copy(), "action": self.action.copy(),
                 "reward": self.reward.copy(), "terminated": self.terminated.copy(),
+                "priority": self.priority.copy(),
                 "size": np.array(self.size), "pos": np.array(self.pos)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
@@ -55,5 +66,10 @@ class ReplayBuffer:
             if arr.shape != getattr(self, name).shape:
                 raise ValueError(f"replay {name} has shape {arr.shape}, expected {getattr(self, name).shape}")
             setattr(self, name, arr.astype(getattr(self, name).dtype).copy())
+        # checkpoints written before prioritised sampling existed have no priorities
+        priority = np.asarray(state.get("priority", np.zeros(self.capacity)), dtype=float)
+        if priority.shape != (self.capacity,):
+            raise ValueError(f"replay priority has shape {priority.shape}, expected ({self.capacity},)")
+        self.priority = priority.copy()
         self.size = int(state["size"])
         self.pos = int(state["pos"])

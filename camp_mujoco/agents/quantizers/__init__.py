@@ -5,14 +5,15 @@ from __future__ import annotations
 import inspect
 
 from ..errors import AgentConfigError
-from .base import Event, Merge, Prune, Quantizer, Split, apply_events
+from .base import Event, Grow, Merge, Prune, Quantizer, Split, apply_events
 from .grid import GridQuantizer, grid_points
 from .oda import ODAQuantizer
 from .svq import SOMQuantizer, SVQQuantizer
+from .voda import ValueAwareODAQuantizer
 
 __all__ = [
-    "Quantizer", "GridQuantizer", "SVQQuantizer", "SOMQuantizer", "ODAQuantizer",
-    "Split", "Merge", "Prune", "Event", "apply_events", "grid_points", "make_quantizer",
+    "Quantizer", "GridQuantizer", "SVQQuantizer", "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer",
+    "Split", "Merge", "Prune", "Grow", "Event", "apply_events", "grid_points", "make_quantizer",
     "QUANTIZERS",
 ]
 
@@ -21,11 +22,12 @@ QUANTIZERS: dict[str, type[Quantizer]] = {
     "svq": SVQQuantizer,
     "som": SOMQuantizer,
     "oda": ODAQuantizer,
+    "voda": ValueAwareODAQuantizer,
 }
 
 
 def make_quantizer(name: str, **params) -> Quantizer:
-    """Build a quantizer by name ("grid", "svq", "som", "oda") from keyword parameters.
+    """Build a quantizer by name ("grid", "svq", "som", "oda", "voda") from keyword parameters.
 
     Unknown names and unknown parameter names raise ``AgentConfigError`` listing the valid
     ones (a TOML typo must not be swallowed).

@@ -13,6 +13,11 @@ the order they happened, each with indices valid at the moment it happened:
   (n_k + n_r)`` with n the visit counts of (row, a) (plain mean when both are 0); the visit
   counts add.
 * ``Prune(removed)``: a starved codevector was deleted; its row is dropped, later rows shift.
+* ``Grow(parent, child)``: codevector ``child`` (``== K`` before the event) was placed at a
+  state far from every codevector (``parent`` was the nearest). Q rule: the child's row is
+  ``fresh_value`` (an unexplored region knows nothing of its neighbour's value; with the
+  default q_init this is the optimism a grid has in cells it has not visited) and its visit
+  counts are 0; the parent's row is unchanged.
 
 ``apply_events`` implements these rules for any per-row table.
 """
@@ -26,7 +31,7 @@ import numpy as np
 from ..divergences import SquaredEuclidean
 from ..errors import AgentConfigError, ObservationError
 
-__all__ = ["Split", "Merge", "Prune", "Event", "Quantizer", "apply_events"]
+__all__ = ["Split", "Merge", "Prune", "Grow", "Event", "Quantizer", "apply_events"]
 
 
 @dataclass(frozen=True)
@@ -46,13 +51,20 @@ class Prune:
     removed: int
 
 
-Event = Split | Merge | Prune
+@dataclass(frozen=True)
+class Grow:
+    parent: int
+    child: int
+
+
+Event = Split | Merge | Prune | Grow
 
 
 def apply_events(
-    q_table: np.ndarray, visit_counts: np.ndarray, events: list[Event]
+    q_table: np.ndarray, visit_counts: np.ndarray, events: list[Event], fresh_value: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return new (Q, visit counts), both (K', n_actions), after replaying ``events`` in order."""
+    """Return new (Q, visit counts), both (K', n_actions), after replaying ``events`` in order
+    (``fresh_value``: the Q value of a ``Grow`` child's row)."""
     q = np.array(q_table, dtype=float)
     n = np.array(visit_counts, dtype=float)
     for ev in events:
@@ -76,6 +88,11 @@ def apply_events(
         elif isinstance(ev, Prune):
             q = np.delete(q, ev.removed, axis=0)
             n = np.delete(n, ev.removed, axis=0)
+        elif isinstance(ev, Grow):
+            if ev.child != q.shape[0]:
+                raise ValueError(f"grow child index {ev.child} must equal current K={q.shape[0]}")
+            q = np.vstack([q, np.full((1, q.shape[1]), float(fresh_value))])
+            n = np.vstack([n, np.zeros((1, n.shape[1]))])
         else:  # pragma: no cover - defensive
             raise TypeError(f"unknown event {ev!r}")
     return q, n

@@ -143,8 +143,12 @@ class ODAQuantizer(Quantizer):
         g = self.rho * np.exp((d.min() - d) / self.T)
         return g / g.sum()
 
+    def _anneal_budget(self) -> int:
+        """Codevectors annealing may create (K_max here; a subclass may keep some back)."""
+        return self.K_max
+
     def _perturb(self) -> list[Event]:
-        n_new = min(self.K, self.K_max - self.K)
+        n_new = min(self.K, self._anneal_budget() - self.K)
         events: list[Event] = []
         if n_new > 0:
             order = np.argsort(-self.rho, kind="stable")[:n_new]
@@ -224,7 +228,7 @@ class ODAQuantizer(Quantizer):
                 k += 1
         self.level += 1
         self.history.append((self.n_samples, self.T, self.K))
-        if self.T <= self.T_min or self.K >= self.K_max:
+        if self.T <= self.T_min or self.K >= self._anneal_budget():
             self.done = True
         else:
             idx = self.level - 1
@@ -272,11 +276,14 @@ class ODAQuantizer(Quantizer):
                 move = float(self.divergence(mu_old, mu_new).max())
             if move < self.conv_tol * self.T * (1.0 + self.bb_init) / (1.0 + self.bb):
                 self.conv_hits += 1
-            if self.conv_hits >= self.conv_count or (
-                self.max_level_steps is not None and self.n_level >= self.max_level_steps
-            ):
+            if self._level_over():
                 events.extend(self._end_level())
         return events
+
+    def _level_over(self) -> bool:
+        """Whether the current temperature level has converged (module docstring)."""
+        return self.conv_hits >= self.conv_count or (
+            self.max_level_steps is not None and self.n_level >= self.max_level_steps)
 
     def _track(self, row: np.ndarray) -> None:
         """After annealing: the same soft SA update at the final temperature with the

@@ -1,0 +1,387 @@
+"""Value-aware ODA (``voda``): annealing whose bifurcations go where the value changes.
+
+Plain ODA (``oda.py``) duplicates every codevector at the start of each temperature level
+and lets the distortion decide which pairs separate. On a learner's state stream that spends
+the codebook on the densely visited start region and leaves a rack gap to one or two cells
+(``benchmarks/results/grid_vs_oda/discussion.md``). This quantizer keeps ODA's machinery
+(K starts at 1, Gibbs association and SA updates at temperature T, duplication and merge of
+pairs that did not separate, pruning, T_max -> T_min) and adds three mechanisms, each a
+switch so that it can be ablated; with all three off it is ``ODAQuantizer`` number for
+number.
+
+The agent reports every transition's TD error through ``observe_td(x, k, a, td)`` (k is the
+codevector the agent used for x). Per codevector k, action a and candidate direction u_j
+(the coordinate axes and, up to d = 4, the diagonals of pairs of axes) the quantizer keeps
+exponentially forgotten sums of TD errors on the two sides of the hyperplane through mu_k
+perpendicular to u_j (window ``stats_window`` samples of that cell).
+
+1. **Value-gated bifurcation** (``split_test``). A cell is *value-inhomogeneous* when its
+   TD errors depend on the side: per direction j, the between-side sum of squares over the
+   actions, B_j, against the within-side one, W_j, gives F_j = (B_j / m) / (W_j / (n - 2m))
+   (m actions with data, n samples); the cell qualifies when max_j F_j >= ``split_min_f``,
+   the RMS between-side difference sqrt(B_j / n) >= ``split_min_diff`` (reward units), and
+   both sides hold >= ``split_min_samples`` samples, and the cell's states spread at least
+   ``split_min_size`` (standard deviation along u_j, state units) so that cells do not
+   shrink below what one decision can resolve. At the start of a level only such
+   codevectors are duplicated, the copy displaced by ``perturb * sqrt(T)`` along the best
+   direction (ODA displaces every codevector in a random direction); whether the pair
+   separates is still decided by annealing at T, and pairs that did not are merged back.
+   Residuals are centred per (k, a) by Q-learning itself (Q[k, a] tracks the mean target),
+   so a side effect means the value varies inside the cell, not that one action is worse.
+2. **Paced annealing** (``pace``). A level ends when Q on the current partition has settled:
+   after ``min_level_steps`` quantizer samples, once the mean |TD| of the last block of
+   ``pace_block`` reported transitions is no lower than ``1 - pace_tol`` times that of the
+   block before it (or after ``max_level_steps`` samples, as in ODA). Plain ODA's
+   fixed-length levels end annealing after about 12k decisions on 'thesis'.
+3. **Refinement after annealing** (``refine_every``). When annealing is done the codebook is
+   frozen as in ODA, but every ``refine_every`` reported transitions the value test runs
+   again and splits qualifying cells in place: with c the centroid and s the standard
+   deviation of the cell's recent states along u, the children sit at c -+ 0.8 s u (about
+   the two halves' centroids), so the new boundary is the hyperplane through c; until K_max.
+
+Statistics follow the structural events: a split resets the parent's and gives the child
+empty ones, a merge adds them, a prune drops them. Units: TD errors in reward units; the
+state space is the quantizer's (the agent's features).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import AgentConfigError, check_in_unit_interval, check_int, check_nonnegative, check_positive
+from .base import Event, Grow, Merge, Prune, Split
+from .oda import ODAQuantizer
+
+__all__ = ["ValueAwareODAQuantizer", "split_directions"]
+
+
+def split_directions(dim: int) -> np.ndarray:
+    """Candidate split directions, unit vectors (J, dim): the axes, and for dim <= 4 the
+    diagonals (e_i + e_j)/sqrt 2 and (e_i - e_j)/sqrt 2 of every pair of axes."""
+    dirs = [row for row in np.eye(dim)]
+    if dim <= 4:
+        for i in range(dim):
+            for j in range(i + 1, dim):
+                for sign in (1.0, -1.0):
+                    v = np.zeros(dim)
+                    v[i], v[j] = 1.0, sign
+                    dirs.append(v / np.sqrt(2.0))
+    return np.array(dirs)
+
+
+class ValueAwareODAQuantizer(ODAQuantizer):
+    """ODA with value-gated bifurcation, paced annealing and refinement (module docstring).
+
+    Parameters: every ``ODAQuantizer`` parameter, plus
+
+    split_test : bool           value-gated bifurcation (default True)
+    split_min_samples : int     samples needed on each side of a split (default 20)
+    split_min_f : float         F statistic of the side effect (default 8.0)
+    split_min_diff : float      RMS between-side TD difference [reward units] (default 2.0)
+    split_min_size : float      minimum spread of a cell's states along the split [state units]
+    stats_window : int          forgetting window of the TD statistics per cell [samples]
+    pace : bool                 levels end when Q has settled (default True)
+    pace_block : int            reported transitions per |TD| block (default 500)
+    pace_tol : float in [0, 1)  relative decrease of mean |TD| that still counts as settled
+    min_level_steps : int       quantizer samples before a paced level may end (default 500)
+    refine_every : int >= 0     value splits after annealing every n transitions (0: never)
+    """
+
+    name = "voda"
+
+    def __init__(self, dim, K_max=64, T_max=9.0, T_min=1e-3, gamma=0.8, gamma_schedule=(),
+                 divergence="euclidean", divergence_params=None, perturb=0.1, merge_threshold=0.5,
+                 prune_threshold=1e-4, conv_tol=0.01, conv_count=5, bb_init=0.9, bb_step=0.9,
+                 max_level_steps=None, update_mode="batch", init_codevector=None,
+                 track_step=0.0, split_test=True, split_min_samples=20, split_min_f=8.0,
+                 split_min_diff=2.0, split_min_size=0.5, stats_window=2000, pace=True, pace_block=500, pace_tol=0.05,
+                 min_level_steps=500, refine_every=0, novelty_radius=0.0, anneal_K_max=None, seed=0):
+        super().__init__(dim, K_max=K_max, T_max=T_max, T_min=T_min, gamma=gamma,
+                         gamma_schedule=gamma_schedule, divergence=divergence,
+                         divergence_params=divergence_params, perturb=perturb,
+                         merge_threshold=merge_threshold, prune_threshold=prune_threshold,
+                         conv_tol=conv_tol, conv_count=conv_count, bb_init=bb_init,
+                         bb_step=bb_step, max_level_steps=max_level_steps,
+                         update_mode=update_mode, init_codevector=init_codevector,
+                         track_step=track_step, seed=seed)
+        for flag, value in (("split_test", split_test), ("pace", pace)):
+            if not isinstance(value, (bool, np.bool_)):
+                raise AgentConfigError(f"{flag} must be true or false, got {value!r}")
+        self.split_test, self.pace = bool(split_test), bool(pace)
+        self.split_min_samples = check_int("split_min_samples", split_min_samples, minimum=1)
+        self.split_min_f = check_nonnegative("split_min_f", split_min_f)
+        self.split_min_diff = check_nonnegative("split_min_diff", split_min_diff)
+        self.split_min_size = check_nonnegative("split_min_size", split_min_size)
+        self.stats_window = check_int("stats_window", stats_window, minimum=1)
+        self.pace_block = check_int("pace_block", pace_block, minimum=1)
+        self.pace_tol = check_in_unit_interval("pace_tol", pace_tol, allow_zero=True)
+        if self.pace_tol >= 1.0:
+            raise AgentConfigError(f"pace_tol must lie in [0, 1), got {pace_tol!r}")
+        self.min_level_steps = check_int("min_level_steps", min_level_steps, minimum=1)
+        self.refine_every = check_int("refine_every", refine_every, minimum=0)
+        if novelty_radius == "auto":
+            self.novelty_radius, self._radius = "auto", None  # resolved by bind()
+        else:
+            self.novelty_radius = check_nonnegative("novelty_radius", novelty_radius)
+            self._radius = self.novelty_radius
+        if anneal_K_max is None:
+            self.anneal_K_max = None
+        else:
+            self.anneal_K_max = check_int("anneal_K_max", anneal_K_max, minimum=1)
+            if self.anneal_K_max > self.K_max:
+                raise AgentConfigError(f"anneal_K_max must be <= K_max={self.K_max}, got {anneal_K_max!r}")
+        self._novel: list[np.ndarray] = []
+        if self.track_step > 0 and self.refine_every:
+            raise AgentConfigError("track_step > 0 and refine_every > 0 exclude each other "
+                                   "(refinement splits a frozen codebook)")
+        self.directions = split_directions(self.dim)
+        self._decay = 1.0 - 1.0 / self.stats_window
+        self.n_actions = 0
+        self._n = np.zeros((self.K, 0, len(self.directions), 2))  # decayed counts (K, A, J, 2)
+        self._s = np.zeros_like(self._n)                            # decayed TD sums
+        self._ss = np.zeros((self.K, 0))                            # decayed TD squares (K, A)
+        self._p = np.zeros((self.K, len(self.directions), 3))      # decayed n, sum, sum sq of (x-mu).u_j
+        # pacing: |TD| of the current block, the previous block's mean, and the verdict
+        self._blk_sum, self._blk_n, self._prev_blk, self._settled = 0.0, 0, -1.0, False
+        self._since_refine = 0
+        self.n_td = 0
+
+    # ------------------------------------------------------------------ TD statistics
+    def bind(self, n_actions: int, low=None, high=None) -> None:
+        """Called once by the agent that owns the quantizer: size the per-action statistics
+        and, for ``novelty_radius="auto"``, resolve the radius from the state box [low, high]
+        (the agent's feature space): the covering radius at which K_max codevectors would
+        cover the whole box, sqrt(2 V / (3 sqrt(3) K_max)) for d = 2 (hexagonal covering) and
+        (sqrt(d) / 2) (V / K_max)^(1/d) otherwise (cubic cells), V the box volume."""
+        if self.novelty_radius == "auto":
+            lo = None if low is None else np.asarray(low, dtype=float)
+            hi = None if high is None else np.asarray(high, dtype=float)
+            if lo is None or hi is None or lo.shape != (self.dim,) or hi.shape != (self.dim,) \
+                    or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+                raise AgentConfigError("novelty_radius='auto' needs a finite state box with high > low "
+                                       f"(a bounded observation space, not normalised); got low={low!r}, high={high!r}")
+            volume = float(np.prod(hi - lo))
+            if self.dim == 2:
+                self._radius = float(np.sqrt(2.0 * volume / (3.0 * np.sqrt(3.0) * self.K_max)))
+            else:
+                self._radius = float(np.sqrt(self.dim) / 2.0 * (volume / self.K_max) ** (1.0 / self.dim))
+        n_actions = check_int("n_actions", n_actions, minimum=1)
+        if n_actions != self.n_actions:
+            self.n_actions = n_actions
+            J = len(self.directions)
+            self._n = np.zeros((self.K, n_actions, J, 2))
+            self._s = np.zeros((self.K, n_actions, J, 2))
+            self._ss = np.zeros((self.K, n_actions))
+            self._p = np.zeros((self.K, J, 3))
+
+    def observe_td(self, x: np.ndarray, k: int, a: int, td: float) -> None:
+        """Record the TD error ``td`` of action ``a`` from state ``x`` (d,) in cell ``k``."""
+        if self.n_actions == 0:
+            raise AgentConfigError("voda: bind(n_actions, ...) must be called before observe_td")
+        self.n_td += 1
+        self._since_refine += 1
+        if self._radius and not self._novel:
+            d2 = float(((x - self.mu[k]) ** 2).sum())
+            if d2 > self._radius ** 2:
+                self._novel.append(np.array(x, dtype=float))
+        if self.split_test or self.refine_every:
+            lam = self._decay
+            self._n[k] *= lam
+            self._s[k] *= lam
+            self._ss[k] *= lam
+            self._p[k] *= lam
+            proj = self.directions @ (x - self.mu[k])
+            self._p[k, :, 0] += 1.0
+            self._p[k, :, 1] += proj
+            self._p[k, :, 2] += proj * proj
+            side = (proj > 0.0).astype(np.intp)
+            j = np.arange(len(self.directions))
+            self._n[k, a, j, side] += 1.0
+            self._s[k, a, j, side] += td
+            self._ss[k, a] += td * td
+        if self.pace:
+            self._blk_sum += abs(td)
+            self._blk_n += 1
+            if self._blk_n >= self.pace_block:
+                mean = self._blk_sum / self._blk_n
+                if self._prev_blk >= 0.0:
+                    self._settled = mean >= (1.0 - self.pace_tol) * self._prev_blk
+                self._prev_blk, self._blk_sum, self._blk_n = mean, 0.0, 0
+
+    def split_scores(self) -> tuple[np.ndarray, np.ndarray]:
+        """(qualifies (K,) bool, best direction index (K,)) of the value test (docstring)."""
+        n, s = self._n, self._s
+        if n.shape[1] == 0:
+            return np.zeros(self.K, dtype=bool), np.zeros(self.K, dtype=np.intp)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            side_ss = np.where(n > 0, s * s / n, 0.0).sum(axis=(1, 3))           # (K, J)
+            n_ka = n.sum(axis=3)                                                  # (K, A, J)
+            s_ka = s.sum(axis=3)
+            pooled = np.where(n_ka > 0, s_ka * s_ka / n_ka, 0.0).sum(axis=1)     # (K, J)
+            between = np.maximum(side_ss - pooled, 0.0)
+            total_ss = self._ss.sum(axis=1)[:, None]                              # (K, 1)
+            within = np.maximum(total_ss - side_ss, 1e-12)
+            m = np.maximum((n_ka > 0).sum(axis=1), 1)                             # actions with data
+            n_tot = n_ka.sum(axis=1)                                              # (K, J)
+            dof = np.maximum(n_tot - 2 * m, 1.0)
+            f = (between / m) / (within / dof)
+            rms = np.sqrt(between / np.maximum(n_tot, 1e-12))
+        min_side = n.sum(axis=1).min(axis=2)                                      # (K, J)
+        ok = (min_side >= self.split_min_samples) & (f >= self.split_min_f) & (rms >= self.split_min_diff)
+        ok &= self.spread() >= self.split_min_size
+        score = np.where(ok, f, -np.inf)
+        best = np.argmax(score, axis=1)
+        return ok.any(axis=1), best
+
+    def spread(self) -> np.ndarray:
+        """Standard deviation (K, J) of each cell's recent states along each direction."""
+        n, s1, s2 = self._p[..., 0], self._p[..., 1], self._p[..., 2]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            var = np.where(n > 0, s2 / n - (s1 / np.maximum(n, 1e-12)) ** 2, 0.0)
+        return np.sqrt(np.maximum(var, 0.0))
+
+    _STATS = ("_n", "_s", "_ss", "_p")
+
+    def _follow(self, events: list[Event]) -> None:
+        """Apply structural events to the TD statistics (module docstring)."""
+        if self.n_actions == 0:
+            return
+        for ev in events:
+            if isinstance(ev, (Split, Grow)):
+                for name in self._STATS:
+                    arr = getattr(self, name)
+                    arr[ev.parent] = 0.0
+                    setattr(self, name, np.concatenate([arr, np.zeros_like(arr[:1])]))
+            elif isinstance(ev, Merge):
+                for name in self._STATS:
+                    arr = getattr(self, name)
+                    arr[ev.keep] += arr[ev.removed]
+                    setattr(self, name, np.delete(arr, ev.removed, axis=0))
+            elif isinstance(ev, Prune):
+                for name in self._STATS:
+                    setattr(self, name, np.delete(getattr(self, name), ev.removed, axis=0))
+
+    # ------------------------------------------------------------------ annealing hooks
+    def _perturb(self) -> list[Event]:
+        if not self.split_test:
+            events = super()._perturb()
+            self._follow(events)
+            self._reset_pace()
+            return events
+        qualifies, best = self.split_scores()
+        parents = np.flatnonzero(qualifies)[: max(0, self._anneal_budget() - self.K)]
+        events: list[Event] = []
+        if parents.size:
+            scale = self.perturb * np.sqrt(self.T) * self.divergence.scale(self.dim)
+            k0 = self.K
+            self.rho[parents] *= 0.5
+            child_mu = self.mu[parents] + scale * self.directions[best[parents]]
+            self.mu = np.vstack([self.mu, child_mu])
+            self.rho = np.concatenate([self.rho, self.rho[parents]])
+            self.sigma = self.mu * self.rho[:, None]
+            events = [Split(int(p), k0 + i) for i, p in enumerate(parents)]
+        self.perturbed = True
+        self.n_level = 0
+        self.bb = self.bb_init
+        self.conv_hits = 0
+        self._follow(events)
+        self._reset_pace()
+        return events
+
+    def _anneal_budget(self) -> int:
+        return self.K_max if self.anneal_K_max is None else self.anneal_K_max
+
+    def _reset_pace(self) -> None:
+        self._blk_sum, self._blk_n, self._prev_blk, self._settled = 0.0, 0, -1.0, False
+
+    def _end_level(self) -> list[Event]:
+        events = super()._end_level()
+        self._follow(events)
+        return events
+
+    def _level_over(self) -> bool:
+        if not self.pace:
+            return super()._level_over()
+        if self.max_level_steps is not None and self.n_level >= self.max_level_steps:
+            return True
+        return self.n_level >= self.min_level_steps and self._settled
+
+    def update(self, x, step_size=None) -> list[Event]:
+        events = super().update(x, step_size)
+        if self._novel and self.K < self.K_max and self.initialized:
+            events.extend(self._grow(self._novel.pop()))
+        if self.done and self.refine_every and self._since_refine >= self.refine_every:
+            self._since_refine = 0
+            events.extend(self._refine())
+        return events
+
+    def _grow(self, x: np.ndarray) -> list[Event]:
+        """A codevector at a state farther than the novelty radius from its nearest one."""
+        parent = int(self.divergence.one_to_many(x, self.mu).argmin())
+        self.rho[parent] *= 0.5
+        self.mu = np.vstack([self.mu, x[None, :]])
+        self.rho = np.append(self.rho, self.rho[parent])
+        self.sigma = self.mu * self.rho[:, None]
+        ev = Grow(parent, self.K - 1)
+        self._follow([ev])
+        return [ev]
+
+    def _refine(self) -> list[Event]:
+        """Split value-inhomogeneous cells of the frozen codebook in place (mechanism 3)."""
+        room = self.K_max - self.K
+        if room <= 0:
+            return []
+        qualifies, best = self.split_scores()
+        parents = np.flatnonzero(qualifies)[:room]
+        spread = self.spread()
+        events: list[Event] = []
+        for p in parents:
+            p = int(p)
+            j = best[p]
+            n, s1 = self._p[p, j, 0], self._p[p, j, 1]
+            u = self.directions[j]
+            centre = self.mu[p] + (s1 / n) * u
+            offset = 0.8 * spread[p, j] * u
+            self.mu[p] = centre - offset
+            self.rho[p] *= 0.5
+            self.mu = np.vstack([self.mu, centre + offset])
+            self.rho = np.append(self.rho, self.rho[p])
+            ev = Split(p, self.K - 1)
+            events.append(ev)
+            self._follow([ev])
+        self.sigma = self.mu * self.rho[:, None]
+        return events
+
+    # ------------------------------------------------------------------ persistence
+    def get_params(self) -> dict:
+        params = super().get_params()
+        params.update(split_test=self.split_test, split_min_samples=self.split_min_samples,
+                      split_min_f=self.split_min_f, split_min_diff=self.split_min_diff,
+                      split_min_size=self.split_min_size,
+                      stats_window=self.stats_window, pace=self.pace, pace_block=self.pace_block,
+                      pace_tol=self.pace_tol, min_level_steps=self.min_level_steps,
+                      refine_every=self.refine_every, novelty_radius=self.novelty_radius,
+                      anneal_K_max=self.anneal_K_max)
+        return params
+
+    _VODA_SCALARS = ("_blk_sum", "_blk_n", "_prev_blk", "_settled", "_since_refine", "n_td", "n_actions")
+
+    def get_state(self):
+        state = super().get_state()
+        state.update({"td_n": self._n.copy(), "td_s": self._s.copy(), "td_ss": self._ss.copy(),
+                      "td_p": self._p.copy()})
+        for name in self._VODA_SCALARS:
+            state[name.lstrip("_")] = np.array(getattr(self, name))
+        return state
+
+    def set_state(self, state):
+        super().set_state(state)
+        for name in self._VODA_SCALARS:
+            cur = getattr(self, name)
+            setattr(self, name, type(cur)(np.asarray(state[name.lstrip("_")]).item()))
+        n, s, ss, p = (np.asarray(state[k], dtype=float) for k in ("td_n", "td_s", "td_ss", "td_p"))
+        J = len(self.directions)
+        if (n.shape != (self.K, self.n_actions, J, 2) or s.shape != n.shape
+                or ss.shape != (self.K, self.n_actions) or p.shape != (self.K, J, 3)):
+            raise AgentConfigError("voda state: TD statistics do not match K, the actions or the directions")
+        self._n, self._s, self._ss, self._p = n.copy(), s.copy(), ss.copy(), p.copy()
