@@ -80,6 +80,7 @@ __all__ = [
     "list_scenarios",
     "load_scenario",
     "resolve_scenario_path",
+    "scenario_digest",
 ]
 
 #: The scenario used when none is named (``"default"`` is an alias for it).
@@ -188,6 +189,34 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
                         f"no such shipped scenario; known: {', '.join(list_scenarios())}")
 
 
+def _read_raw(path: Path) -> dict:
+    """The parsed TOML table of a scenario file (not validated)."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "<file>", None, f"not valid TOML: {exc}") from exc
+
+
+def _content_hash(raw: dict) -> str:
+    """SHA-256 (hex) of a parsed scenario table: comments, key order and formatting do not
+    count, nor the file's name or location."""
+    canonical = json.dumps(raw, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def scenario_digest(name_or_path: str | Path) -> str:
+    """The content hash of a scenario (shipped name or TOML path) without validating it:
+    equal to ``load_scenario(name_or_path).hash`` for a valid file. Run keys and resume
+    checks use it, so an edited scenario never reuses results computed on the old one,
+    while renaming or moving the file changes nothing.
+
+    Raises:
+        ScenarioError: unknown name or not valid TOML.
+        FileNotFoundError: if a given path does not exist.
+    """
+    return _content_hash(_read_raw(resolve_scenario_path(name_or_path)))
+
+
 def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     """Read and validate a scenario by shipped name or TOML path.
 
@@ -198,11 +227,7 @@ def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
         FileNotFoundError: if a given path does not exist.
     """
     path = resolve_scenario_path(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "<file>", None, f"not valid TOML: {exc}") from exc
-    return _Parser(path).parse(raw)
+    return _Parser(path).parse(_read_raw(path))
 
 
 class _Parser:
@@ -332,10 +357,9 @@ class _Parser:
         radio = self.radio(raw)
         stations = self.stations(raw, layout, radio)
 
-        canonical = json.dumps(raw, sort_keys=True, separators=(",", ":"))
-        digest = hashlib.sha256(canonical.encode()).hexdigest()
         return Scenario(name=name, description=description, path=self.path, seed=seed,
-                        layout=layout, base_stations=stations, radio_config=radio, hash=digest)
+                        layout=layout, base_stations=stations, radio_config=radio,
+                        hash=_content_hash(raw))
 
     def check_start_has_room(self, layout: Layout) -> None:
         region = layout.start_region

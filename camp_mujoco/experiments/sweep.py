@@ -5,8 +5,8 @@ is a pure function of the spec (training is seeded, evaluation starts are fixed)
 sweep can execute runs in any order, on any worker, and an interrupted sweep picks up
 where it stopped: `run_sweep` stores each result as ``<out>/runs/<key>.json`` (atomically,
 as soon as the run ends), where ``key`` is a hash of the spec and of the content of its
-config file, and skips every spec whose result file exists (editing a config therefore
-gives new runs, not stale results).
+config file and of the content of its scenario file, and skips every spec whose result file
+exists (editing a config or a scenario therefore gives new runs, not stale results).
 
 Methods: a shipped or user training config (``"grid"``, ``"svq"``, ``"som"``, ``"oda"`` or
 a TOML path; the agent is trained, then evaluated greedily), or a map-aware planner
@@ -78,10 +78,18 @@ class RunSpec:
 
     @property
     def key(self) -> str:
-        """Stable identifier of the run: 16 hex digits of SHA-256 of the spec's JSON and, for
-        a learner, of its config file's content (`config_digest`), so that a retuned config
-        gives new runs instead of reusing results stored with the old one."""
+        """Stable identifier of the run: 16 hex digits of SHA-256 of the spec's JSON with the
+        scenario replaced by its content hash (`scenario_digest`) and, for a learner, of its
+        config file's content (`config_digest`), so that an edited scenario or a retuned
+        config gives new runs instead of reusing results stored with the old one (and a
+        moved or renamed scenario file reuses them)."""
+        from camp_mujoco.scenario import ScenarioError, scenario_digest
+
         payload = asdict(self)
+        try:
+            payload["scenario"] = scenario_digest(self.scenario)
+        except (ScenarioError, OSError):  # check_specs reports it before any use
+            pass
         if self.method not in PLANNERS:
             from camp_mujoco.experiments.config import ConfigError, config_digest
 

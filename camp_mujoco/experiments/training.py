@@ -52,7 +52,7 @@ from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluati
 from camp_mujoco.io.atomic import atomic_path, atomic_write_text
 
 __all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
-           "save_checkpoint", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+           "save_checkpoint", "check_scenario", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
@@ -60,8 +60,10 @@ CURVE_FIELDS = ("episode", "eval_mean_full_return", "eval_success_rate", "K", "e
                 "train_mean_return", "train_decisions", "train_wall_s", "wall_s",
                 "decisions_per_s")
 _STATE_FORMAT = "camp_mujoco.experiments.training/1"
-#: Config fields that may differ between a checkpoint and the run that resumes it.
-_RESUMABLE_CHANGES = {("training", "episodes"), ("training", "checkpoint_every")}
+#: Config fields that may differ between a checkpoint and the run that resumes it (the
+#: scenario may be named differently: its content hash is checked instead).
+_RESUMABLE_CHANGES = {("training", "episodes"), ("training", "checkpoint_every"),
+                      ("env", "scenario")}
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -139,6 +141,22 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[HybridQAgent, dict | None]
     return agent, state
 
 
+def check_scenario(state: dict, scenario_hash: str, path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` unless the training ``state`` of checkpoint ``path`` was
+    written on the scenario whose content hash is ``scenario_hash`` (`Scenario.hash`): an
+    edited or different hall must not resume or run a policy learnt on another."""
+    stored = state.get("scenario_hash")
+    name = state.get("config", {}).get("env", {}).get("scenario")
+    if stored is None:
+        raise CheckpointError(f"{path}: training_state records no scenario hash (written by "
+                              "an older version); cannot check that the scenario is "
+                              "unchanged: use --no-resume or another --out")
+    if stored != scenario_hash:
+        raise CheckpointError(f"{path}: trained on scenario {name!r} with other content "
+                              f"(hash {str(stored)[:12]}, now {scenario_hash[:12]}): the "
+                              "scenario file was edited or is another one")
+
+
 def _config_changes(old: dict, new: dict) -> list[str]:
     changes = []
     for section in sorted(set(old) | set(new)):
@@ -176,13 +194,15 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     env = make_env(config)
     eval_env = make_env(config)
     starts = evaluation_starts(env, tr.eval_starts, tr.eval_seed)
+    scenario_hash = env.unwrapped.scenario.hash
 
-    # -- agent: from the checkpoint, or fresh
+    # -- agent: from the checkpoint (same scenario content, same config), or fresh
     ckpt = out / CHECKPOINT
     if resume and ckpt.exists():
         agent, state = load_checkpoint(ckpt)
         if state is None:
             raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
+        check_scenario(state, scenario_hash, ckpt)
         changes = _config_changes(state["config"], resolved)
         if changes:
             raise CheckpointError(f"{ckpt}: was written with a different config ({'; '.join(changes)}); "
@@ -202,7 +222,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
 
     def loop_state(episode: int) -> dict:
         return {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
-                "eval_starts": [list(s) for s in starts]}
+                "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
 
     def greedy_eval(trajectories: bool = False):
         return evaluate(agent.greedy_action, eval_env, starts, return_trajectories=trajectories)

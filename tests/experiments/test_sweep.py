@@ -143,3 +143,41 @@ def test_key_follows_the_config_content_not_its_comments(tmp_path):
     mine.write_text("[training]\nepisodes = 3\n")
     assert RunSpec(str(mine), "open_hall").key != key
     assert RunSpec("astar", "open_hall").key == RunSpec("astar", "open_hall").key
+
+
+def _copy_scenario(src_name, dst):
+    from camp_mujoco.resources import data_dir
+
+    dst.write_text((data_dir() / f"{src_name}.toml").read_text())
+    return dst
+
+
+def test_key_follows_the_scenario_content_not_its_path(tmp_path):
+    a = _copy_scenario("open_hall", tmp_path / "a.toml")
+    key = RunSpec("astar", str(a)).key
+    assert key == RunSpec("astar", "open_hall").key  # same content as the shipped file
+    b = tmp_path / "sub" / "b.toml"
+    b.parent.mkdir()
+    b.write_text("# moved and commented\n" + a.read_text())
+    assert RunSpec("astar", str(b)).key == key
+    a.write_text(a.read_text().replace("tolerance = 1.0", "tolerance = 1.5"))
+    assert RunSpec("astar", str(a)).key != key
+    assert RunSpec("grid", str(a)).key != RunSpec("grid", str(b)).key
+
+
+def test_edited_scenario_is_computed_again(tmp_path):
+    """Issue #15 item 1: an edited scenario gave '0 runs computed, 2 reused'."""
+    scenario = _copy_scenario("open_hall", tmp_path / "hall.toml")
+    spec = RunSpec("astar", str(scenario), label="astar")
+    out = tmp_path / "out"
+    first = run_sweep([spec], out, backend="serial", progress=False)
+    assert first["computed"] == [spec.key]
+    assert run_sweep([spec], out, backend="serial", progress=False)["skipped"] == [spec.key]
+    scenario.write_text(scenario.read_text().replace("position = [32.0, 30.0]",
+                                                     "position = [30.0, 30.0]"))
+    edited = RunSpec("astar", str(scenario), label="astar")
+    again = run_sweep([edited], out, backend="serial", progress=False)
+    assert again["computed"] == [edited.key] and again["skipped"] == []
+    (record,) = again["results"]
+    final = [p["start"] for p in record["per_start"]]
+    assert final and record["key"] != first["results"][0]["key"]

@@ -79,3 +79,36 @@ def test_truncated_real_checkpoint(tmp_path):
     ckpt.write_bytes(data[: len(data) // 2])
     with pytest.raises(CheckpointError, match=str(ckpt)):
         load_checkpoint(ckpt)
+
+
+def _hall(path, text=None):
+    from camp_mujoco.resources import data_dir
+
+    path.write_text(text or (data_dir() / "open_hall.toml").read_text())
+    return path
+
+
+def test_resume_refuses_an_edited_scenario(tmp_path):
+    """Issue #15 item 1: the resume check compared the scenario's path, not its content."""
+    hall = _hall(tmp_path / "hall.toml")
+    out = tmp_path / "run"
+    train(load_config("grid", TINY[:4] + [f'env.scenario="{hall}"']), out, progress=False,
+          stop_after=1)
+    _, state = load_checkpoint(out / CHECKPOINT)
+    assert len(state["scenario_hash"]) == 64
+    before = (out / CHECKPOINT).read_bytes()
+    hall.write_text(hall.read_text().replace("seed = 11", "seed = 12"))
+    with pytest.raises(CheckpointError, match="other content"):
+        train(load_config("grid", TINY[:4] + [f'env.scenario="{hall}"']), out, progress=False)
+    assert (out / CHECKPOINT).read_bytes() == before
+
+
+def test_resume_accepts_a_moved_scenario(tmp_path):
+    first = _hall(tmp_path / "hall.toml")
+    out = tmp_path / "run"
+    train(load_config("grid", TINY[:4] + [f'env.scenario="{first}"']), out, progress=False,
+          stop_after=1)
+    moved = _hall(tmp_path / "moved.toml", "# a comment\n" + first.read_text())
+    final = train(load_config("grid", TINY[:4] + [f'env.scenario="{moved}"']), out,
+                  progress=False)
+    assert final["episodes"] == 6
