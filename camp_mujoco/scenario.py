@@ -46,6 +46,7 @@ Schema (every key is checked; unknown keys are errors). Units: metres, dBm, dB, 
     a3_offset_db = 0.0
     time_to_trigger_s = 0.256        # one of the TS 38.331 values
     measurement_noise_db = 1.0
+    max_spectral_efficiency = 7.40625  # [bit/s/Hz] throughput cap (NR 256QAM; LTE: 4.4)
 
     [[base_stations]]                # at least one
     name = "gnb_west"
@@ -54,7 +55,7 @@ Schema (every key is checked; unknown keys are errors). Units: metres, dBm, dB, 
     tx_power_dbm = 24.0              # optional, defaults in BaseStation
     carrier_ghz = 3.5
     bandwidth_mhz = 100.0
-    n_prb = 273
+    n_prb = 273                      # 12 n_prb x SCS (15..120 kHz) must fit the bandwidth
     antenna_gain_dbi = 0.0
 """
 
@@ -97,6 +98,13 @@ CARRIER_RANGE_GHZ = (0.5, 100.0)
 TX_POWER_RANGE_DBM = (0.0, 50.0)
 
 MAX_GRID_CELLS_PER_SIDE = 1000
+
+#: Largest resource-block count of an NR carrier (TS 38.101-1/-2 transmission bandwidths).
+MAX_N_PRB = 275
+
+#: Upper bound of ``radio.max_spectral_efficiency``: single-layer 1024QAM at rate 948/1024
+#: (TS 38.214 Table 5.1.3.1-4) is 9.26 bit/s/Hz [bit/s/Hz].
+MAX_SPECTRAL_EFFICIENCY = 10.0
 
 
 class ScenarioError(ValueError):
@@ -414,7 +422,8 @@ class _Parser:
             raise self.error("radio.shadowing", shadowing, "must be true or false")
         values: dict[str, Any] = {"model": model, "shadowing": shadowing}
         for key in ("ue_height", "ue_antenna_gain_dbi", "noise_figure_db", "penetration_loss_db",
-                    "hysteresis_db", "a3_offset_db", "time_to_trigger_s", "measurement_noise_db"):
+                    "hysteresis_db", "a3_offset_db", "time_to_trigger_s", "measurement_noise_db",
+                    "max_spectral_efficiency"):
             values[key] = self.number(t, key, "radio", default=getattr(defaults, key))
         if "decorrelation_m" in t:
             values["decorrelation_m"] = self.number(t, "decorrelation_m", "radio", positive=True)
@@ -422,6 +431,10 @@ class _Parser:
             raise self.error("radio.ue_height", values["ue_height"], "must be > 0")
         if values["penetration_loss_db"] < 0:
             raise self.error("radio.penetration_loss_db", values["penetration_loss_db"], "must be >= 0")
+        se = values["max_spectral_efficiency"]
+        if not 0 < se <= MAX_SPECTRAL_EFFICIENCY:
+            raise self.error("radio.max_spectral_efficiency", se,
+                             f"must be > 0 and <= {MAX_SPECTRAL_EFFICIENCY} bit/s/Hz")
         if values["measurement_noise_db"] <= 0:
             raise self.error("radio.measurement_noise_db", values["measurement_noise_db"], "must be > 0")
         hys = values["hysteresis_db"]
@@ -469,6 +482,10 @@ class _Parser:
             n_prb = item.get("n_prb", defaults.n_prb)
             if isinstance(n_prb, bool) or not isinstance(n_prb, int) or n_prb <= 0:
                 raise self.error(f"{prefix}.n_prb", n_prb, "must be a positive integer")
+            if n_prb > MAX_N_PRB or 12 * n_prb * 15e3 > bandwidth * 1e6 * (1 + 1e-9):
+                raise self.error(f"{prefix}.n_prb", n_prb,
+                                 f"must be <= {MAX_N_PRB} (TS 38.101) and its 12 x 15 kHz "
+                                 f"subcarriers must fit the {bandwidth} MHz channel")
             gain = self.number(item, "antenna_gain_dbi", prefix, default=defaults.antenna_gain_dbi)
             out.append(BaseStation(name=name, x=x, y=y, height=height, tx_power_dbm=power,
                                    carrier_ghz=fc, bandwidth_mhz=bandwidth, n_prb=n_prb,

@@ -101,6 +101,15 @@ BAD_CASES = {
                                 'max = [27.0, 40.0]\nheight = 6.0\n\n[radio]'),
         "goal.position", "not reachable"),
     "not TOML at all": ("name = \n[[[", "<file>", "not valid TOML"),
+    # issue #15 items 11 and 22
+    "n_prb 1e22": (_sub("height = 4.0\n", "height = 4.0\nn_prb = 10000000000000000000\n"),
+                   "base_stations[0].n_prb", "10000000000000000000"),
+    "n_prb that does not fit the channel": (
+        _sub("height = 4.0\n", "height = 4.0\nbandwidth_mhz = 20.0\n"),
+        "base_stations[0].n_prb", "273"),
+    "spectral-efficiency cap of 0": (
+        _sub("hysteresis_db = 3.0", "hysteresis_db = 3.0\nmax_spectral_efficiency = 0.0"),
+        "radio.max_spectral_efficiency", "0.0"),
 }
 
 
@@ -125,3 +134,10 @@ def test_unknown_scenario_name_lists_the_known_ones():
 def test_missing_path_is_file_not_found(tmp_path):
     with pytest.raises(FileNotFoundError):
         load_scenario(tmp_path / "missing.toml")
+
+
+def test_spectral_efficiency_cap_is_read_from_the_file(tmp_path):
+    path = _write(tmp_path, _sub("hysteresis_db = 3.0",
+                                 "hysteresis_db = 3.0\nmax_spectral_efficiency = 4.4"))
+    assert load_scenario(path).radio_config.max_spectral_efficiency == 4.4
+    assert load_scenario("open_hall").radio_config.max_spectral_efficiency == 8 * 948 / 1024

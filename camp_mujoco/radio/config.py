@@ -4,10 +4,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["BaseStation", "RadioConfig", "PATH_LOSS_MODELS"]
+__all__ = ["BaseStation", "RadioConfig", "PATH_LOSS_MODELS", "NR_SUBCARRIER_SPACINGS_HZ",
+           "NR_MAX_SPECTRAL_EFFICIENCY"]
 
 #: Path-loss model names accepted in a scenario (3GPP TR 38.901 Table 7.4.1-1).
 PATH_LOSS_MODELS = ("InF-SL", "InF-DL", "InF-SH", "InF-DH", "InH")
+
+#: NR data-channel subcarrier spacings 15 * 2**mu kHz, mu = 0..3 (TS 38.211 Table 4.2-1) [Hz].
+NR_SUBCARRIER_SPACINGS_HZ = (15e3, 30e3, 60e3, 120e3)
+
+#: Spectral efficiency of the highest single-layer NR MCS, 256QAM at code rate 948/1024
+#: (TS 38.214 Table 5.1.3.1-2, MCS 27) [bit/s/Hz].
+NR_MAX_SPECTRAL_EFFICIENCY = 8 * 948 / 1024
 
 
 @dataclass(frozen=True)
@@ -20,7 +28,7 @@ class BaseStation:
         height: antenna height above the floor [m].
         tx_power_dbm: total transmit power over the carrier [dBm].
         carrier_ghz: carrier frequency fc [GHz].
-        bandwidth_mhz: channel bandwidth [MHz].
+        bandwidth_mhz: channel bandwidth [MHz] (occupied 12 N_PRB SCS plus guard bands).
         n_prb: number of physical resource blocks (12 subcarriers each).
         antenna_gain_dbi: transmit antenna gain [dBi] (omnidirectional).
     """
@@ -48,8 +56,22 @@ class BaseStation:
 
     @property
     def subcarrier_spacing_hz(self) -> float:
-        """Bandwidth of one resource element [Hz] (channel bandwidth / (12 N_RB))."""
-        return self.bandwidth_mhz * 1e6 / (12 * self.n_prb)
+        """Bandwidth of one resource element [Hz]: the largest NR subcarrier spacing whose
+        12 N_RB subcarriers fit in the channel (273 PRB in 100 MHz: 30 kHz; 66 PRB in
+        100 MHz: 120 kHz). The channel bandwidth / (12 N_RB) would count the guard bands
+        (30.5 and 126 kHz). Raises ValueError when not even 15 kHz fits."""
+        fit = self.bandwidth_mhz * 1e6 / (12 * self.n_prb) * (1 + 1e-9)
+        fitting = [scs for scs in NR_SUBCARRIER_SPACINGS_HZ if scs <= fit]
+        if not fitting:
+            raise ValueError(f"cell {self.name!r}: {self.n_prb} PRB of 12 x 15 kHz exceed the "
+                             f"{self.bandwidth_mhz} MHz channel")
+        return fitting[-1]
+
+    @property
+    def occupied_bandwidth_mhz(self) -> float:
+        """Bandwidth the data is sent on, 12 N_RB SCS [MHz] (98.28 MHz of a 100 MHz channel
+        at 30 kHz): throughput scales with it, not with the channel bandwidth."""
+        return 12 * self.n_prb * self.subcarrier_spacing_hz / 1e6
 
 
 @dataclass(frozen=True)
@@ -70,6 +92,9 @@ class RadioConfig:
         time_to_trigger_s: A3 time-to-trigger [s].
         measurement_noise_db: std of the RSRP measurement error [dB], for the soft
             handover-probability map.
+        max_spectral_efficiency: cap of the truncated-Shannon throughput [bit/s/Hz]
+            (default: single-layer NR 256QAM, `NR_MAX_SPECTRAL_EFFICIENCY`; TR 36.942's LTE
+            value is 4.4).
     """
 
     model: str = "InF-DL"
@@ -83,3 +108,4 @@ class RadioConfig:
     a3_offset_db: float = 0.0
     time_to_trigger_s: float = 0.256
     measurement_noise_db: float = 1.0
+    max_spectral_efficiency: float = NR_MAX_SPECTRAL_EFFICIENCY

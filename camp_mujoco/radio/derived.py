@@ -31,12 +31,15 @@ Definitions (all maps have shape (ny, nx); ``R_c`` is the RSRP of cell ``c`` [dB
 
 * **SINR** of the serving cell, full load, co-channel deployment: every other cell's RSRP is
   interference on the same resource element, plus thermal noise per RE
-  ``N = -174 dBm/Hz + 10 log10(SCS_s [Hz]) + NF`` (SCS = bandwidth / (12 N_PRB) of the
-  serving cell): ``SINR = R_s / (sum_{c != s} R_c + N)`` in linear mW, reported in dB.
+  ``N = -174 dBm/Hz + 10 log10(SCS_s [Hz]) + NF`` (SCS the serving cell's NR subcarrier
+  spacing, `BaseStation.subcarrier_spacing_hz`): ``SINR = R_s / (sum_{c != s} R_c + N)``
+  in linear mW, reported in dB.
 
 * **throughput** (truncated Shannon, TR 36.942 A.2): 0 if ``SINR < -10 dB``, else
-  ``min(0.6 log2(1 + SINR), 4.4)`` b/s/Hz, times the serving cell's channel bandwidth
-  [MHz] -> Mbit/s.
+  ``min(0.6 log2(1 + SINR), SE_max)`` b/s/Hz, times the serving cell's occupied bandwidth
+  12 N_PRB SCS [MHz] -> Mbit/s. ``SE_max`` is ``RadioConfig.max_spectral_efficiency``,
+  by default single-layer NR 256QAM (7.41 b/s/Hz, reached at SINR ~ 37 dB); TR 36.942's
+  4.4 is LTE's.
 
 All derived quantities are computed in float64 from the float32 RSRP (the stored values),
 so they can be recomputed exactly from a saved map.
@@ -49,6 +52,8 @@ from typing import Sequence
 import numpy as np
 from scipy.special import ndtr
 
+from camp_mujoco.radio.config import NR_MAX_SPECTRAL_EFFICIENCY
+
 __all__ = ["derive_maps", "a3_margin_db", "THERMAL_NOISE_DBM_PER_HZ"]
 
 #: Thermal noise power spectral density at 290 K [dBm/Hz].
@@ -56,7 +61,7 @@ THERMAL_NOISE_DBM_PER_HZ = -174.0
 #: Truncated-Shannon parameters (TR 36.942 A.2).
 SINR_MIN_DB = -10.0
 SHANNON_ALPHA = 0.6
-SPECTRAL_EFFICIENCY_MAX = 4.4  # [b/s/Hz]
+SPECTRAL_EFFICIENCY_MAX = NR_MAX_SPECTRAL_EFFICIENCY  # [b/s/Hz], the default cap
 
 
 def a3_margin_db(rsrp_dbm: np.ndarray) -> np.ndarray:
@@ -74,7 +79,9 @@ def a3_margin_db(rsrp_dbm: np.ndarray) -> np.ndarray:
 def derive_maps(rsrp_dbm: np.ndarray, *, hysteresis_db: float, a3_offset_db: float,
                 measurement_noise_db: float, noise_figure_db: float,
                 subcarrier_spacing_hz: Sequence[float] | np.ndarray,
-                bandwidth_mhz: Sequence[float] | np.ndarray) -> dict[str, np.ndarray]:
+                bandwidth_mhz: Sequence[float] | np.ndarray,
+                max_spectral_efficiency: float = SPECTRAL_EFFICIENCY_MAX
+                ) -> dict[str, np.ndarray]:
     """Serving cell, handover region/probability, SINR and throughput from per-cell RSRP.
 
     Args:
@@ -84,7 +91,8 @@ def derive_maps(rsrp_dbm: np.ndarray, *, hysteresis_db: float, a3_offset_db: flo
         measurement_noise_db: RSRP measurement-error std sigma_m [dB] (>= 0).
         noise_figure_db: UE noise figure [dB].
         subcarrier_spacing_hz: (C,) bandwidth of one resource element per cell [Hz].
-        bandwidth_mhz: (C,) channel bandwidth per cell [MHz].
+        bandwidth_mhz: (C,) occupied bandwidth 12 N_PRB SCS per cell [MHz].
+        max_spectral_efficiency: cap of the truncated Shannon bound [b/s/Hz] (> 0).
 
     Returns:
         dict with ``serving_cell`` (ny, nx) int32, ``handover_region`` (ny, nx) bool,
@@ -99,6 +107,8 @@ def derive_maps(rsrp_dbm: np.ndarray, *, hysteresis_db: float, a3_offset_db: flo
     if hysteresis_db < 0 or hysteresis_db + a3_offset_db < 0:
         raise ValueError(f"need hysteresis_db >= 0 and hysteresis_db + a3_offset_db >= 0, got "
                          f"Hys={hysteresis_db}, Off={a3_offset_db}")
+    if not max_spectral_efficiency > 0:
+        raise ValueError(f"max_spectral_efficiency must be > 0, got {max_spectral_efficiency}")
     if measurement_noise_db < 0:
         raise ValueError(f"measurement_noise_db must be >= 0, got {measurement_noise_db}")
 
@@ -122,7 +132,7 @@ def derive_maps(rsrp_dbm: np.ndarray, *, hysteresis_db: float, a3_offset_db: flo
     noise = 10.0 ** (noise_dbm[serving] / 10.0)
     sinr_lin = signal / (interference + noise)
     sinr_db = 10.0 * np.log10(sinr_lin)
-    se = np.minimum(SHANNON_ALPHA * np.log2(1.0 + sinr_lin), SPECTRAL_EFFICIENCY_MAX)
+    se = np.minimum(SHANNON_ALPHA * np.log2(1.0 + sinr_lin), max_spectral_efficiency)
     se = np.where(sinr_db < SINR_MIN_DB, 0.0, se)
     return {
         "serving_cell": serving.astype(np.int32),

@@ -4,12 +4,16 @@ Rules, with ``p`` the serving cell and ``M`` the RSRP [dBm] passed to each ``upd
 
 * The *entering condition* for neighbour ``n != p`` is ``M_n - Hys > M_p + Off``
   (cell-individual offsets zero).
-* Each neighbour has a timer. At every ``update(rsrp, dt_s)`` the condition is evaluated on
-  the given sample, which is taken to represent the preceding interval ``dt_s``: where it
-  holds the neighbour's timer grows by ``dt_s``, where it does not the timer resets to 0
-  (the condition must hold *continuously* for the whole time-to-trigger).
+* Each neighbour has a timer: how long its condition has held, from the first sample where
+  it was seen to hold. At every ``update(rsrp, dt_s)`` (a measurement ``dt_s`` after the
+  previous one) the condition is evaluated on the given sample: where it holds and held at
+  the previous sample the timer grows by ``dt_s``; where it holds for the first time the
+  timer starts at 0; where it does not the timer stops (`NOT_HELD`). The condition must
+  hold *continuously* for the whole time-to-trigger, measured between samples: with 40 ms
+  samples and ``TTT = 40 ms`` it must hold at two consecutive samples (TS 38.331 5.5.4.1,
+  "for the duration of timeToTrigger").
 * When at least one timer reaches ``TTT`` (``timer >= TTT - 1e-9``) the UE hands over to the
-  strongest of those neighbours, all timers reset and ``update`` returns True. With
+  strongest of those neighbours, all timers stop and ``update`` returns True. With
   ``TTT = 0`` the handover happens at the first update where the condition holds.
 
 Because a handover back needs ``M_p_old - Hys > M_n + Off`` the UE does not ping-pong while
@@ -17,7 +21,7 @@ the two cells differ by less than ``Hys + Off`` (the handover region of ``derive
 
 `a3_quiet_patches` marks the parts of a bilinear radio map where, for a given serving cell,
 no neighbour can meet the entering condition; along a path that stays there every update
-only resets the timers, which `A3HandoverTracker.skip_quiet` does at once.
+only stops the timers, which `A3HandoverTracker.skip_quiet` does at once.
 """
 
 from __future__ import annotations
@@ -26,9 +30,13 @@ import math
 
 import numpy as np
 
-__all__ = ["A3HandoverTracker", "a3_quiet_patches", "QUIET_MARGIN_DB"]
+__all__ = ["A3HandoverTracker", "a3_quiet_patches", "QUIET_MARGIN_DB", "NOT_HELD"]
 
 _EPS = 1e-9
+
+#: Timer value [s] of a neighbour whose entering condition did not hold at the last sample
+#: (a running timer is >= 0; finite, so that states with stopped timers compare equal).
+NOT_HELD = -1.0
 
 #: Safety margin [dB] of `a3_quiet_patches` against the rounding of the bilinear lookup and
 #: of the entering comparison (both far below 1e-12 dB for RSRP magnitudes under 1000 dB).
@@ -78,7 +86,8 @@ class A3HandoverTracker:
 
     Attributes:
         serving: index of the serving cell (None before ``reset``).
-        timers_s: (C,) how long each neighbour's entering condition has held [s].
+        timers_s: (C,) how long each neighbour's entering condition has held [s], from the
+            first sample where it held; `NOT_HELD` where it did not hold at the last sample.
         n_handovers: handovers since the last ``reset``.
     """
 
@@ -92,7 +101,7 @@ class A3HandoverTracker:
         self.time_to_trigger_s = float(time_to_trigger_s)
         self.n_cells = int(n_cells)
         self.serving: int | None = None
-        self.timers_s = np.zeros(self.n_cells)
+        self.timers_s = np.full(self.n_cells, NOT_HELD)
         self.n_handovers = 0
 
     def _check(self, rsrp: np.ndarray) -> np.ndarray:
@@ -110,7 +119,7 @@ class A3HandoverTracker:
         elif not 0 <= serving < self.n_cells:
             raise ValueError(f"serving cell {serving} outside 0..{self.n_cells - 1}")
         self.serving = int(serving)
-        self.timers_s[:] = 0.0
+        self.timers_s[:] = NOT_HELD
         self.n_handovers = 0
         return self.serving
 
@@ -126,12 +135,13 @@ class A3HandoverTracker:
         p = self.serving
         entering = r - self.hysteresis_db > r[p] + self.offset_db
         entering[p] = False
-        self.timers_s = np.where(entering, self.timers_s + dt_s, 0.0)
+        held = self.timers_s >= 0.0
+        self.timers_s = np.where(entering, np.where(held, self.timers_s + dt_s, 0.0), NOT_HELD)
         ready = entering & (self.timers_s >= self.time_to_trigger_s - _EPS)
         if not ready.any():
             return False
         self.serving = int(np.argmax(np.where(ready, r, -np.inf)))
-        self.timers_s[:] = 0.0
+        self.timers_s[:] = NOT_HELD
         self.n_handovers += 1
         return True
 
@@ -140,7 +150,7 @@ class A3HandoverTracker:
 
         Args:
             rsrp: (T, C) RSRP along the path [dBm].
-            dt_s: (T,) time each sample stands for [s] (the interval before it).
+            dt_s: (T,) time since the previous sample [s] (the first: since the last update).
 
         Returns:
             (number of handovers, (T,) serving cell after each sample). Equal to calling
@@ -162,11 +172,11 @@ class A3HandoverTracker:
         entering[:, p] = False
         held = entering.any(axis=1)
         if not held.any():
-            self.timers_s[:] = 0.0
+            self.timers_s[:] = NOT_HELD
             return 0, np.full(len(r), p, dtype=int)
         first = int(held.argmax())
-        if first:  # every update before the first entering sample resets all timers
-            self.timers_s[:] = 0.0
+        if first:  # every update before the first entering sample stops all timers
+            self.timers_s[:] = NOT_HELD
         serving = np.empty(len(r), dtype=int)
         serving[:first] = p
         before = self.n_handovers
@@ -187,14 +197,14 @@ class A3HandoverTracker:
             best, best_rsrp = -1, -math.inf
             for n, m_n in enumerate(row):
                 if n != p and m_n - hys > threshold:
-                    timers[n] += dt
+                    timers[n] = timers[n] + dt if timers[n] >= 0.0 else 0.0
                     if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
                         best, best_rsrp = n, m_n
                 else:
-                    timers[n] = 0.0
+                    timers[n] = NOT_HELD
             if best >= 0:
                 p = best
-                timers = [0.0] * len(row)
+                timers = [NOT_HELD] * len(row)
                 self.n_handovers += 1
             serving_out[k] = p
         self.serving = p
@@ -202,8 +212,8 @@ class A3HandoverTracker:
 
     def skip_quiet(self) -> None:
         """`update_path` over samples on which no neighbour meets the entering condition
-        (the caller has proven it, e.g. with `a3_quiet_patches`): every timer resets, the
+        (the caller has proven it, e.g. with `a3_quiet_patches`): every timer stops, the
         serving cell stays, no handover. O(1) whatever the number of samples."""
         if self.serving is None:
             raise RuntimeError("call reset() before skip_quiet()")
-        self.timers_s[:] = 0.0
+        self.timers_s[:] = NOT_HELD

@@ -261,4 +261,5 @@ def import_measurements_csv(path: str | os.PathLike, layout: Layout, cell_names:
             "interpolation": "griddata linear, nearest outside hull"}
     return RadioMap.from_rsrp(layout.x_centers, layout.y_centers, names, rsrp, los, config,
                               subcarrier_spacing_hz=[b.subcarrier_spacing_hz for b in cells],
-                              bandwidth_mhz=[b.bandwidth_mhz for b in cells], metadata=meta)
+                              bandwidth_mhz=[b.occupied_bandwidth_mhz for b in cells],
+                              metadata=meta)

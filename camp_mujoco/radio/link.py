@@ -20,20 +20,27 @@ __all__ = ["noise_per_re_dbm", "serving_link", "serving_link_at_point"]
 
 
 def noise_per_re_dbm(base_stations: Sequence, noise_figure_db: float) -> np.ndarray:
-    """Thermal noise per resource element of each cell [dBm], shape (C,)."""
+    """Thermal noise per resource element of each cell [dBm], shape (C,): -174 dBm/Hz over
+    the cell's NR subcarrier spacing (`BaseStation.subcarrier_spacing_hz`) plus the noise
+    figure."""
     scs = np.array([s.subcarrier_spacing_hz for s in base_stations], dtype=float)
     return THERMAL_NOISE_DBM_PER_HZ + 10.0 * np.log10(scs) + noise_figure_db
 
 
 def serving_link(rsrp_dbm: np.ndarray, serving: np.ndarray | int, noise_dbm: np.ndarray,
-                 bandwidth_mhz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 bandwidth_mhz: np.ndarray,
+                 max_spectral_efficiency: float = SPECTRAL_EFFICIENCY_MAX
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """SINR [dB] and throughput [Mbit/s] when ``serving`` serves.
 
     Args:
         rsrp_dbm: (..., C) RSRP of every cell [dBm].
         serving: (...) int serving-cell index (broadcast against the leading axes).
         noise_dbm: (C,) noise per resource element of each cell [dBm].
-        bandwidth_mhz: (C,) channel bandwidth of each cell [MHz].
+        bandwidth_mhz: (C,) occupied bandwidth 12 N_PRB SCS of each cell [MHz]
+            (`BaseStation.occupied_bandwidth_mhz`).
+        max_spectral_efficiency: cap of the truncated Shannon bound [b/s/Hz]
+            (``RadioConfig.max_spectral_efficiency``).
 
     Returns:
         ``(sinr_db, throughput_mbps)``, each of shape (...).
@@ -46,13 +53,15 @@ def serving_link(rsrp_dbm: np.ndarray, serving: np.ndarray | int, noise_dbm: np.
     noise = 10.0 ** (np.asarray(noise_dbm, dtype=float)[s] / 10.0)
     sinr = signal / (interference + noise)
     sinr_db = 10.0 * np.log10(sinr)
-    se = np.minimum(SHANNON_ALPHA * np.log2(1.0 + sinr), SPECTRAL_EFFICIENCY_MAX)
+    se = np.minimum(SHANNON_ALPHA * np.log2(1.0 + sinr), max_spectral_efficiency)
     se = np.where(sinr_db < SINR_MIN_DB, 0.0, se)
     return sinr_db, se * np.asarray(bandwidth_mhz, dtype=float)[s]
 
 
 def serving_link_at_point(rsrp_dbm: np.ndarray, serving: int, noise_dbm: np.ndarray,
-                          bandwidth_mhz: np.ndarray) -> tuple[float, float]:
+                          bandwidth_mhz: np.ndarray,
+                          max_spectral_efficiency: float = SPECTRAL_EFFICIENCY_MAX
+                          ) -> tuple[float, float]:
     """`serving_link` for one point, ``rsrp_dbm`` (C,), in plain Python floats: the same
     numbers, several times cheaper for the few cells of a scenario (the env's inner loop)."""
     lin = [10.0 ** (r / 10.0) for r in np.asarray(rsrp_dbm, dtype=float).tolist()]
@@ -62,5 +71,5 @@ def serving_link_at_point(rsrp_dbm: np.ndarray, serving: int, noise_dbm: np.ndar
     sinr_db = 10.0 * math.log10(sinr)
     if sinr_db < SINR_MIN_DB:
         return sinr_db, 0.0
-    se = min(SHANNON_ALPHA * math.log2(1.0 + sinr), SPECTRAL_EFFICIENCY_MAX)
+    se = min(SHANNON_ALPHA * math.log2(1.0 + sinr), max_spectral_efficiency)
     return sinr_db, se * float(bandwidth_mhz[serving])

@@ -388,7 +388,8 @@ class RadioMap:
             rsrp, hysteresis_db=config.hysteresis_db, a3_offset_db=config.a3_offset_db,
             measurement_noise_db=config.measurement_noise_db,
             noise_figure_db=config.noise_figure_db,
-            subcarrier_spacing_hz=subcarrier_spacing_hz, bandwidth_mhz=bandwidth_mhz)
+            subcarrier_spacing_hz=subcarrier_spacing_hz, bandwidth_mhz=bandwidth_mhz,
+            max_spectral_efficiency=config.max_spectral_efficiency)
         meta: dict[str, str | float | int] = {
             "version": camp_mujoco.__version__,
             "hysteresis_db": float(config.hysteresis_db),
@@ -396,6 +397,7 @@ class RadioMap:
             "time_to_trigger_s": float(config.time_to_trigger_s),
             "measurement_noise_db": float(config.measurement_noise_db),
             "noise_figure_db": float(config.noise_figure_db),
+            "max_spectral_efficiency": float(config.max_spectral_efficiency),
         }
         meta.update(metadata or {})
         return cls(x=np.asarray(x, dtype=np.float64).copy(),
@@ -474,4 +476,5 @@ class RadioMap:
         }
         return cls.from_rsrp(layout.x_centers, layout.y_centers, names, rsrp, los, config,
                              subcarrier_spacing_hz=[b.subcarrier_spacing_hz for b in bss],
-                             bandwidth_mhz=[b.bandwidth_mhz for b in bss], metadata=meta)
+                             bandwidth_mhz=[b.occupied_bandwidth_mhz for b in bss],
+                             metadata=meta)

@@ -1,9 +1,12 @@
 """Reference trajectories of ``camp_mujoco/CampNav-v0``: record them, or compare to them.
 
-The fixture ``camp_nav_reference.npz`` next to this file was recorded with the env as it was
-before the radio path was optimised (commit 9e5f83a); ``test_camp_nav_reference.py`` checks
-that today's env still returns the same numbers. Regenerate only when a behaviour change is
-intended::
+The fixture ``camp_nav_reference.npz`` next to this file was first recorded with the env as it
+was before the radio path was optimised (commit 9e5f83a), and re-recorded for the intended
+changes of issue #15: A3 time-to-trigger measured from the first sample where the entering
+condition holds (item 19), noise per resource element over the NR subcarrier spacing and the
+NR spectral-efficiency cap (item 22); poses, actions and episode ends did not change.
+``test_camp_nav_reference.py`` checks that today's env still returns the same numbers.
+Regenerate only when a behaviour change is intended::
 
     python tests/envs/camp_nav_reference.py          # rewrites camp_nav_reference.npz
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from camp_mujoco.radio import A3HandoverTracker, BaseStation, RadioConfig, RadioMap
+from camp_mujoco.radio.handover import NOT_HELD
 
 from radio_helpers import make_layout
 
@@ -22,27 +23,81 @@ def tracker(ttt=0.256, hys=3.0, off=0.0, n=2) -> A3HandoverTracker:
 
 def test_no_handover_before_ttt_then_handover():
     t = tracker()
+    assert not t.update(GOOD_B, 0.1)  # first seen to hold: the timer starts at 0
+    assert t.timers_s[1] == 0.0 and t.timers_s[0] == NOT_HELD
     assert not t.update(GOOD_B, 0.1) and not t.update(GOOD_B, 0.1)  # held 0.2 s < 0.256 s
     assert t.serving == 0 and t.timers_s[1] == pytest.approx(0.2)
     assert t.update(GOOD_B, 0.1)  # held 0.3 s >= TTT
-    assert t.serving == 1 and t.n_handovers == 1 and (t.timers_s == 0).all()
+    assert t.serving == 1 and t.n_handovers == 1 and (t.timers_s == NOT_HELD).all()
     assert not t.update(GOOD_B, 0.1)  # now served by the better cell: nothing more
 
 
 def test_exactly_ttt_triggers():
     t = tracker(ttt=0.3)
-    assert [t.update(GOOD_B, 0.1) for _ in range(3)] == [False, False, True]
+    assert [t.update(GOOD_B, 0.1) for _ in range(4)] == [False, False, False, True]
+
+
+def test_ttt_40ms_is_not_ttt_zero():
+    """Issue #15 item 19: with 40 ms samples the timer was credited 40 ms on the first sample
+    where the condition held, so TTT = 40 ms fired at once, like TTT = 0."""
+    t = tracker(ttt=0.04)
+    assert not t.update(GOOD_B, 0.04)  # one sample: held for 0 s
+    assert not t.update(EQUAL, 0.04)  # broken before 40 ms passed: no handover
+    assert not t.update(GOOD_B, 0.04)
+    assert t.update(GOOD_B, 0.04) and t.serving == 1  # held at two samples 40 ms apart
+    assert tracker(ttt=0.0).update(GOOD_B, 0.04)
 
 
 def test_timer_resets_when_condition_breaks():
     t = tracker()
     t.update(GOOD_B, 0.1)
     t.update(GOOD_B, 0.1)
-    assert not t.update(EQUAL, 0.1)  # breaks: timer back to 0
-    assert t.timers_s[1] == 0.0
-    assert not t.update(GOOD_B, 0.1) and not t.update(GOOD_B, 0.1)
+    assert not t.update(EQUAL, 0.1)  # breaks: timer stopped
+    assert t.timers_s[1] == NOT_HELD
+    assert not any(t.update(GOOD_B, 0.1) for _ in range(3))
     assert t.serving == 0
     assert t.update(GOOD_B, 0.1) and t.serving == 1
+
+
+def literal_a3(rsrp, times, hys, off, ttt, serving):
+    """TS 38.331 A3 read literally, by times rather than timers: hand over at the first
+    sample k where some neighbour's entering condition held at every sample j..k with
+    t_k - t_j >= TTT, counting only samples after the previous handover."""
+    out, since = [], 0
+    for k in range(len(rsrp)):
+        ready = []
+        for n in range(rsrp.shape[1]):
+            if n == serving:
+                continue
+            j = k
+            while j >= since and rsrp[j, n] - hys > rsrp[j, serving] + off:
+                if times[k] - times[j] >= ttt - 1e-9:
+                    ready.append(n)
+                    break
+                j -= 1
+        if ready:
+            serving = max(ready, key=lambda n: (rsrp[k, n], -n))
+            since = k + 1
+        out.append(serving)
+    return out
+
+
+@pytest.mark.parametrize("ttt", [0.0, 0.04, 0.08, 0.256])
+def test_tracker_equals_the_literal_rule(ttt):
+    rng = np.random.default_rng(int(ttt * 1000))
+    for _ in range(30):
+        n = int(rng.integers(2, 4))
+        rsrp = -85.0 + rng.normal(0.0, 0.8, size=(200, n)).cumsum(axis=0)
+        dt = rng.choice([0.04, 0.04, 0.02, 0.1], size=200)
+        times = np.cumsum(dt)
+        t = A3HandoverTracker(3.0, 0.5, ttt, n)
+        t.reset(rsrp[0])
+        want = literal_a3(rsrp[1:], times[1:], 3.0, 0.5, ttt, t.serving)
+        got = []
+        for row, d in zip(rsrp[1:], dt[1:]):
+            t.update(row, float(d))
+            got.append(t.serving)
+        assert got == want
 
 
 def test_ttt_zero_is_immediate_and_offset_counts():
@@ -126,4 +181,4 @@ def test_update_path_equals_repeated_update():
     quiet[:, many.serving] = -70.0  # the serving cell stays far stronger
     count, serving = many.update_path(quiet, np.full(10, 0.02))
     assert count == 0 and (serving == many.serving).all()
-    assert (many.timers_s == 0).all()
+    assert (many.timers_s == NOT_HELD).all()

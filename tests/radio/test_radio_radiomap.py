@@ -27,8 +27,13 @@ from radio_helpers import make_layout
 lg = math.log10
 
 
+SE_NR = 8 * 948 / 1024  # 256QAM, rate 948/1024 (TS 38.214 Table 5.1.3.1-2, MCS 27)
+OCCUPIED_MHZ = 12 * 273 * 30e3 / 1e6  # 98.28 MHz of the default 100 MHz channel
+
+
 def noise_per_re_dbm(bs: BaseStation, nf: float) -> float:
-    return -174.0 + 10 * lg(bs.bandwidth_mhz * 1e6 / (12 * bs.n_prb)) + nf
+    assert (bs.bandwidth_mhz, bs.n_prb) == (100.0, 273)  # 30 kHz subcarriers
+    return -174.0 + 10 * lg(30e3) + nf
 
 
 @pytest.fixture
@@ -197,9 +202,9 @@ def test_sinr_and_throughput_two_cells(built, two_cells):
     n = 10 ** (noise_per_re_dbm(two_cells[0], 9.0) / 10)
     sinr = 10 * np.log10(s / (lin.sum(axis=0) - s + n))
     np.testing.assert_allclose(built.sinr_db, sinr, atol=1e-4)
-    se = np.where(sinr < -10, 0.0, np.minimum(0.6 * np.log2(1 + 10 ** (sinr / 10)), 4.4))
-    np.testing.assert_allclose(built.throughput_mbps, se * 100.0, rtol=1e-5, atol=1e-3)
-    assert built.throughput_mbps.max() <= 440.0 + 1e-3
+    se = np.where(sinr < -10, 0.0, np.minimum(0.6 * np.log2(1 + 10 ** (sinr / 10)), SE_NR))
+    np.testing.assert_allclose(built.throughput_mbps, se * OCCUPIED_MHZ, rtol=1e-5, atol=1e-3)
+    assert built.throughput_mbps.max() <= SE_NR * OCCUPIED_MHZ + 1e-3
     # on the equal-RSRP border the SINR is about 0 dB (interference limited)
     border = margin_from(built) < 0.05
     assert border.any() and np.abs(built.sinr_db[border]).max() < 0.3
@@ -210,13 +215,37 @@ def test_single_cell_map(rack_layout, two_cells, config):
     assert not rm.handover_region.any() and (rm.handover_probability == 0).all()
     assert (rm.serving_cell == 0).all()
     noise = noise_per_re_dbm(two_cells[0], config.noise_figure_db)
-    assert noise == pytest.approx(-120.15, abs=0.01)
+    assert noise == pytest.approx(-120.23, abs=0.01)
     np.testing.assert_allclose(rm.sinr_db, rm.rsrp_dbm[0].astype(np.float64) - noise, atol=1e-4)
-    # noise-limited only: rate = min(0.6 log2(1 + SINR), 4.4) x 100 MHz, capped near the gNB
+    # noise-limited only: rate = min(0.6 log2(1 + SINR), 7.41) x 98.28 MHz, capped near the gNB
     sinr = 10 ** (rm.sinr_db.astype(np.float64) / 10)
-    np.testing.assert_allclose(rm.throughput_mbps, np.minimum(0.6 * np.log2(1 + sinr), 4.4) * 100,
-                               rtol=1e-5)
-    assert rm.sinr_db.min() > 10 and (rm.throughput_mbps == np.float32(440.0)).mean() > 0.3
+    np.testing.assert_allclose(rm.throughput_mbps,
+                               np.minimum(0.6 * np.log2(1 + sinr), SE_NR) * OCCUPIED_MHZ, rtol=1e-5)
+    capped = rm.throughput_mbps == np.float32(SE_NR * OCCUPIED_MHZ)
+    assert rm.sinr_db.min() > 10 and capped.any() and not capped.all()
+
+
+def test_nr_subcarrier_spacing_and_occupied_bandwidth():
+    """Issue #15 item 22: the noise per RE used bandwidth / (12 N_PRB) (30.5 kHz, 126 kHz)
+    and the throughput the channel bandwidth."""
+    fr1 = BaseStation("a", 1.0, 1.0, 3.0)  # 100 MHz, 273 PRB
+    fr2 = BaseStation("b", 1.0, 1.0, 3.0, carrier_ghz=28.0, bandwidth_mhz=100.0, n_prb=66)
+    assert fr1.subcarrier_spacing_hz == 30e3 and fr2.subcarrier_spacing_hz == 120e3
+    assert fr1.occupied_bandwidth_mhz == pytest.approx(98.28)
+    assert fr2.occupied_bandwidth_mhz == pytest.approx(95.04)
+    assert BaseStation("c", 1.0, 1.0, 3.0, bandwidth_mhz=20.0, n_prb=106
+                       ).subcarrier_spacing_hz == 15e3
+    with pytest.raises(ValueError, match="exceed"):
+        BaseStation("d", 1.0, 1.0, 3.0, bandwidth_mhz=5.0, n_prb=273).subcarrier_spacing_hz
+
+
+def test_spectral_efficiency_cap_is_a_parameter(rack_layout, two_cells):
+    lte = RadioMap.build(rack_layout, two_cells[:1], RadioConfig(max_spectral_efficiency=4.4),
+                         seed=1)
+    nr = RadioMap.build(rack_layout, two_cells[:1], RadioConfig(), seed=1)
+    assert lte.throughput_mbps.max() == np.float32(4.4 * OCCUPIED_MHZ)
+    assert nr.throughput_mbps.max() > lte.throughput_mbps.max()
+    assert nr.metadata["max_spectral_efficiency"] == SE_NR
 
 
 def test_truncation_below_minus_10_db():
