@@ -102,6 +102,24 @@ MAX_GRID_CELLS_PER_SIDE = 1000
 #: Largest resource-block count of an NR carrier (TS 38.101-1/-2 transmission bandwidths).
 MAX_N_PRB = 275
 
+#: Caps that bound the memory and time of loading a scenario and building its radio map
+#: (the line-of-sight ray casting costs cells x obstacles; the shadowing FFT embeds the
+#: grid plus 3 decorrelation distances per side).
+MAX_OBSTACLES = 1000
+MAX_DECORRELATION_M = 100.0
+MAX_SHADOWING_EMBEDDING = 4096  # cells per side of the FFT embedding
+MAX_SEED = 2**63 - 1
+
+#: Plausible ranges of the remaining physical fields (closed intervals).
+GOAL_TOLERANCE_RANGE_M = (0.1, 10.0)  # below 0.1 m a 20 ms control tick can skip the goal
+UE_HEIGHT_RANGE_M = (0.05, 10.0)
+ANTENNA_GAIN_RANGE_DBI = (-30.0, 40.0)
+NOISE_FIGURE_RANGE_DB = (0.0, 30.0)
+PENETRATION_LOSS_RANGE_DB = (0.0, 100.0)
+MEASUREMENT_NOISE_RANGE_DB = (0.0, 30.0)  # lower end exclusive
+A3_OFFSET_RANGE_DB = (-15.0, 15.0)  # TS 38.331 a3-Offset, 0.5 dB steps
+BANDWIDTH_RANGE_MHZ = (0.0, 400.0)  # lower end exclusive; 400 MHz: the widest NR channel
+
 #: Upper bound of ``radio.max_spectral_efficiency``: single-layer 1024QAM at rate 948/1024
 #: (TS 38.214 Table 5.1.3.1-4) is 9.26 bit/s/Hz [bit/s/Hz].
 MAX_SPECTRAL_EFFICIENCY = 10.0
@@ -112,7 +130,16 @@ class ScenarioError(ValueError):
 
     def __init__(self, path: Path | str, field: str, value: Any, problem: str):
         self.path, self.field, self.value, self.problem = str(path), field, value, problem
-        super().__init__(f"{path}: field '{field}' = {value!r}: {problem}")
+        super().__init__(f"{path}: field '{field}' = {_short_repr(value)}: {problem}")
+
+
+def _short_repr(value: Any, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a 400-digit integer or a long list
+    keeps the message on one readable line)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**limit:
+        return f"<integer of about {int(value.bit_length() * 0.30103) + 1} digits>"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 _TOP_KEYS = {"name", "description", "seed", "hall", "robot", "goal", "start", "shelves",
@@ -156,16 +183,55 @@ class Scenario:
 
     @cached_property
     def radio_map(self):  # -> RadioMap (imported lazily: the radio package is heavier)
-        """The radio map: loaded from `radio_map_path` when it matches this file's hash,
-        built from the file otherwise (a stale or missing map is never used silently)."""
+        """The radio map: loaded from `radio_map_path` when it matches this file's hash and
+        its grid, cells and parameters are this scenario's (`stored_map_mismatch`), built
+        from the file otherwise (a stale, foreign or missing map is never used)."""
         stored = self.radio_map_path
         if stored.is_file():
             from camp_mujoco.radio.io import load_radio_map
 
             radio_map = load_radio_map(stored)
-            if radio_map.metadata.get("scenario_hash") == self.hash:
+            if self.stored_map_mismatch(radio_map) is None:
                 return radio_map
         return self.build_radio_map()
+
+    def stored_map_mismatch(self, radio_map) -> str | None:
+        """Why ``radio_map`` is not this scenario's map (None if it is): a different
+        scenario hash, grid (shape, cell centres), cell names or any model, shadowing or
+        handover parameter recorded in its metadata."""
+        import numpy as np
+
+        meta = radio_map.metadata
+        if meta.get("scenario_hash") != self.hash:
+            return "scenario_hash"
+        layout = self.layout
+        if radio_map.shape != layout.shape:
+            return f"grid {radio_map.shape} != {layout.shape}"
+        if not (np.allclose(radio_map.x, layout.x_centers, rtol=0, atol=1e-9)
+                and np.allclose(radio_map.y, layout.y_centers, rtol=0, atol=1e-9)):
+            return "cell centres"
+        if tuple(radio_map.cell_names) != tuple(b.name for b in self.base_stations):
+            return "cell names"
+        cfg = self.radio_config
+        expected = {
+            "source": "model", "model": cfg.model, "seed": self.seed,
+            "ue_height_m": cfg.ue_height, "penetration_loss_db": cfg.penetration_loss_db,
+            "shadowing": int(cfg.shadowing),
+            "decorrelation_m": (cfg.decorrelation_m if cfg.decorrelation_m is not None
+                                else "standard"),
+            "resolution_m": layout.resolution, "hysteresis_db": cfg.hysteresis_db,
+            "a3_offset_db": cfg.a3_offset_db, "time_to_trigger_s": cfg.time_to_trigger_s,
+            "measurement_noise_db": cfg.measurement_noise_db,
+            "noise_figure_db": cfg.noise_figure_db,
+            "max_spectral_efficiency": cfg.max_spectral_efficiency,
+        }
+        for key, value in expected.items():
+            got = meta.get(key)
+            same = (got == value if isinstance(value, str) or isinstance(got, str)
+                    else got is not None and abs(float(got) - float(value)) <= 1e-12)
+            if not same:
+                return f"metadata {key} = {got!r}, scenario has {value!r}"
+        return None
 
     def build_radio_map(self):
         """Compute the radio map from the scenario (deterministic for a given seed)."""
@@ -201,8 +267,10 @@ def _read_raw(path: Path) -> dict:
     """The parsed TOML table of a scenario file (not validated)."""
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "<file>", None, f"not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(path, "<file>", None, f"not UTF-8 text: {exc}") from None
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # ValueError: a >4300-digit number
+        raise ScenarioError(path, "<file>", None, f"not valid TOML: {exc}") from None
 
 
 def _content_hash(raw: dict) -> str:
@@ -238,6 +306,14 @@ def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:
     return _Parser(path).parse(_read_raw(path))
 
 
+def _finite(value: int | float) -> bool:
+    """True for a finite number that converts to float (a 400-digit integer does not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
 class _Parser:
     """Turns the raw TOML dictionary into validated objects, naming the field on error."""
 
@@ -267,7 +343,9 @@ class _Parser:
                                  f"unknown key (allowed: {', '.join(sorted(allowed))})")
 
     def number(self, table: dict, key: str, prefix: str, default: float | None = None,
-               positive: bool = False, minimum: float | None = None) -> float:
+               positive: bool = False, minimum: float | None = None,
+               within: tuple[float, float] | None = None) -> float:
+        """A finite number; ``within`` = (lo, hi) a closed range (``positive``: lo open)."""
         name = f"{prefix}.{key}"
         if key not in table:
             if default is None:
@@ -276,12 +354,14 @@ class _Parser:
         value = table[key]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(name, value, "must be a number")
-        if not math.isfinite(value):
-            raise self.error(name, value, "must be finite")
+        if not _finite(value):
+            raise self.error(name, value, "must be finite (and fit a 64-bit float)")
         if positive and value <= 0:
             raise self.error(name, value, "must be > 0")
         if minimum is not None and value < minimum:
             raise self.error(name, value, f"must be >= {minimum}")
+        if within is not None and not within[0] <= value <= within[1]:
+            raise self.error(name, value, f"must lie in [{within[0]:g}, {within[1]:g}]")
         return float(value)
 
     def pair(self, table: dict, key: str, prefix: str) -> tuple[float, float]:
@@ -291,7 +371,7 @@ class _Parser:
             raise self.error(name, None, "missing")
         if (not isinstance(value, list) or len(value) != 2
                 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-                or not all(math.isfinite(v) for v in value)):
+                or not all(_finite(v) for v in value)):
             raise self.error(name, value, "must be a list of two finite numbers [x, y]")
         return float(value[0]), float(value[1])
 
@@ -308,8 +388,8 @@ class _Parser:
         name = self.string(raw, "name", "")
         description = self.string(raw, "description", "")
         seed = raw.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise self.error("seed", seed, "must be a non-negative integer")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+            raise self.error("seed", seed, f"must be an integer in [0, {MAX_SEED}]")
 
         hall = self.table(raw, "hall", _HALL_KEYS)
         width, depth = self.pair(hall, "size", "hall")
@@ -332,10 +412,7 @@ class _Parser:
         walls = self.boxes(raw, "walls", "wall", width, depth)
         shelves = self.boxes(raw, "shelves", "shelf", width, depth)
         obstacles = walls + shelves
-        names = [b.name for b in obstacles]
-        for b in obstacles:
-            if names.count(b.name) > 1:
-                raise self.error(f"{b.kind}s.name", b.name, "duplicate obstacle name")
+        self.check_unique_names(raw)
 
         start_t = self.table(raw, "start", {"min", "max"})
         (sx0, sy0), (sx1, sy1) = self.pair(start_t, "min", "start"), self.pair(start_t, "max", "start")
@@ -350,7 +427,13 @@ class _Parser:
 
         goal_t = self.table(raw, "goal", {"position", "tolerance"})
         gx, gy = self.pair(goal_t, "position", "goal")
-        goal = Goal(gx, gy, self.number(goal_t, "tolerance", "goal", positive=True))
+        tolerance = self.number(goal_t, "tolerance", "goal", within=GOAL_TOLERANCE_RANGE_M)
+        goal = Goal(gx, gy, tolerance)
+        nearest_x, nearest_y = min(max(gx, sx0), sx1), min(max(gy, sy0), sy1)
+        if math.hypot(gx - nearest_x, gy - nearest_y) <= tolerance:
+            raise self.error("goal.position", [gx, gy],
+                             f"the goal circle (tolerance {tolerance:g} m) reaches into the "
+                             "start region: an episode could start at the goal")
 
         layout = Layout(width=width, depth=depth, resolution=resolution, obstacles=obstacles,
                         start_region=start, goal=goal, robot_radius=radius,
@@ -363,11 +446,38 @@ class _Parser:
         self.check_goal_reachable(layout)
 
         radio = self.radio(raw)
+        self.check_shadowing_size(layout, radio)
         stations = self.stations(raw, layout, radio)
 
         return Scenario(name=name, description=description, path=self.path, seed=seed,
                         layout=layout, base_stations=stations, radio_config=radio,
                         hash=_content_hash(raw))
+
+    def check_unique_names(self, raw: dict) -> None:
+        """Obstacle names are unique across walls and shelves (one pass, a set)."""
+        seen: dict[str, str] = {}
+        for key, kind in (("walls", "wall"), ("shelves", "shelf")):
+            for i, item in enumerate(raw.get(key, [])):
+                name = item.get("name", f"{kind}_{i}")
+                if name in seen:
+                    raise self.error(f"{key}[{i}].name", name,
+                                     f"duplicate obstacle name (also {seen[name]})")
+                seen[name] = f"{key}[{i}]"
+
+    def check_shadowing_size(self, layout: Layout, radio: RadioConfig) -> None:
+        """The FFT embedding of the shadowing field stays within `MAX_SHADOWING_EMBEDDING`."""
+        if not radio.shadowing:
+            return
+        d_cor = radio.decorrelation_m if radio.decorrelation_m is not None else 10.0
+        side = 2 * max(layout.shape) + math.ceil(3.0 * d_cor / layout.resolution)
+        if side > MAX_SHADOWING_EMBEDDING:
+            field = "radio.decorrelation_m" if radio.decorrelation_m is not None else "hall.resolution"
+            value = radio.decorrelation_m if radio.decorrelation_m is not None else layout.resolution
+            raise self.error(field, value,
+                             f"the shadowing field would need a {side} x {side} FFT embedding "
+                             f"(2 x cells per side + 3 decorrelation distances); the cap is "
+                             f"{MAX_SHADOWING_EMBEDDING}: use a coarser resolution or a shorter "
+                             "decorrelation distance")
 
     def check_start_has_room(self, layout: Layout) -> None:
         region = layout.start_region
@@ -394,6 +504,12 @@ class _Parser:
         items = raw.get(key, [])
         if not isinstance(items, list):
             raise self.error(key, items, f"must be an array of tables ([[{key}]])")
+        walls = raw.get("walls", [])
+        total = len(items) + (len(walls) if key == "shelves" and isinstance(walls, list) else 0)
+        if total > MAX_OBSTACLES:
+            raise self.error(key, f"<{len(items)} tables>",
+                             f"more than {MAX_OBSTACLES} walls and shelves in all (the radio "
+                             "map's line-of-sight test costs cells x obstacles)")
         out = []
         for i, item in enumerate(items):
             prefix = f"{key}[{i}]"
@@ -421,16 +537,22 @@ class _Parser:
         if not isinstance(shadowing, bool):
             raise self.error("radio.shadowing", shadowing, "must be true or false")
         values: dict[str, Any] = {"model": model, "shadowing": shadowing}
+        ranges = {"ue_height": UE_HEIGHT_RANGE_M, "ue_antenna_gain_dbi": ANTENNA_GAIN_RANGE_DBI,
+                  "noise_figure_db": NOISE_FIGURE_RANGE_DB,
+                  "penetration_loss_db": PENETRATION_LOSS_RANGE_DB,
+                  "a3_offset_db": A3_OFFSET_RANGE_DB,
+                  "measurement_noise_db": MEASUREMENT_NOISE_RANGE_DB}
         for key in ("ue_height", "ue_antenna_gain_dbi", "noise_figure_db", "penetration_loss_db",
                     "hysteresis_db", "a3_offset_db", "time_to_trigger_s", "measurement_noise_db",
                     "max_spectral_efficiency"):
-            values[key] = self.number(t, key, "radio", default=getattr(defaults, key))
+            values[key] = self.number(t, key, "radio", default=getattr(defaults, key),
+                                      within=ranges.get(key))
         if "decorrelation_m" in t:
-            values["decorrelation_m"] = self.number(t, "decorrelation_m", "radio", positive=True)
-        if values["ue_height"] <= 0:
-            raise self.error("radio.ue_height", values["ue_height"], "must be > 0")
-        if values["penetration_loss_db"] < 0:
-            raise self.error("radio.penetration_loss_db", values["penetration_loss_db"], "must be >= 0")
+            values["decorrelation_m"] = self.number(t, "decorrelation_m", "radio", positive=True,
+                                                    within=(0.0, MAX_DECORRELATION_M))
+        off = values["a3_offset_db"]
+        if abs(off * 2 - round(off * 2)) > 1e-9:
+            raise self.error("radio.a3_offset_db", off, "must be on the 0.5 dB grid (TS 38.331)")
         se = values["max_spectral_efficiency"]
         if not 0 < se <= MAX_SPECTRAL_EFFICIENCY:
             raise self.error("radio.max_spectral_efficiency", se,
@@ -440,6 +562,10 @@ class _Parser:
         hys = values["hysteresis_db"]
         if not (0 <= hys <= 15 and abs(hys * 2 - round(hys * 2)) < 1e-9):
             raise self.error("radio.hysteresis_db", hys, "must be 0..15 dB in 0.5 dB steps (TS 38.331)")
+        if hys + off < 0:
+            raise self.error("radio.a3_offset_db", off,
+                             f"hysteresis_db + a3_offset_db must be >= 0 (here {hys + off:g} dB): "
+                             "with a negative sum two equally strong cells hand over back and forth")
         ttt = values["time_to_trigger_s"]
         if not any(abs(ttt - v) < 1e-9 for v in TTT_VALUES_S):
             raise self.error("radio.time_to_trigger_s", ttt,
@@ -464,6 +590,7 @@ class _Parser:
             if not (0 < x < layout.width and 0 < y < layout.depth):
                 raise self.error(f"{prefix}.position", [x, y], "must lie inside the hall")
             height = self.number(item, "height", prefix, positive=True)
+            self.check_distances(f"{prefix}.position", (x, y, height), layout, radio)
             for b in layout.obstacles:
                 if b.contains([x, y]) and height <= b.height:
                     raise self.error(f"{prefix}.position", [x, y],
@@ -478,7 +605,7 @@ class _Parser:
                 raise self.error(f"{prefix}.carrier_ghz", fc,
                                  f"outside the {radio.model} model's range {CARRIER_RANGE_GHZ} GHz")
             bandwidth = self.number(item, "bandwidth_mhz", prefix, default=defaults.bandwidth_mhz,
-                                    positive=True)
+                                    positive=True, within=BANDWIDTH_RANGE_MHZ)
             n_prb = item.get("n_prb", defaults.n_prb)
             if isinstance(n_prb, bool) or not isinstance(n_prb, int) or n_prb <= 0:
                 raise self.error(f"{prefix}.n_prb", n_prb, "must be a positive integer")
@@ -486,8 +613,24 @@ class _Parser:
                 raise self.error(f"{prefix}.n_prb", n_prb,
                                  f"must be <= {MAX_N_PRB} (TS 38.101) and its 12 x 15 kHz "
                                  f"subcarriers must fit the {bandwidth} MHz channel")
-            gain = self.number(item, "antenna_gain_dbi", prefix, default=defaults.antenna_gain_dbi)
+            gain = self.number(item, "antenna_gain_dbi", prefix, default=defaults.antenna_gain_dbi,
+                               within=ANTENNA_GAIN_RANGE_DBI)
             out.append(BaseStation(name=name, x=x, y=y, height=height, tx_power_dbm=power,
                                    carrier_ghz=fc, bandwidth_mhz=bandwidth, n_prb=n_prb,
                                    antenna_gain_dbi=gain))
         return tuple(out)
+
+    def check_distances(self, field: str, antenna: tuple[float, float, float], layout: Layout,
+                        radio: RadioConfig) -> None:
+        """Every grid cell lies within the path-loss model's validity distance of the
+        antenna (TR 38.901: 600 m for InF, 150 m for InH), so the map can be built."""
+        from camp_mujoco.radio.pathloss import distance_range_m
+
+        x, y, h = antenna
+        d_max = distance_range_m(radio.model)[1]
+        far = math.hypot(max(x, layout.width - x), max(y, layout.depth - y), h - radio.ue_height)
+        if far > d_max:
+            raise self.error(field, [x, y],
+                             f"the farthest point of the hall is {far:.4g} m from this antenna "
+                             f"(at ue_height {radio.ue_height:g} m), beyond the {radio.model} "
+                             f"model's {d_max:g} m")

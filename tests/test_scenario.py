@@ -107,6 +107,41 @@ BAD_CASES = {
     "n_prb that does not fit the channel": (
         _sub("height = 4.0\n", "height = 4.0\nbandwidth_mhz = 20.0\n"),
         "base_stations[0].n_prb", "273"),
+    "400-digit integer": (_sub("tolerance = 1.0", "tolerance = 1" + "0" * 400),
+                          "goal.tolerance", "digits"),
+    "400-digit integer in a pair": (_sub("position = [32.0, 30.0]", "position = [3" + "0" * 400
+                                         + ", 30.0]"), "goal.position", "finite numbers"),
+    "5000-digit integer": (_sub("seed = 11", "seed = 1" + "0" * 5000), "<file>", "not valid TOML"),
+    "negative a3 offset below -hysteresis": (_sub("hysteresis_db = 3.0",
+                                                  "hysteresis_db = 3.0\na3_offset_db = -4.0"),
+                                             "radio.a3_offset_db", "-4.0"),
+    "a3 offset 1e6": (_sub("hysteresis_db = 3.0", "hysteresis_db = 3.0\na3_offset_db = 1e6"),
+                      "radio.a3_offset_db", "1000000.0"),
+    "a3 offset off the 0.5 dB grid": (_sub("hysteresis_db = 3.0",
+                                           "hysteresis_db = 3.0\na3_offset_db = 0.3"),
+                                      "radio.a3_offset_db", "0.3"),
+    "ue height 1e6": (_sub("ue_height = 0.5", "ue_height = 1e6"), "radio.ue_height", "1000000.0"),
+    "antenna gain 1e300": (_sub("height = 4.0\n", "height = 4.0\nantenna_gain_dbi = 1e300\n"),
+                           "base_stations[0].antenna_gain_dbi", "1e+300"),
+    "antenna gain 500 dBi": (_sub("height = 4.0\n", "height = 4.0\nantenna_gain_dbi = 500\n"),
+                             "base_stations[0].antenna_gain_dbi", "500"),
+    "noise figure -200 dB": (_sub("ue_height = 0.5", "ue_height = 0.5\nnoise_figure_db = -200"),
+                             "radio.noise_figure_db", "-200"),
+    "duplicate rack name": (BASE.replace('"rack_center_north"', '"rack_center_south"'),
+                            "shelves[1].name", "rack_center_south"),
+    "goal tolerance 1e6": (_sub("tolerance = 1.0", "tolerance = 1e6"), "goal.tolerance", "1000000.0"),
+    "goal tolerance 1e-9": (_sub("tolerance = 1.0", "tolerance = 1e-9"), "goal.tolerance", "1e-09"),
+    "goal inside the start region": (_sub("position = [32.0, 30.0]", "position = [8.0, 20.0]"),
+                                     "goal.position", "start region"),
+    "decorrelation 10 km": (_sub("ue_height = 0.5", "ue_height = 0.5\ndecorrelation_m = 10000.0"),
+                            "radio.decorrelation_m", "10000.0"),
+    "hall beyond the model's range": (
+        _sub("size = [40.0, 40.0]\nresolution = 0.2", "size = [4000.0, 4000.0]\nresolution = 4.0"),
+        "base_stations[0].position", "600 m"),
+    "too many racks": (BASE.replace("[radio]", "".join(
+        f'[[shelves]]\nname = "r{i}"\nmin = [{14 + i % 30 * 0.5}, {2 + i // 30 * 0.5}]\n'
+        f'max = [{14.2 + i % 30 * 0.5}, {2.2 + i // 30 * 0.5}]\nheight = 1.0\n\n'
+        for i in range(1001)) + "[radio]"), "shelves", "1000"),
     "spectral-efficiency cap of 0": (
         _sub("hysteresis_db = 3.0", "hysteresis_db = 3.0\nmax_spectral_efficiency = 0.0"),
         "radio.max_spectral_efficiency", "0.0"),
@@ -141,3 +176,59 @@ def test_spectral_efficiency_cap_is_read_from_the_file(tmp_path):
                                  "hysteresis_db = 3.0\nmax_spectral_efficiency = 4.4"))
     assert load_scenario(path).radio_config.max_spectral_efficiency == 4.4
     assert load_scenario("open_hall").radio_config.max_spectral_efficiency == 8 * 948 / 1024
+
+
+def _crop(rm, ny):
+    from dataclasses import replace
+
+    fields = {n: getattr(rm, n)[..., :ny, :] for n in (
+        "rsrp_dbm", "los", "serving_cell", "handover_region", "handover_probability",
+        "sinr_db", "throughput_mbps")}
+    return replace(rm, y=rm.y[:ny], **fields)
+
+
+TAMPER = {
+    "wrong grid (200 x 100 for 200 x 200)": lambda rm: _crop(rm, 100),
+    "100 m offset": lambda rm: __import__("dataclasses").replace(rm, x=rm.x + 100.0),
+    "another spacing": lambda rm: __import__("dataclasses").replace(rm, x=rm.x * 1.01,
+                                                                     y=rm.y * 1.01),
+    "other cells": lambda rm: __import__("dataclasses").replace(
+        rm, cell_names=tuple(reversed(rm.cell_names))),
+    "other hysteresis": lambda rm: __import__("dataclasses").replace(
+        rm, metadata={**rm.metadata, "hysteresis_db": 1.0}),
+    "written before the NR cap": lambda rm: __import__("dataclasses").replace(
+        rm, metadata={k: v for k, v in rm.metadata.items() if k != "max_spectral_efficiency"}),
+}
+
+
+@pytest.mark.parametrize("case", list(TAMPER))
+def test_stored_map_with_the_right_hash_but_other_content_is_rebuilt(tmp_path, case):
+    """Issue #15 item 2: a stored map was used whenever its scenario_hash matched."""
+    import numpy as np
+
+    from camp_mujoco.radio.io import save_radio_map
+
+    path = tmp_path / "hall.toml"
+    path.write_text(BASE)
+    scenario = load_scenario(path)
+    good = scenario.build_radio_map()
+    bad = TAMPER[case](good)
+    assert bad.metadata["scenario_hash"] == scenario.hash
+    assert scenario.stored_map_mismatch(bad) is not None
+    save_radio_map(bad, scenario.radio_map_path)
+    used = load_scenario(path).radio_map
+    np.testing.assert_array_equal(used.x, good.x)
+    np.testing.assert_array_equal(used.rsrp_dbm, good.rsrp_dbm)
+    assert used.cell_names == good.cell_names and used.metadata == good.metadata
+
+
+def test_matching_stored_map_is_used(tmp_path):
+    from camp_mujoco.radio.io import save_radio_map
+
+    path = tmp_path / "hall.toml"
+    path.write_text(BASE)
+    scenario = load_scenario(path)
+    built = scenario.build_radio_map()
+    marked = __import__("dataclasses").replace(built, metadata={**built.metadata, "note": "mine"})
+    save_radio_map(marked, scenario.radio_map_path)
+    assert load_scenario(path).radio_map.metadata["note"] == "mine"

@@ -66,7 +66,9 @@ _FIELD_SPEC: dict[str, tuple[np.dtype, str]] = {
     "throughput_mbps": (np.dtype(np.float32), "YX"),
 }
 _ARRAY_FIELDS = tuple(_FIELD_SPEC)
-_CROSSING_CHUNK = 4096  # targets per count_crossings call (bounds its N x M x 3 temporaries)
+#: Targets x obstacles per count_crossings call: bounds its N x M x 3 float64 temporaries
+#: (24 MiB each) whatever the number of obstacles M.
+_CROSSING_BUDGET = 2**20
 
 
 def validate_fields(fields: Mapping[str, object], source: str = "RadioMap") -> None:
@@ -441,8 +443,9 @@ class RadioMap:
         for c, bs in enumerate(bss):
             src = np.asarray(bs.position, dtype=float)
             d3d = np.maximum(np.linalg.norm(targets - src, axis=1), d_min)
-            k = np.concatenate([layout.count_crossings(src, targets[i:i + _CROSSING_CHUNK])
-                                for i in range(0, len(targets), _CROSSING_CHUNK)])
+            chunk = max(64, _CROSSING_BUDGET // max(len(layout.obstacles), 1))
+            k = np.concatenate([layout.count_crossings(src, targets[i:i + chunk])
+                                for i in range(0, len(targets), chunk)])
             is_los = k == 0
             pl = path_loss_db(config.model, d3d, bs.carrier_ghz, is_los)
             pl = pl + config.penetration_loss_db * k

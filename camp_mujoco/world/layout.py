@@ -150,12 +150,41 @@ class Layout:
         (the configuration space used for planning); without it, when its centre lies in an
         obstacle.
         """
-        centers = self.cell_centers().reshape(-1, 2)
+        # Rasterised box by box over the window of cells each box can reach: the same
+        # comparisons as `in_collision` / `_inside_any` on every cell centre, in O(cells +
+        # covered cells) time and O(cells) memory instead of cells x boxes temporaries.
+        xc, yc = self.x_centers, self.y_centers
+        r = self.robot_radius if inflate else 0.0
         if inflate:
-            occ = self.in_collision(centers)
+            to_x = np.minimum(xc, self.width - xc)
+            to_y = np.minimum(yc, self.depth - yc)
+            occ = np.minimum(to_y[:, None], to_x[None, :]) < r
         else:
-            occ = self._inside_any(centers, margin=0.0)
-        return occ.reshape(self.shape)
+            occ = np.zeros(self.shape, dtype=bool)
+        res = self.resolution
+        for x0, y0, x1, y1, _ in self._boxes:
+            ix0, ix1 = self._window(x0 - r, x1 + r, res, len(xc))
+            iy0, iy1 = self._window(y0 - r, y1 + r, res, len(yc))
+            if ix0 >= ix1 or iy0 >= iy1:
+                continue
+            x, y = xc[ix0:ix1][None, :], yc[iy0:iy1][:, None]
+            if inflate:
+                dx = np.maximum(x0 - x, x - x1)
+                dy = np.maximum(y0 - y, y - y1)
+                outside = np.hypot(np.maximum(dx, 0.0), np.maximum(dy, 0.0))
+                hit = ((dx <= 0) & (dy <= 0)) | (outside < r)
+            else:
+                hit = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+            occ[iy0:iy1, ix0:ix1] |= hit
+        return occ
+
+    @staticmethod
+    def _window(lo: float, hi: float, res: float, n: int) -> tuple[int, int]:
+        """Index range [i0, i1) of the cell centres (i + 0.5) res within [lo, hi], one cell
+        wider on each side (the exact comparison is done on the window)."""
+        i0 = max(int(np.floor(lo / res - 0.5)) - 1, 0)
+        i1 = min(int(np.ceil(hi / res - 0.5)) + 2, n)
+        return i0, i1
 
     # ------------------------------------------------------------- collision
     def clearance(self, xy: np.ndarray) -> np.ndarray:

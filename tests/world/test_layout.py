@@ -78,3 +78,40 @@ def test_ray_parallel_to_an_axis_inside_slab():
     layout = Layout(10, 10, 0.5, two, Rect(0, 0, 1, 1), Goal(9, 9, 0.5), 0.3)
     # horizontal ray at constant y and z crosses both racks
     assert layout.count_crossings([0.5, 5.0, 1.0], [[9.5, 5.0, 1.0]])[0] == 2
+
+
+def test_rasterised_occupancy_equals_the_per_cell_tests():
+    """Issue #15 item 3: occupancy is rasterised per box; it must equal clearance / inside
+    tests on every cell centre, boxes touching the walls and each other included."""
+    rng = np.random.default_rng(3)
+    for trial in range(20):
+        w, d, res = 20.0, 12.0, float(rng.choice([0.2, 0.25, 0.5]))
+        boxes = []
+        for i in range(int(rng.integers(0, 15))):
+            x0, y0 = rng.uniform(0, w - 0.3), rng.uniform(0, d - 0.3)
+            x1, y1 = min(w, x0 + rng.uniform(0.1, 6)), min(d, y0 + rng.uniform(0.1, 4))
+            boxes.append(Box(x0, y0, x1, y1, height=2.0, name=f"b{i}"))
+        lay = Layout(width=w, depth=d, resolution=res, obstacles=tuple(boxes),
+                     start_region=Rect(0, 0, 1, 1), goal=Goal(10.0, 6.0, 1.0),
+                     robot_radius=float(rng.uniform(0.1, 1.0)))
+        centres = lay.cell_centers().reshape(-1, 2)
+        np.testing.assert_array_equal(lay.occupancy(inflate=True),
+                                      lay.in_collision(centres).reshape(lay.shape))
+        np.testing.assert_array_equal(lay.occupancy(inflate=False),
+                                      lay._inside_any(centres, 0.0).reshape(lay.shape))
+
+
+def test_occupancy_memory_is_bounded_by_the_grid():
+    import tracemalloc
+
+    boxes = tuple(Box(1.0 + 0.19 * (i % 100), 1.0 + 0.19 * (i // 100), 1.1 + 0.19 * (i % 100),
+                      1.1 + 0.19 * (i // 100), height=1.0, name=f"r{i}") for i in range(1000))
+    lay = Layout(width=200.0, depth=200.0, resolution=0.2, obstacles=boxes,
+                 start_region=Rect(150, 150, 160, 160), goal=Goal(180.0, 180.0, 1.0),
+                 robot_radius=0.3)
+    tracemalloc.start()
+    occ = lay.occupancy()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert occ.shape == (1000, 1000) and occ.any()
+    assert peak < 64 * 2**20  # cells x boxes float64 temporaries would need 7.45 GiB
