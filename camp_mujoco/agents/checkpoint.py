@@ -9,6 +9,7 @@ and turns every failure (missing file, not a zip, truncated, object arrays) into
 from __future__ import annotations
 
 import json
+import math
 import os
 import zipfile
 from pathlib import Path
@@ -16,10 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from camp_mujoco.io.atomic import atomic_path
+from camp_mujoco.io.npz import npz_problem
 
 from .errors import CheckpointError
 
-__all__ = ["save_npz", "load_npz", "json_array", "read_json", "rng_to_json", "rng_from_json"]
+__all__ = ["save_npz", "load_npz", "json_array", "read_json", "rng_to_json", "rng_from_json",
+           "check_agent_arrays", "BIT_GENERATORS"]
+
+#: Bit generators a checkpoint may name (numpy's own; anything else is refused before use).
+BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
 
 
 def json_array(obj) -> np.ndarray:
@@ -42,10 +48,48 @@ def rng_to_json(rng: np.random.Generator) -> dict:
 
 
 def rng_from_json(state: dict) -> np.random.Generator:
-    bitgen_cls = getattr(np.random, state["bit_generator"])
-    bitgen = bitgen_cls()
-    bitgen.state = state
+    """The generator whose bit-generator state is ``state``; ValueError unless ``state``
+    names one of `BIT_GENERATORS` with a state numpy accepts."""
+    name = state.get("bit_generator") if isinstance(state, dict) else None
+    if name not in BIT_GENERATORS:
+        raise ValueError(f"rng.bit_generator {name!r} is not one of {BIT_GENERATORS}")
+    bitgen = getattr(np.random, name)()
+    try:
+        bitgen.state = state
+    except (TypeError, KeyError, OverflowError) as exc:
+        raise ValueError(f"rng state of {name} rejected ({type(exc).__name__}: {exc})") from None
     return np.random.Generator(bitgen)
+
+
+def check_agent_arrays(arrays: dict[str, np.ndarray], path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` naming ``path`` and the entry unless the agent's numbers are
+    usable: every float array finite (Q-table, visit counts, codevectors, buffers), visit
+    counts >= 0, counters with epsilon in [0, 1], alpha in [0, 1], vq_step >= 0 (all finite)
+    and non-negative integer episodes / steps, and RNG states of a known bit generator."""
+    for key, value in arrays.items():
+        if value.dtype.kind == "f" and not np.isfinite(value).all():
+            raise CheckpointError(f"{path}: entry {key!r} holds NaN or inf")
+    if "visit_counts" in arrays and (arrays["visit_counts"] < 0).any():
+        raise CheckpointError(f"{path}: entry 'visit_counts' holds negative counts")
+    counters = read_json(arrays, "counters", path)
+    if not isinstance(counters, dict):
+        raise CheckpointError(f"{path}: entry 'counters' must be a JSON object")
+    for key, lo, hi in (("epsilon", 0.0, 1.0), ("alpha", 0.0, 1.0), ("vq_step", 0.0, math.inf)):
+        value = counters.get(key)
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value) or not lo <= value <= hi):
+            raise CheckpointError(f"{path}: counters.{key} = {value!r}: must be a finite number "
+                                  f"in [{lo:g}, {hi:g}]")
+    for key in ("episodes", "steps"):
+        value = counters.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise CheckpointError(f"{path}: counters.{key} = {value!r}: must be an integer >= 0")
+    for key in ("rng", "quantizer_rng"):
+        state = read_json(arrays, key, path)
+        name = state.get("bit_generator") if isinstance(state, dict) else None
+        if name not in BIT_GENERATORS:
+            raise CheckpointError(f"{path}: {key}.bit_generator = {name!r}: must be one of "
+                                  f"{BIT_GENERATORS}")
 
 
 def save_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray]) -> Path:
@@ -63,6 +107,9 @@ def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint file not found")
+    problem = npz_problem(path)
+    if problem:
+        raise CheckpointError(f"{path}: not a readable .npz checkpoint ({problem})")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}

@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 
-from .checkpoint import json_array, load_npz, read_json, rng_from_json, rng_to_json, save_npz
+from .checkpoint import (check_agent_arrays, json_array, load_npz, read_json, rng_from_json,
+                         rng_to_json, save_npz)
 from .errors import (
     AgentConfigError,
     CheckpointError,
@@ -271,6 +272,7 @@ class HybridQAgent:
     def load(cls, path: str | os.PathLike) -> "HybridQAgent":
         """Rebuild an agent saved by ``save``; continuing it equals never having stopped."""
         arrays = load_npz(path)
+        check_agent_arrays(arrays, path)  # NaN / inf tables, out-of-range counters, RNG names
         config = read_json(arrays, "config", path)
         if not isinstance(config, dict) or config.get("format") != _FORMAT:
             raise CheckpointError(f"{path}: not a HybridQAgent checkpoint (format {config.get('format') if isinstance(config, dict) else None!r})")

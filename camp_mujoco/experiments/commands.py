@@ -85,7 +85,7 @@ def cmd_eval(args) -> int:
     from camp_mujoco.envs import ENV_IDS
     from camp_mujoco.experiments.config import config_from_dict
     from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
-    from camp_mujoco.experiments.training import load_checkpoint
+    from camp_mujoco.experiments.training import check_agent_fits_env, load_checkpoint
     from camp_mujoco.io.atomic import atomic_write_text
 
     agent, state = load_checkpoint(args.checkpoint)
@@ -101,9 +101,11 @@ def cmd_eval(args) -> int:
     if n < 1:
         raise CheckpointError(f"--starts {n}: must be >= 1")
     env = gym.make(env_id, **config.env.make_kwargs())
-    if env.observation_space.shape != agent.observation_space.shape:
-        raise CheckpointError(f"{args.checkpoint}: agent observes {agent.observation_space.shape}, "
-                              f"env {env_id} gives {env.observation_space.shape}")
+    try:
+        check_agent_fits_env(agent, state, env, args.checkpoint)
+    except CheckpointError:
+        env.close()
+        raise
     starts = evaluation_starts(env, n, seed)
     metrics = evaluate(agent.greedy_action, env, starts)
     env.close()

@@ -52,7 +52,8 @@ from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluati
 from camp_mujoco.io.atomic import atomic_path, atomic_write_text
 
 __all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
-           "save_checkpoint", "check_scenario", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+           "save_checkpoint", "check_scenario", "check_training_state",
+           "check_agent_fits_env", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
@@ -132,13 +133,48 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[HybridQAgent, dict | None]
     state = read_json(arrays, "training_state", path)
     if not isinstance(state, dict) or state.get("format") != _STATE_FORMAT:
         raise CheckpointError(f"{path}: training_state has an unknown format")
-    for key in ("config", "episode", "curve", "counters"):
-        if key not in state:
-            raise CheckpointError(f"{path}: training_state has no entry {key!r}")
+    check_training_state(state, path)
     if agent.episodes != state["episode"]:
         raise CheckpointError(f"{path}: agent has {agent.episodes} episodes but the loop state "
                               f"says {state['episode']}")
     return agent, state
+
+
+def check_training_state(state: dict, path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` unless a checkpoint's ``training_state`` has the entries
+    and types the loop reads: ``config`` a table of tables, ``episode`` an integer >= 0,
+    ``curve`` a list of rows, ``counters`` with finite numbers, ``scenario_hash`` (when
+    present) a string."""
+    for key in ("config", "episode", "curve", "counters"):
+        if key not in state:
+            raise CheckpointError(f"{path}: training_state has no entry {key!r}")
+    config = state["config"]
+    if not isinstance(config, dict) or not all(isinstance(v, dict) for v in config.values()):
+        raise CheckpointError(f"{path}: training_state.config must be a table of tables, got "
+                              f"{type(config).__name__}")
+    episode = state["episode"]
+    if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
+        raise CheckpointError(f"{path}: training_state.episode = {episode!r}: must be an "
+                              "integer >= 0")
+    if not isinstance(state["curve"], list) or not all(isinstance(r, dict) for r in state["curve"]):
+        raise CheckpointError(f"{path}: training_state.curve must be a list of rows")
+    counters = state["counters"]
+    if not isinstance(counters, dict):
+        raise CheckpointError(f"{path}: training_state.counters must be a table")
+    for key in ("train_decisions", "train_wall_s", "wall_s"):
+        value = counters.get(key)
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value) or value < 0):
+            raise CheckpointError(f"{path}: training_state.counters.{key} = {value!r}: must "
+                                  "be a finite number >= 0")
+    returns = counters.get("returns_since_eval")
+    if not isinstance(returns, list) or not all(
+            isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r)
+            for r in returns):
+        raise CheckpointError(f"{path}: training_state.counters.returns_since_eval must be a "
+                              "list of finite numbers")
+    if not isinstance(state.get("scenario_hash", ""), str):
+        raise CheckpointError(f"{path}: training_state.scenario_hash must be a string")
 
 
 def check_scenario(state: dict, scenario_hash: str, path: str | os.PathLike) -> None:
@@ -155,6 +191,23 @@ def check_scenario(state: dict, scenario_hash: str, path: str | os.PathLike) -> 
         raise CheckpointError(f"{path}: trained on scenario {name!r} with other content "
                               f"(hash {str(stored)[:12]}, now {scenario_hash[:12]}): the "
                               "scenario file was edited or is another one")
+
+
+def check_agent_fits_env(agent: HybridQAgent, state: dict | None, env,
+                         path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` unless the agent of checkpoint ``path`` (with its training
+    ``state``, None for a bare agent file) can act in ``env``: the same observation layout
+    and bounds (the hall's extent) and, when the state records it, the same scenario
+    content. A policy learnt on one hall means nothing on another."""
+    have, want = agent.observation_space, env.observation_space
+    if have.shape != want.shape:
+        raise CheckpointError(f"{path}: agent observes {have.shape}, the env gives {want.shape}")
+    if not (np.array_equal(have.low, want.low) and np.array_equal(have.high, want.high)):
+        raise CheckpointError(f"{path}: agent was trained on observations in "
+                              f"[{have.low.tolist()}, {have.high.tolist()}], this env's are "
+                              f"[{want.low.tolist()}, {want.high.tolist()}] (another hall)")
+    if state is not None and "scenario_hash" in state:
+        check_scenario(state, env.unwrapped.scenario.hash, path)
 
 
 def _config_changes(old: dict, new: dict) -> list[str]:

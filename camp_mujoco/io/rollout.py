@@ -104,7 +104,7 @@ def make_policy(*, checkpoint: str | os.PathLike | None = None, planner: str | N
     if checkpoint is not None:
         from camp_mujoco.agents import CheckpointError
         from camp_mujoco.experiments.config import config_from_dict
-        from camp_mujoco.experiments.training import load_checkpoint
+        from camp_mujoco.experiments.training import check_agent_fits_env, load_checkpoint
 
         agent, state = load_checkpoint(checkpoint)
         config = (config_from_dict(state["config"], source=f"{checkpoint} (training_state)")
@@ -113,9 +113,11 @@ def make_policy(*, checkpoint: str | os.PathLike | None = None, planner: str | N
         if scenario is not None:
             made["scenario"] = scenario
         env = gym.make(env_id, **{**made, **kwargs})
-        if env.observation_space.shape != agent.observation_space.shape:
-            raise CheckpointError(f"{checkpoint}: agent observes {agent.observation_space.shape}, "
-                                  f"env {env_id} gives {env.observation_space.shape}")
+        try:
+            check_agent_fits_env(agent, state, env, checkpoint)
+        except CheckpointError:
+            env.close()
+            raise
         return PolicySpec(agent.greedy_action, f"checkpoint:{checkpoint}", env)
 
     if planner not in PLANNERS:

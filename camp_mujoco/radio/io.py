@@ -52,6 +52,7 @@ from camp_mujoco.radio.config import BaseStation, RadioConfig
 from camp_mujoco.radio.errors import CsvError, RadioMapError
 from camp_mujoco.radio.radiomap import RadioMap, validate_fields
 from camp_mujoco.io.atomic import atomic_path
+from camp_mujoco.io.npz import npz_problem
 from camp_mujoco.world.layout import Layout
 
 __all__ = ["SCHEMA_VERSION", "save_radio_map", "load_radio_map", "import_measurements_csv",
@@ -105,6 +106,9 @@ def load_radio_map(path: str | os.PathLike) -> RadioMap:
     src = str(path)
     if not path.is_file():
         raise FileNotFoundError(f"radio map {src} not found")
+    problem = npz_problem(path)
+    if problem:
+        raise RadioMapError(f"{src}: not a readable .npz radio map ({problem})")
     try:
         data = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:

@@ -112,3 +112,65 @@ def test_resume_accepts_a_moved_scenario(tmp_path):
     final = train(load_config("grid", TINY[:4] + [f'env.scenario="{moved}"']), out,
                   progress=False)
     assert final["episodes"] == 6
+
+
+def _with_state(path, **fields):
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    state = json.loads(str(arrays["training_state"][()]))
+    state.update(fields)
+    arrays["training_state"] = np.array(json.dumps(state))
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+@pytest.mark.parametrize("fields, message", [
+    ({"config": ["grid"]}, "config must be a table of tables"),
+    ({"episode": float("inf")}, "episode = inf"),
+    ({"episode": -1}, "episode = -1"),
+    ({"curve": "rows"}, "curve must be a list"),
+    ({"counters": {"train_decisions": 1, "train_wall_s": float("nan"), "wall_s": 0.0,
+                   "returns_since_eval": []}}, "train_wall_s = nan"),
+    ({"scenario_hash": 7}, "scenario_hash must be a string"),
+])
+def test_tampered_training_state_is_refused(tmp_path, fields, message):
+    """Issue #15 item 9: training states with a list as config or episodes=Infinity."""
+    train(load_config("grid", TINY[:4]), tmp_path, progress=False, stop_after=1)
+    _with_state(tmp_path / CHECKPOINT, **fields)
+    with pytest.raises(CheckpointError, match=message):
+        load_checkpoint(tmp_path / CHECKPOINT)
+    with pytest.raises(CheckpointError, match=message):
+        train(load_config("grid", TINY[:4]), tmp_path, progress=False)
+
+
+@pytest.fixture(scope="module")
+def thesis_agent(tmp_path_factory):
+    out = tmp_path_factory.mktemp("thesis")
+    train(load_config("grid", TINY[:4]), out, progress=False)
+    return out / FINAL_AGENT
+
+
+@pytest.mark.parametrize("scenario, message", [("long_hall", "another hall"),
+                                               ("open_hall", "other content")])
+def test_checkpoint_refuses_another_hall_in_video_and_record(thesis_agent, scenario, message):
+    """Issue #15 item 5: a thesis (40 x 40) agent ran on long_hall (60 x 15) without error."""
+    from camp_mujoco.io.rollout import make_policy
+
+    with pytest.raises(CheckpointError, match=message):
+        make_policy(checkpoint=thesis_agent, scenario=scenario, backend="kinematic")
+    spec = make_policy(checkpoint=thesis_agent, scenario="thesis", backend="kinematic")
+    spec.env.close()
+
+
+def test_eval_refuses_a_training_state_naming_another_scenario(thesis_agent, tmp_path, capsys):
+    from camp_mujoco.cli import main
+
+    ckpt = tmp_path / "agent.npz"
+    ckpt.write_bytes(thesis_agent.read_bytes())
+    with np.load(ckpt, allow_pickle=False) as data:
+        state = json.loads(str(data["training_state"][()]))
+    state["config"]["env"]["scenario"] = "open_hall"
+    _with_state(ckpt, config=state["config"])
+    assert main(["eval", "--checkpoint", str(ckpt), "--starts", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(ckpt) in err and "other content" in err
