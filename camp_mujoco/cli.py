@@ -75,9 +75,11 @@ def _cmd_scenario_show(args) -> int:
 
 
 def _cmd_scenario_render(args) -> int:
+    from camp_mujoco.io.atomic import check_output_file
     from camp_mujoco.scenario import load_scenario
     from camp_mujoco.viz.map_view import render_scenario_png
 
+    check_output_file(args.output, (".png",))
     scenario = load_scenario(args.scenario)
     image = render_scenario_png(scenario, args.output)
     print(f"wrote {args.output} ({image.shape[1]} x {image.shape[0]} px)")
@@ -165,6 +167,9 @@ def run_guarded(args) -> int:
             _error(exc)
             return 2
         raise
+    except OSError as exc:  # e.g. a disk that filled up or a path made unwritable meanwhile
+        _error(exc)
+        return 2
     except KeyboardInterrupt:
         print("camp: interrupted (finished runs are kept; re-run the command to resume)",
               file=sys.stderr)

@@ -577,7 +577,9 @@ def _command_line(args) -> str:
 
 
 def cmd_benchmark(args) -> int:
-    out = Path(args.out)
+    from camp_mujoco.io.atomic import check_output_dir
+
+    out = check_output_dir(args.out)
     result = run_benchmark(args.scenarios, args.methods, seeds=args.seeds,
                            episodes=args.episodes, eval_starts=args.eval_starts,
                            reward_variants=args.reward_variants, overrides=args.overrides,

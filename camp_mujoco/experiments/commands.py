@@ -12,6 +12,8 @@ import json
 import math
 from pathlib import Path
 
+from camp_mujoco.experiments.benchmark import int_at_least
+
 __all__ = ["add_train_parser", "add_eval_parser", "cmd_train", "cmd_eval"]
 
 
@@ -49,9 +51,9 @@ def add_eval_parser(commands) -> argparse.ArgumentParser:
     p.add_argument("--env-id", default=None, metavar="ID",
                    help="environment id (default: the training env; choices: "
                         "camp_mujoco/CampNav-v0, camp_mujoco/CampNavMujoco-v0)")
-    p.add_argument("--starts", type=int, default=None, metavar="N",
+    p.add_argument("--starts", type=int_at_least(1), default=None, metavar="N",
                    help="number of evaluation starts (default: training.eval_starts of the run)")
-    p.add_argument("--seed", type=int, default=None, metavar="S",
+    p.add_argument("--seed", type=int_at_least(0), default=None, metavar="S",
                    help="seed of the evaluation starts (default: training.eval_seed of the run)")
     p.add_argument("--out", default=None, metavar="FILE.json",
                    help="write per-start metrics and aggregates to this JSON file")
@@ -62,9 +64,11 @@ def add_eval_parser(commands) -> argparse.ArgumentParser:
 def cmd_train(args) -> int:
     from camp_mujoco.experiments.config import load_config
     from camp_mujoco.experiments.training import train
+    from camp_mujoco.io.atomic import check_output_dir
 
     config = load_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.run_name()
+    check_output_dir(out)
     print(f"camp train: {config.run_name()} ({config.source}) -> {out}")
     final = train(config, out, resume=args.resume)
     s = final["summary"]
@@ -86,8 +90,10 @@ def cmd_eval(args) -> int:
     from camp_mujoco.experiments.config import config_from_dict
     from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
     from camp_mujoco.experiments.training import check_agent_fits_env, load_checkpoint
-    from camp_mujoco.io.atomic import atomic_write_text
+    from camp_mujoco.io.atomic import atomic_write_text, check_output_file
 
+    if args.out:  # before the evaluation, not after it
+        check_output_file(args.out, (".json",), create_parent=True)
     agent, state = load_checkpoint(args.checkpoint)
     if state is not None:
         config = config_from_dict(state["config"], source=f"{args.checkpoint} (training_state)")

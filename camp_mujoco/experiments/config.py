@@ -143,9 +143,11 @@ class RunConfig:
         }
 
     def run_name(self) -> str:
-        """``<env>__<quantizer>__seed<seed>`` (CleanRL-style run name)."""
+        """``<env>__<scenario>__<quantizer>__seed<seed>`` (CleanRL-style run name), a single
+        safe path component: a scenario given as a path contributes its file stem."""
         env = self.env.id.split("/")[-1]
-        return f"{env}__{self.env.scenario}__{self.quantizer.name}__seed{self.training.seed}"
+        return (f"{env}__{_path_label(self.env.scenario)}__{_path_label(self.quantizer.name)}"
+                f"__seed{self.training.seed}")
 
     def make_agent(self, observation_space, action_space):
         """A fresh HybridQAgent (and its quantizer) for this configuration."""
@@ -154,6 +156,16 @@ class RunConfig:
         quantizer = make_quantizer(self.quantizer.name, **self.quantizer.params)
         return HybridQAgent(observation_space, action_space, quantizer,
                             seed=self.training.seed, **self.agent)
+
+
+def _path_label(text: str) -> str:
+    """``text`` as one file-name component: a path's stem, other characters than letters,
+    digits, ``-``, ``_`` and ``.`` replaced by ``_``, no leading dot."""
+    import re
+
+    stem = Path(text).stem if ("/" in text or "\\" in text or text.endswith(".toml")) else text
+    label = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".")
+    return label or "scenario"
 
 
 # ---------------------------------------------------------------------------- loading

@@ -510,6 +510,9 @@ def _command_line(args) -> str:
 
 
 def cmd_run(args) -> int:
+    from camp_mujoco.io.atomic import check_output_dir
+
+    check_output_dir(args.out)
     run_main_job(scenario=args.scenario, out=args.out, episodes=args.episodes, seed=args.seed,
                  mujoco=args.mujoco, quick=args.quick, workers=args.workers,
                  mujoco_decisions=args.mujoco_decisions, figures=args.figures,

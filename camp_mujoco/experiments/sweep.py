@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -44,7 +45,7 @@ from camp_mujoco.io.atomic import atomic_write_text
 
 __all__ = ["PLANNERS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
            "learner_config", "planner_policy", "run_one", "run_sweep", "load_results",
-           "result_path"]
+           "result_path", "process_pool"]
 
 PLANNERS = ("astar", "oracle")
 #: Evaluation starts of planner runs, matching the shipped training configs.
@@ -318,8 +319,7 @@ def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str
             _execute(payload, str(out), run_progress, i + 1)
             bar.update()
     elif backend == "process":
-        pool = ProcessPoolExecutor(max_workers=min(workers or os.cpu_count() or 1, len(payloads)),
-                                   initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),))
+        pool = process_pool(min(workers or os.cpu_count() or 1, len(payloads)))
         try:
             futures = [pool.submit(_execute, payload, str(out), run_progress, i + 1)
                        for i, payload in enumerate(payloads)]
@@ -333,6 +333,33 @@ def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str
     bar.close()
     return {"computed": [s.key for s in pending], "skipped": skipped,
             "results": load_results(out, specs)}
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A local pool of ``workers`` processes sharing tqdm's lock, whose workers exit when
+    the process that made the pool dies (killed, even by SIGKILL): otherwise they would
+    finish the queued runs for nobody and then wait forever for more."""
+    from tqdm import tqdm
+
+    return ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                               initargs=(tqdm.get_lock(), os.getpid()))
+
+
+def _worker_init(lock, parent_pid: int) -> None:
+    from tqdm import tqdm
+
+    tqdm.set_lock(lock)
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
+                     name="exit-with-parent").start()
+
+
+def _exit_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """Poll the parent's pid; once this process is re-parented, end it at once (a run's
+    result is written atomically at its end, so nothing half-written remains)."""
+    while True:
+        time.sleep(poll_s)
+        if os.getppid() != parent_pid:
+            os._exit(1)
 
 
 def _run_on_ray(payloads: list[dict], out_dir: str, workers: int | None, bar) -> None:

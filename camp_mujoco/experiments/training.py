@@ -49,7 +49,7 @@ from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
 from camp_mujoco.experiments.config import RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
                                                 save_trajectories, summarize)
-from camp_mujoco.io.atomic import atomic_path, atomic_write_text
+from camp_mujoco.io.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
 __all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
            "save_checkpoint", "check_scenario", "check_training_state",
@@ -57,6 +57,9 @@ __all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoin
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
+#: Every file a run writes into its directory.
+ARTEFACTS = (CHECKPOINT, FINAL_AGENT, "curve.csv", "config.json", "final_eval.json",
+             TRAJECTORIES)
 CURVE_FIELDS = ("episode", "eval_mean_full_return", "eval_success_rate", "K", "epsilon",
                 "train_mean_return", "train_decisions", "train_wall_s", "wall_s",
                 "decisions_per_s")
@@ -270,6 +273,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
                     "returns_since_eval": []}
 
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out, ARTEFACTS)  # left by a run killed while writing
     _write_json(out / "config.json", {**resolved, "source": config.source,
                                       "overrides": list(config.overrides)})
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 
+from camp_mujoco.experiments.benchmark import int_at_least
+
 __all__ = ["add_video_parser", "add_record_parser", "cmd_video", "cmd_record"]
 
 
@@ -22,10 +24,11 @@ def _add_policy_args(p: argparse.ArgumentParser) -> None:
                      help="map-aware planner instead of an agent (oracle: ~20 s to solve)")
     p.add_argument("--scenario", default=None, metavar="NAME|PATH",
                    help="scenario (default: the checkpoint's, else 'default')")
-    p.add_argument("--seed", type=int, default=0, help="reset seed (default: %(default)s)")
+    p.add_argument("--seed", type=int_at_least(0), default=0,
+                   help="reset seed, >= 0 (default: %(default)s)")
     p.add_argument("--start", default=None, metavar="X,Y[,YAW]",
                    help="start pose [m, m, rad] (default: random from --seed)")
-    p.add_argument("--max-decisions", type=int, default=None, metavar="N",
+    p.add_argument("--max-decisions", type=int_at_least(1), default=None, metavar="N",
                    help="stop after N decisions (default: until the episode ends)")
     p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
                    help="no progress bar")
@@ -42,7 +45,7 @@ def add_video_parser(commands) -> argparse.ArgumentParser:
     _add_policy_args(p)
     p.add_argument("-o", "--output", default="rollout.webm", metavar="FILE",
                    help="FILE.webm or FILE.mp4 (default: %(default)s)")
-    p.add_argument("--frames-per-decision", type=int, default=6, metavar="F",
+    p.add_argument("--frames-per-decision", type=int_at_least(1), default=6, metavar="F",
                    help="frames per decision; fps = F / 3 s (default: %(default)s)")
     p.add_argument("--size", default="1280x480", metavar="WxH",
                    help="frame size in pixels (default: %(default)s)")
@@ -73,10 +76,13 @@ def add_record_parser(commands) -> argparse.ArgumentParser:
 def _size(text: str) -> tuple[int, int]:
     from camp_mujoco.io.rollout import RecordingError
 
+    from camp_mujoco.io.video import check_video_size
+
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise RecordingError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x480") from None
+    check_video_size(w, h)
     return w, h
 
 

@@ -72,6 +72,20 @@ class _PyAVWriter:
         self._container.close()
 
 
+#: Largest frame [px]: the follow camera fills half the width, and MuJoCo renders it in
+#: the scene's off-screen buffer of 1280 x 960 (``sim/scene.py``).
+MAX_VIDEO_SIZE = (2560, 960)
+
+
+def check_video_size(width: int, height: int) -> None:
+    """Raise `RecordingError` unless 64 <= width <= 2560 and 32 <= height <= 960, both even."""
+    max_w, max_h = MAX_VIDEO_SIZE
+    if not (64 <= width <= max_w and 32 <= height <= max_h) or width % 2 or height % 2:
+        raise RecordingError(f"video size {width}x{height}: width 64..{max_w} and height "
+                             f"32..{max_h} px, both even (the camera half renders in MuJoCo's "
+                             f"{max_w // 2} x {max_h} off-screen buffer)")
+
+
 def _open_writer(path: Path, fps: float, size: tuple[int, int]):
     if path.suffix.lower() == ".mp4":
         return _PyAVWriter(path, fps, size)
@@ -159,8 +173,7 @@ def write_video(path: str | os.PathLike, env, policy, *, seed: int | None = None
             or frames_per_decision < 1:
         raise RecordingError(f"frames_per_decision must be an int >= 1, got {frames_per_decision!r}")
     width, height = (int(v) for v in size)
-    if width < 64 or height < 32 or width % 2 or height % 2:
-        raise RecordingError(f"video size {size!r}: width >= 64 and height >= 32, both even")
+    check_video_size(width, height)
     began = time.perf_counter()
     frames_out = VideoFrames(env, width, height)
     u = frames_out.env

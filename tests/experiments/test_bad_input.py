@@ -139,3 +139,85 @@ def test_run_bad_input_writes_nothing(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:  # argparse: usage error, status 2
         main(["run", "--episodes", "0"])
     assert exc.value.code == 2
+
+
+# ---------------------------------------------------------------- issue #15 items 8, 9, 13
+def _unwritable_dir(tmp_path):
+    """A directory nobody may create files in (as root: sysfs, which is read-only)."""
+    import os
+    import stat
+
+    if os.geteuid() != 0:
+        locked = tmp_path / "locked"
+        locked.mkdir()
+        locked.chmod(stat.S_IRUSR | stat.S_IXUSR)
+        return locked
+    from pathlib import Path
+
+    sysfs = Path("/sys/kernel")
+    try:
+        (sysfs / ".camp-probe").touch()
+    except OSError:
+        return sysfs
+    pytest.skip("no read-only directory to test with")
+
+
+def test_unwritable_outputs_fail_before_any_work(tmp_path, capsys):
+    locked = _unwritable_dir(tmp_path)
+    assert main(["train", "--config", "grid", "--out", str(locked / "run")]) == 2
+    _one_line_error(capsys, locked / "run", "not writable")
+    assert main(["benchmark", *TINY_BENCH, "--out", str(locked / "bench")]) == 2
+    _one_line_error(capsys, locked / "bench", "not writable")
+    assert main(["scenario", "render", "thesis", "-o", str(locked / "x.png")]) == 2
+    _one_line_error(capsys, locked / "x.png", "not writable")
+    assert main(["eval", "--checkpoint", "no-such.npz", "--out", str(locked / "e.json")]) == 2
+    err = _one_line_error(capsys, locked / "e.json", "not writable")
+    assert ".e.json." not in err  # no temporary file name
+
+
+def test_train_out_naming_an_existing_file(tmp_path, capsys):
+    existing = tmp_path / "notes.txt"
+    existing.write_text("mine")
+    assert main(["train", "--config", "grid", "--out", str(existing)]) == 2
+    _one_line_error(capsys, existing, "existing file")
+    assert existing.read_text() == "mine"
+
+
+def test_default_train_out_stays_under_runs(tmp_path, monkeypatch):
+    """Issue #15 item 8: --set env.scenario=../x.toml put the default --out outside runs/."""
+    from camp_mujoco.experiments.config import load_config
+    from camp_mujoco.resources import data_dir
+
+    (tmp_path / "up").mkdir()
+    (tmp_path / "hall.toml").write_text((data_dir() / "open_hall.toml").read_text())
+    monkeypatch.chdir(tmp_path / "up")
+    config = load_config("grid", ['env.scenario="../hall.toml"'])
+    name = config.run_name()
+    assert name == "CampNav-v0__hall__grid__seed0"
+    assert "/" not in name and ".." not in name
+
+
+def test_render_refuses_other_extensions(tmp_path, capsys):
+    for name in ("pic.jpg", "pic.txt"):
+        assert main(["scenario", "render", "thesis", "-o", str(tmp_path / name)]) == 2
+        _one_line_error(capsys, name, "unknown extension")
+        assert not (tmp_path / name).exists()
+
+
+@pytest.mark.parametrize("command", [["eval", "--checkpoint", "x.npz"],
+                                     ["video", "--planner", "astar"],
+                                     ["record", "--planner", "astar"]])
+def test_negative_seed_is_a_usage_error(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([*command, "--seed", "-1"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "--seed: -1 must be >= 0" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("size", ["2562x480", "100000x100000"])
+def test_video_size_beyond_the_offscreen_buffer(tmp_path, size, capsys):
+    out = tmp_path / "v.webm"
+    assert main(["video", "--planner", "astar", "--size", size, "-o", str(out)]) == 2
+    _one_line_error(capsys, size, "2560")
+    assert not out.exists()

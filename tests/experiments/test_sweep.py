@@ -181,3 +181,40 @@ def test_edited_scenario_is_computed_again(tmp_path):
     (record,) = again["results"]
     final = [p["start"] for p in record["per_start"]]
     assert final and record["key"] != first["results"][0]["key"]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
+    """Issue #15 item 6: after kill -9 of the benchmark, its workers finished the queue and
+    stayed alive."""
+    import os
+    import signal
+
+    script = (
+        "import time\n"
+        "from camp_mujoco.experiments.sweep import process_pool\n"
+        "pool = process_pool(2)\n"
+        "futures = [pool.submit(time.sleep, 60) for _ in range(6)]\n"
+        "time.sleep(1.0)\n"
+        "print(*[p.pid for p in pool._processes.values()], flush=True)\n"
+        "time.sleep(120)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        workers = [int(p) for p in parent.stdout.readline().split()]
+        assert len(workers) == 2 and all(_alive(p) for p in workers)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(10)
+        deadline = time.monotonic() + 10.0
+        while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in workers)
+    finally:
+        parent.kill()

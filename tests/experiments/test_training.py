@@ -174,3 +174,25 @@ def test_eval_refuses_a_training_state_naming_another_scenario(thesis_agent, tmp
     assert main(["eval", "--checkpoint", str(ckpt), "--starts", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(ckpt) in err and "other content" in err
+
+
+def test_resume_removes_temporaries_of_a_killed_checkpoint_write(tmp_path):
+    """Issue #15 item 7: kill -9 during a checkpoint write left nested temp files."""
+    import subprocess
+    import sys
+
+    train(load_config("grid", TINY[:4]), tmp_path, progress=False, stop_after=1)
+    script = ("import os, sys\n"
+              "from camp_mujoco.io.atomic import atomic_path\n"
+              "with atomic_path(sys.argv[1]) as tmp:\n"
+              "    tmp.write_bytes(b'x' * 1000)\n"
+              "    with atomic_path(tmp) as inner:\n"
+              "        inner.write_bytes(b'y' * 1000)\n"
+              "        os._exit(9)\n")
+    proc = subprocess.run([sys.executable, "-c", script, str(tmp_path / CHECKPOINT)])
+    assert proc.returncode == 9
+    left = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("."))
+    assert len(left) == 2 and left[0].startswith("..checkpoint.npz.")  # the nested one
+    final = train(load_config("grid", TINY[:4]), tmp_path, progress=False)
+    assert final["episodes"] == 6
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
