@@ -109,7 +109,7 @@ def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
         raise CheckpointError(f"{path}: checkpoint file not found")
     problem = npz_problem(path)
     if problem:
-        raise CheckpointError(f"{path}: not a readable .npz checkpoint ({problem})")
+        raise CheckpointError(f"{path}: unreadable checkpoint: {problem}")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}

@@ -35,9 +35,10 @@ def npz_problem(path: str | os.PathLike, max_bytes: int = MAX_NPZ_BYTES) -> str 
                 with archive.open(info) as member:
                     problem = _member_problem(member, info)
                 if problem:
-                    return f"entry {info.filename!r}: {problem}"
+                    name = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
+                    return f"entry {name!r}: {problem}"
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as exc:
-        return f"not a readable .npz archive ({type(exc).__name__}: {exc})"
+        return f"not an .npz archive ({type(exc).__name__}: {exc})"
     return None
 
 

@@ -36,6 +36,7 @@ points, nearest measured point outside it - and derives all other maps with the 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -47,6 +48,7 @@ from typing import Sequence
 import numpy as np
 from scipy.interpolate import griddata
 from scipy.spatial import QhullError
+from tqdm.auto import tqdm
 
 from camp_mujoco.radio.config import BaseStation, RadioConfig
 from camp_mujoco.radio.errors import CsvError, RadioMapError
@@ -63,6 +65,8 @@ _ARRAYS = ("x", "y", "rsrp_dbm", "los", "serving_cell", "handover_region",
            "handover_probability", "sinr_db", "throughput_mbps")
 #: Required CSV header columns.
 CSV_COLUMNS = ("x", "y", "cell_id", "rsrp_dbm")
+#: Accepted measured RSRP [dBm]: the SS-RSRP reporting range of TS 38.133 Table 10.1.6.1-1.
+RSRP_RANGE_DBM = (-156.0, -31.0)
 
 
 def save_radio_map(radio_map: RadioMap, path: str | os.PathLike) -> Path:
@@ -108,7 +112,7 @@ def load_radio_map(path: str | os.PathLike) -> RadioMap:
         raise FileNotFoundError(f"radio map {src} not found")
     problem = npz_problem(path)
     if problem:
-        raise RadioMapError(f"{src}: not a readable .npz radio map ({problem})")
+        raise RadioMapError(f"{src}: unreadable radio map: {problem}")
     try:
         data = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
@@ -147,6 +151,35 @@ def load_radio_map(path: str | os.PathLike) -> RadioMap:
     return RadioMap(**fields)
 
 
+def _read_utf8(path: Path) -> str:
+    """The text of a CSV file: UTF-8, with or without the byte-order mark Excel writes;
+    other encodings are a `CsvError` naming the line of the first bad byte."""
+    if not path.is_file():
+        raise FileNotFoundError(f"measurement file {path} not found")
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise CsvError(path, f"not UTF-8 text (byte 0x{data[exc.start]:02x}); save it as "
+                       "UTF-8", line=line) from None
+
+
+def _bin_per_cell(points: np.ndarray, layout: Layout) -> np.ndarray:
+    """(M, 3) [x, y, rsrp]: the points of each grid cell merged into one at their mean
+    position and mean RSRP [dB]. Points in distinct cells pass unchanged, so sparse drive
+    tests interpolate as before, while a dense one (10^6 rows) triangulates at most one
+    point per cell: seconds instead of minutes in ``griddata``."""
+    ny, nx = layout.shape
+    iy, ix = layout.to_cell(points[:, :2]).T
+    flat = iy * nx + ix
+    if len(np.unique(flat)) == len(flat):
+        return points
+    _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+    return np.stack([np.bincount(inverse, weights=points[:, k]) / counts for k in range(3)],
+                    axis=1)
+
+
 def _default_cell() -> BaseStation:
     return BaseStation("default", 0.0, 0.0, 1.0)
 
@@ -154,7 +187,7 @@ def _default_cell() -> BaseStation:
 def import_measurements_csv(path: str | os.PathLike, layout: Layout, cell_names: Sequence[str],
                             *, config: RadioConfig | None = None,
                             base_stations: Sequence[BaseStation] | None = None,
-                            scenario_hash: str = "") -> RadioMap:
+                            scenario_hash: str = "", progress: bool | None = None) -> RadioMap:
     """Build a radio map from measured RSRP points.
 
     CSV format: a header row naming at least the columns ``x``, ``y`` (position [m], inside
@@ -172,11 +205,18 @@ def import_measurements_csv(path: str | os.PathLike, layout: Layout, cell_names:
             SINR noise and throughput. Otherwise LOS is all False and the BaseStation
             defaults (100 MHz, 273 PRB) are used.
         scenario_hash: provenance, stored in ``metadata``.
+        progress: a bar over the rows (None: for files of 100 000 rows or more; about
+            30 s per million rows on this 2-core machine).
 
     Raises:
-        CsvError: missing file header/columns, non-numeric or non-finite value, a point
-            outside the hall, an unknown cell id (with line number, column and value); a
-            cell with fewer than 3 (or only collinear) points.
+        CsvError: not UTF-8 (a BOM is fine), missing file header/columns, non-numeric or
+            non-finite value, an RSRP outside -156..-31 dBm, a point outside the hall, an
+            unknown cell id, the same point and cell measured twice with different values
+            (with line number, column and value); a cell with fewer than 3 (or only
+            collinear) points.
+
+    Points of one cell that fall in the same grid cell are merged (mean position, mean
+    RSRP in dB) before the linear interpolation, which keeps a 10^6-row import to seconds.
     """
     config = RadioConfig() if config is None else config
     names = tuple(cell_names)
@@ -185,48 +225,65 @@ def import_measurements_csv(path: str | os.PathLike, layout: Layout, cell_names:
     index = {n: i for i, n in enumerate(names)}
     pts: list[list[tuple[float, float, float]]] = [[] for _ in names]
     path = Path(path)
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None:
-            raise CsvError(path, "empty file (a header row x,y,cell_id,rsrp_dbm is required)",
-                           line=1)
-        header = [h.strip() for h in header]
-        for col in CSV_COLUMNS:
-            if col not in header:
-                raise CsvError(path, f"missing column (header is {header})", line=1, column=col)
-        pos = {col: header.index(col) for col in CSV_COLUMNS}
-        for row in reader:
-            line = reader.line_num
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) < len(header):
-                raise CsvError(path, f"{len(row)} fields, header has {len(header)}", line=line)
-            vals = {}
-            for col in ("x", "y", "rsrp_dbm"):
-                raw = row[pos[col]].strip()
-                try:
-                    v = float(raw)
-                except ValueError:
-                    raise CsvError(path, "not a number", line, col, raw) from None
-                if not math.isfinite(v):
-                    raise CsvError(path, "not a finite number", line, col, raw)
-                vals[col] = v
-            for col, hi in (("x", layout.width), ("y", layout.depth)):
-                if not 0.0 <= vals[col] <= hi:
-                    raise CsvError(path, f"point outside the hall (0..{hi:g} m)", line, col,
-                                   row[pos[col]].strip())
-            raw_id = row[pos["cell_id"]].strip()
-            c = index.get(raw_id)
-            if c is None:
-                try:
-                    c = int(raw_id)
-                except ValueError:
-                    c = -1
-                if not 0 <= c < len(names):
-                    raise CsvError(path, f"unknown cell id (cells: {names})", line, "cell_id",
-                                   raw_id)
-            pts[c].append((vals["x"], vals["y"], vals["rsrp_dbm"]))
+    text = _read_utf8(path)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    seen: dict[tuple[int, float, float], tuple[float, int]] = {}
+    header = next(reader, None)
+    if header is None:
+        raise CsvError(path, "empty file (a header row x,y,cell_id,rsrp_dbm is required)",
+                       line=1)
+    header = [h.strip() for h in header]
+    for col in CSV_COLUMNS:
+        if col not in header:
+            raise CsvError(path, f"missing column (header is {header})", line=1, column=col)
+    pos = {col: header.index(col) for col in CSV_COLUMNS}
+    rows = text.count("\n")
+    bar = tqdm(reader, total=rows, unit="row", desc=path.name, mininterval=1.0,
+               disable=(rows < 100_000) if progress is None else not progress)
+    for row in bar:
+        line = reader.line_num
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) < len(header):
+            raise CsvError(path, f"{len(row)} fields, header has {len(header)}", line=line)
+        vals = {}
+        for col in ("x", "y", "rsrp_dbm"):
+            raw = row[pos[col]].strip()
+            try:
+                v = float(raw)
+            except ValueError:
+                raise CsvError(path, "not a number", line, col, raw) from None
+            if not math.isfinite(v):
+                raise CsvError(path, "not a finite number", line, col, raw)
+            vals[col] = v
+        lo, hi = RSRP_RANGE_DBM
+        if not lo <= vals["rsrp_dbm"] <= hi:
+            raise CsvError(path, f"RSRP outside the NR reporting range {lo:g}..{hi:g} dBm "
+                           "(TS 38.133)", line, "rsrp_dbm", row[pos["rsrp_dbm"]].strip())
+        for col, hi in (("x", layout.width), ("y", layout.depth)):
+            if not 0.0 <= vals[col] <= hi:
+                raise CsvError(path, f"point outside the hall (0..{hi:g} m)", line, col,
+                               row[pos[col]].strip())
+        raw_id = row[pos["cell_id"]].strip()
+        c = index.get(raw_id)
+        if c is None:
+            try:
+                c = int(raw_id)
+            except ValueError:
+                c = -1
+            if not 0 <= c < len(names):
+                raise CsvError(path, f"unknown cell id (cells: {names})", line, "cell_id",
+                               raw_id)
+        key = (c, vals["x"], vals["y"])
+        if key in seen:
+            first_rsrp, first_line = seen[key]
+            if first_rsrp != vals["rsrp_dbm"]:
+                raise CsvError(path, f"conflicts with line {first_line}: the same point and "
+                               f"cell measured {first_rsrp:g} dBm there", line, "rsrp_dbm",
+                               row[pos["rsrp_dbm"]].strip())
+            continue  # an exact repetition adds nothing
+        seen[key] = (vals["rsrp_dbm"], line)
+        pts[c].append((vals["x"], vals["y"], vals["rsrp_dbm"]))
 
     centres = layout.cell_centers()
     ny, nx = layout.shape
@@ -235,7 +292,7 @@ def import_measurements_csv(path: str | os.PathLike, layout: Layout, cell_names:
         if len(p) < 3:
             raise CsvError(path, f"cell has {len(p)} measurement points, at least 3 needed",
                            column="cell_id", value=name)
-        a = np.asarray(p)
+        a = _bin_per_cell(np.asarray(p), layout)
         try:
             grid = griddata(a[:, :2], a[:, 2], centres, method="linear")
         except QhullError as e:
@@ -262,7 +319,7 @@ def import_measurements_csv(path: str | os.PathLike, layout: Layout, cell_names:
         los = np.zeros((len(names), ny, nx), dtype=bool)
     meta = {"source": "csv", "csv_file": path.name, "scenario_hash": str(scenario_hash),
             "n_points": int(sum(len(p) for p in pts)), "resolution_m": float(layout.resolution),
-            "interpolation": "griddata linear, nearest outside hull"}
+            "interpolation": "per-cell means, griddata linear, nearest outside hull"}
     return RadioMap.from_rsrp(layout.x_centers, layout.y_centers, names, rsrp, los, config,
                               subcarrier_spacing_hz=[b.subcarrier_spacing_hz for b in cells],
                               bandwidth_mhz=[b.occupied_bandwidth_mhz for b in cells],

@@ -217,6 +217,11 @@ BAD_CSV = {
     "unknown_cell": ("1,2,a,-70\n1,2,zz,-70\n", 3, "'cell_id'", "unknown cell id"),
     "bad_index": ("1,2,a,-70\n1,2,7,-70\n", 3, "'cell_id'", "unknown cell id"),
     "short_row": ("1,2,a,-70\n1,2\n", 3, None, "fields"),
+    # issue #15 item 12
+    "500 dBm": ("1,2,a,-70\n3,4,a,500\n", 3, "'rsrp_dbm'", "reporting range"),
+    "1e30": ("1,2,a,-70\n3,4,a,1e30\n", 3, "'rsrp_dbm'", "reporting range"),
+    "conflicting duplicate": ("1,2,a,-70\n3,4,a,-71\n1,2,a,-75\n", 4, "'rsrp_dbm'",
+                              "conflicts with line 2"),
 }
 
 
@@ -256,3 +261,45 @@ def test_csv_cell_with_too_few_or_collinear_points(tmp_path):
     with pytest.raises(CsvError, match="'c'.*0 measurement points"):
         import_measurements_csv(write_csv(tmp_path / "h.csv", pts[:3]), make_layout(),
                                 ["a", "c"])
+
+
+def test_csv_with_an_excel_bom_and_repeated_rows(tmp_path):
+    """Issue #15 item 12: a UTF-8 BOM was rejected; exact repetitions count once."""
+    layout = make_layout(20.0, 20.0, 1.0)
+    rows = "8,8,a,-70\n12,8,a,-74\n10,12,a,-72\n8,8,a,-70\n"
+    path = tmp_path / "excel.csv"
+    path.write_bytes("\ufeffx,y,cell_id,rsrp_dbm\n".encode("utf-8") + rows.encode())
+    rm = import_measurements_csv(path, layout, ["a"])
+    assert rm.metadata["n_points"] == 3
+    assert rm.rsrp_dbm[0, 9, 10] == pytest.approx(_plane(10.5, 9.5), abs=1e-3)
+
+
+def test_latin1_csv_names_the_line(tmp_path):
+    """Issue #15 item 9: a Latin-1 CSV raised UnicodeDecodeError."""
+    path = tmp_path / "latin1.csv"
+    path.write_bytes("x,y,cell_id,rsrp_dbm\n1,2,a,-70\n3,4,Zelle_\u00e4,-71\n".encode("latin-1"))
+    with pytest.raises(CsvError, match="not UTF-8") as e:
+        import_measurements_csv(path, make_layout(), ["a"])
+    assert e.value.line == 3 and str(path) in str(e.value)
+
+
+def test_dense_import_merges_points_per_grid_cell(tmp_path):
+    """Many points per grid cell are merged before the interpolation (10^6 rows took 6.5 min
+    in griddata); a plane is still recovered, and the time stays small."""
+    import time
+
+    layout = make_layout(20.0, 10.0, 0.5)
+    rng = np.random.default_rng(1)
+    xy = rng.uniform([0, 0], [20, 10], size=(100_000, 2))
+    xy[:4] = [(0, 0), (20, 0), (0, 10), (20, 10)]
+    path = tmp_path / "dense.csv"
+    path.write_text("x,y,cell_id,rsrp_dbm\n" + "".join(
+        f"{x!r},{y!r},a,{field_a(x, y)!r}\n" for x, y in xy.tolist()))
+    start = time.perf_counter()
+    rm = import_measurements_csv(path, layout, ["a"], progress=False)
+    seconds = time.perf_counter() - start
+    xx, yy = np.meshgrid(layout.x_centers, layout.y_centers)
+    # a plane stays one inside; at the hull's edge (corner cells) nearest-neighbour fills in
+    np.testing.assert_allclose(rm.rsrp_dbm[0, 1:-1, 1:-1], field_a(xx, yy)[1:-1, 1:-1], atol=1e-3)
+    np.testing.assert_allclose(rm.rsrp_dbm[0], field_a(xx, yy), atol=0.05)
+    assert seconds < 20.0, seconds
