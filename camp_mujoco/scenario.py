@@ -82,6 +82,7 @@ __all__ = [
     "load_scenario",
     "resolve_scenario_path",
     "scenario_digest",
+    "scenario_label",
 ]
 
 #: The scenario used when none is named (``"default"`` is an alias for it).
@@ -291,6 +292,18 @@ def scenario_digest(name_or_path: str | Path) -> str:
         FileNotFoundError: if a given path does not exist.
     """
     return _content_hash(_read_raw(resolve_scenario_path(name_or_path)))
+
+
+def scenario_label(name_or_path: str | Path) -> str:
+    """The scenario's name for tables and file names: a shipped name as it is, a TOML path
+    by its file stem; always one safe file-name component (letters, digits, ``-``, ``_``,
+    ``.``; no leading dot)."""
+    import re
+
+    text = str(name_or_path)
+    stem = Path(text).stem if ("/" in text or "\\" in text or text.endswith(".toml")) else text
+    label = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".")
+    return label or "scenario"
 
 
 def load_scenario(name_or_path: str | Path = DEFAULT_SCENARIO) -> Scenario:

@@ -48,6 +48,7 @@ from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
 from camp_mujoco.experiments.sweep import (BACKENDS, PLANNERS, RunSpec, SweepError, load_results,
                                           run_sweep)
 from camp_mujoco.io.atomic import atomic_write_bytes, atomic_write_text
+from camp_mujoco.scenario import scenario_label
 
 __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
            "build_specs", "aggregate", "attach_training_info", "write_tables", "write_figures",
@@ -150,7 +151,7 @@ def aggregate(records: list[dict]) -> list[dict]:
     row's IQM over the oracle's (NaN without an oracle row or when it is 0)."""
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in records:
-        groups[(r["scenario"], r["label"] or r["method"])].append(r)
+        groups[(scenario_label(r["scenario"]), r["label"] or r["method"])].append(r)
     rows = []
     for (scenario, label), runs in sorted(groups.items()):
         returns = np.array([r["summary"]["mean_full_return"] for r in runs])
@@ -178,7 +179,8 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     independently), and both success rates."""
     by_label: dict[tuple[str, str], list[float]] = defaultdict(list)
     for r in records:
-        by_label[(r["scenario"], r["label"] or r["method"])].append(r["summary"]["mean_full_return"])
+        by_label[(scenario_label(r["scenario"]), r["label"] or r["method"])].append(
+            r["summary"]["mean_full_return"])
     table = {(r["scenario"], r["method"]): r for r in rows}
     out = []
     for scenario in sorted({r["scenario"] for r in rows}):
@@ -371,6 +373,7 @@ def write_figures(records: list[dict], out: Path) -> list[Path]:
     for r in records:
         by_scenario[r["scenario"]].append(r)
     for scenario, runs in by_scenario.items():
+        name = scenario_label(scenario)  # a TOML path's stem: file names stay in --out
         fig, ax = plt.subplots(figsize=(7, 4))
         curves: dict[str, list] = defaultdict(list)
         for r in runs:
@@ -392,9 +395,9 @@ def write_figures(records: list[dict], out: Path) -> list[Path]:
                            label=r["method"], color="k" if r["method"] == "oracle" else "gray")
         ax.set_xlabel("training episodes")
         ax.set_ylabel("greedy mean full return")
-        ax.set_title(f"{scenario}: learning curves (mean, 95 % CI over seeds)")
+        ax.set_title(f"{name}: learning curves (mean, 95 % CI over seeds)")
         ax.legend(fontsize=7)
-        written.append(save_figure(fig, out / f"curves_{scenario}.png", plt))
+        written.append(save_figure(fig, out / f"curves_{name}.png", plt))
         ks = [r for r in runs if r["label"] == "oda" and r.get("curve")]
         if ks:
             fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -403,8 +406,8 @@ def write_figures(records: list[dict], out: Path) -> list[Path]:
                         [float(c["K"]) for c in r["curve"]], alpha=0.7)
             ax.set_xlabel("training episodes")
             ax.set_ylabel("codevectors K")
-            ax.set_title(f"{scenario}: ODA codevectors over training (one line per seed)")
-            written.append(save_figure(fig, out / f"oda_K_{scenario}.png", plt))
+            ax.set_title(f"{name}: ODA codevectors over training (one line per seed)")
+            written.append(save_figure(fig, out / f"oda_K_{name}.png", plt))
         written += _trajectory_and_voronoi_figures(scenario, runs, Path(out), plt)
     return written
 
@@ -418,6 +421,7 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     import camp_mujoco  # noqa: F401
     from camp_mujoco.agents import HybridQAgent
 
+    name = scenario_label(scenario)
     env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
     u = env.unwrapped
     tracks = {}
@@ -426,7 +430,7 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
             continue
         stored = _stored_tracks(out, r, 3)
         if stored is None:
-            print(f"{scenario}/{r['label']}: no stored trajectories in work/{r['key']}; "
+            print(f"{name}/{r['label']}: no stored trajectories in work/{r['key']}; "
                   "not drawn")
             continue
         tracks[r["label"]] = stored
@@ -434,16 +438,16 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     draw_map(ax, env, plt)
     if tracks:
         draw_tracks(ax, tracks)
-    ax.set_title(f"{scenario}: greedy trajectories from the same starts (seed 0)")
-    paths = [save_figure(fig, out / f"trajectories_{scenario}.png", plt)]
+    ax.set_title(f"{name}: greedy trajectories from the same starts (seed 0)")
+    paths = [save_figure(fig, out / f"trajectories_{name}.png", plt)]
 
     oda = [r for r in runs if r["label"] == "oda" and r["seed"] == 0]
     agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
     if agent_path is not None and agent_path.is_file():
         agent = HybridQAgent.load(agent_path)
         paths.append(codebook_figure(
-            agent, env, out / f"oda_voronoi_{scenario}.png", plt,
-            f"{scenario}: ODA codevectors (K = {agent.quantizer.K}), Voronoi cells, greedy actions"))
+            agent, env, out / f"oda_voronoi_{name}.png", plt,
+            f"{name}: ODA codevectors (K = {agent.quantizer.K}), Voronoi cells, greedy actions"))
     env.close()
     return paths
 

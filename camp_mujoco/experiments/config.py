@@ -159,13 +159,9 @@ class RunConfig:
 
 
 def _path_label(text: str) -> str:
-    """``text`` as one file-name component: a path's stem, other characters than letters,
-    digits, ``-``, ``_`` and ``.`` replaced by ``_``, no leading dot."""
-    import re
+    from camp_mujoco.scenario import scenario_label
 
-    stem = Path(text).stem if ("/" in text or "\\" in text or text.endswith(".toml")) else text
-    label = re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".")
-    return label or "scenario"
+    return scenario_label(text)
 
 
 # ---------------------------------------------------------------------------- loading

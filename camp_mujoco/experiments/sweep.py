@@ -279,8 +279,34 @@ def load_results(out_dir: str | os.PathLike, specs: Iterable[RunSpec] | None = N
         if not isinstance(record, dict) or record.get("key") != path.stem or "summary" not in record:
             raise SweepError(f"{path}: not a result record of this run; delete it to compute "
                              "the run again")
+        problem = _record_problem(record)
+        if problem:
+            raise SweepError(f"{path}: tampered result record ({problem}); delete it to "
+                             "compute the run again")
         records.append(record)
     return records
+
+
+#: Entries of a result record the tables and figures read, with their JSON types.
+_RECORD_FIELDS = {"key": str, "method": str, "scenario": str, "label": str, "seed": int,
+                  "summary": dict}
+_SUMMARY_FIELDS = ("success_rate", "mean_full_return", "mean_handovers", "mean_rsrp_dbm")
+
+
+def _record_problem(record: dict) -> str | None:
+    """What is missing or mistyped in a stored result record (None if nothing)."""
+    for name, kind in _RECORD_FIELDS.items():
+        value = record.get(name)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            return f"{name} = {value!r}, expected {kind.__name__}"
+    for name in _SUMMARY_FIELDS:
+        value = record["summary"].get(name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"summary.{name} = {value!r}, expected a number"
+    k = record.get("K")
+    if k is not None and (isinstance(k, bool) or not isinstance(k, (int, float))):
+        return f"K = {k!r}, expected a number"
+    return None
 
 
 def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str = "process",

@@ -221,3 +221,44 @@ def test_video_size_beyond_the_offscreen_buffer(tmp_path, size, capsys):
     assert main(["video", "--planner", "astar", "--size", size, "-o", str(out)]) == 2
     _one_line_error(capsys, size, "2560")
     assert not out.exists()
+
+
+@pytest.mark.parametrize("change", [
+    lambda r: r.pop("summary") and r,
+    lambda r: r["summary"].pop("mean_full_return") and r,
+    lambda r: {**r, "seed": "zero"},
+    lambda r: {**r, "summary": {**r["summary"], "success_rate": "all"}},
+    lambda r: {**r, "label": None},
+])
+def test_benchmark_tampered_result_record_names_it(tmp_path, capsys, change):
+    """Issue #15 item 9: a tampered record raised KeyError in the tables."""
+    import json
+
+    out = tmp_path / "bench"
+    args = [a if a != "grid_K49" else "astar" for a in TINY_BENCH]
+    assert main(["benchmark", *args, "--backend", "serial", "--out", str(out)]) == 0
+    capsys.readouterr()
+    (stored,) = (out / "runs").glob("*.json")
+    stored.write_text(json.dumps(change(json.loads(stored.read_text()))))
+    assert main(["benchmark", *args, "--backend", "serial", "--out", str(out)]) == 2
+    _one_line_error(capsys, stored, "delete it")
+
+
+def test_benchmark_on_a_scenario_path_names_files_by_its_stem(tmp_path, capsys):
+    """Issue #15 item 14: figures went to curves_/path/to/x.toml.png, tables printed paths."""
+    from camp_mujoco.resources import data_dir
+
+    hall = tmp_path / "deep" / "my_hall.toml"
+    hall.parent.mkdir()
+    hall.write_text((data_dir() / "open_hall.toml").read_text())
+    out = tmp_path / "bench"
+    args = ["--scenarios", str(hall), "--methods", "astar", "--seeds", "1", "--no-progress",
+            "--backend", "serial", "--out", str(out)]
+    assert main(["benchmark", *args, "--no-figures"]) == 0
+    table = (out / "results.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("|")]
+    assert "| my_hall | astar |" in table and not any(str(hall) in r for r in rows)
+    pytest.importorskip("matplotlib")
+    assert main(["benchmark", *args]) == 0
+    assert (out / "curves_my_hall.png").is_file()
+    assert (out / "trajectories_my_hall.png").is_file()
