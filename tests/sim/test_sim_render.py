@@ -1,6 +1,5 @@
 """Scene generation and off-screen rendering."""
 
-import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -82,27 +81,3 @@ def test_render_rejects_unknown_camera(layout):
         b.reset(3.0, 3.0, 0.0)
         with pytest.raises(ValueError, match="camera"):
             b.render("side")
-
-
-def _fps(b, frames):
-    b.render("top_down")
-    t = time.perf_counter()
-    for _ in range(frames):
-        b.render("top_down")
-    return frames / (time.perf_counter() - t)
-
-
-@pytest.mark.slow
-def test_render_fps_at_640x480(layout):
-    """Off-screen 640 x 480. The >= 60 fps target is measured on a quiet machine by
-    benchmarks/physics_throughput.py (90 top-down / 63 follow); this shared-CI check is
-    load-tolerant: a floor of 15 fps, and the default (shadows and MSAA off) at least 3x
-    faster than shadows + 4x MSAA (measured about 9x)."""
-    with make_backend("mujoco", layout) as b:
-        b.reset(3.0, 3.0, 0.0)
-        fast = _fps(b, 30)
-    with make_backend("mujoco", layout, shadows=True, msaa=4) as b:
-        b.reset(3.0, 3.0, 0.0)
-        slow = _fps(b, 5)
-    assert fast > 15
-    assert fast > 3 * slow

@@ -1,6 +1,7 @@
 """Every shipped scenario: 10 s of random decisions, no warning, no NaN, no wall passage."""
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -29,7 +30,7 @@ def scenarios():
 def test_random_decisions_on_every_scenario(scenarios, name, backend):
     sc = scenarios[name]
     lay = sc.layout
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # hash() is salted per process
     with make_backend(backend, lay, base_stations=sc.base_stations) as b:
         x, y = lay.sample_free(rng, 1)[0]
         b.reset(x, y, rng.uniform(-math.pi, math.pi))
