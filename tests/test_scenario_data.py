@@ -43,3 +43,30 @@ def test_radio_maps_are_plausible():
         assert 0 < m.handover_region.mean() < 0.5, name
     dead = load_scenario("dead_zone").radio_map.summary()
     assert dead["share_below_minus100_dbm"] > 0.1  # the dead zone exists
+
+
+def _table_label(density: float, antennas_above: bool) -> str:
+    """TR 38.901 Table 7.2-4: dense at r >= 40 %, high when the antennas are above the clutter."""
+    return f"InF-{'D' if density >= 0.4 else 'S'}{'H' if antennas_above else 'L'}"
+
+
+def test_model_label_document_matches_the_scenario_files():
+    """Issue #15 item 21: docs/scenario_models.md states every scenario's clutter density,
+    antenna and rack heights and the label Table 7.2-4 implies; recomputed here."""
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "scenario_models.md").read_text()
+    rows = {line.split("|")[1].strip().strip("`"): [c.strip() for c in line.split("|")[2:-1]]
+            for line in doc.splitlines() if line.startswith("| `")}
+    assert sorted(rows) == list_scenarios()
+    for name, (label, density, heights, implied) in rows.items():
+        s = load_scenario(name)
+        layout = s.layout
+        r = sum((b.xmax - b.xmin) * (b.ymax - b.ymin) for b in layout.obstacles) / (
+            layout.width * layout.depth)
+        bs = max(b.height for b in s.base_stations)
+        rack = max(b.height for b in layout.obstacles)
+        assert label == s.radio_config.model, name
+        assert density == f"{100 * r:.1f} %", name
+        assert heights.startswith(f"{bs:.1f} m") and heights.endswith(f"{rack:.1f} m"), name
+        assert implied == _table_label(r, bs > rack), name
