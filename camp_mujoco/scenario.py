@@ -57,6 +57,15 @@ Schema (every key is checked; unknown keys are errors). Units: metres, dBm, dB, 
     bandwidth_mhz = 100.0
     n_prb = 273                      # 12 n_prb x SCS (15..120 kHz) must fit the bandwidth
     antenna_gain_dbi = 0.0
+
+Limits, each a `ScenarioError` naming the field (constants below): at most 1000 walls and
+shelves, 1000 cells per side, a 1 MB file and a 4096-cell shadowing FFT embedding;
+``decorrelation_m`` <= 100 m; every cell within the path-loss model's distance of every
+antenna; ``goal.tolerance`` 0.1..10 m with the goal circle outside the start region;
+``a3_offset_db`` -15..15 dB in 0.5 dB steps with ``hysteresis_db + a3_offset_db >= 0``;
+``ue_height`` 0.05..10 m, antenna gains -30..40 dBi, ``noise_figure_db`` 0..30 dB,
+``penetration_loss_db`` 0..100 dB, ``bandwidth_mhz`` up to 400, ``n_prb`` up to 275 and
+fitting the channel at 15 kHz or more, ``max_spectral_efficiency`` up to 10 bit/s/Hz.
 """
 
 from __future__ import annotations
@@ -107,6 +116,7 @@ MAX_N_PRB = 275
 #: (the line-of-sight ray casting costs cells x obstacles; the shadowing FFT embeds the
 #: grid plus 3 decorrelation distances per side).
 MAX_OBSTACLES = 1000
+MAX_FILE_BYTES = 1_000_000
 MAX_DECORRELATION_M = 100.0
 MAX_SHADOWING_EMBEDDING = 4096  # cells per side of the FFT embedding
 MAX_SEED = 2**63 - 1
@@ -265,7 +275,13 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
 
 
 def _read_raw(path: Path) -> dict:
-    """The parsed TOML table of a scenario file (not validated)."""
+    """The parsed TOML table of a scenario file (not validated); a file over
+    `MAX_FILE_BYTES` is refused before parsing (TOML parsing is the slow part)."""
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ScenarioError(path, "<file>", f"<{size} bytes>",
+                            f"larger than {MAX_FILE_BYTES} bytes ({MAX_OBSTACLES} racks take "
+                            "about 100 kB)")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError as exc:

@@ -142,6 +142,7 @@ BAD_CASES = {
         f'[[shelves]]\nname = "r{i}"\nmin = [{14 + i % 30 * 0.5}, {2 + i // 30 * 0.5}]\n'
         f'max = [{14.2 + i % 30 * 0.5}, {2.2 + i // 30 * 0.5}]\nheight = 1.0\n\n'
         for i in range(1001)) + "[radio]"), "shelves", "1000"),
+    "file over 1 MB": (BASE + "# " + "x" * 1_000_000 + "\n", "<file>", "bytes"),
     "spectral-efficiency cap of 0": (
         _sub("hysteresis_db = 3.0", "hysteresis_db = 3.0\nmax_spectral_efficiency = 0.0"),
         "radio.max_spectral_efficiency", "0.0"),

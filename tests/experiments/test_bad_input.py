@@ -262,3 +262,13 @@ def test_benchmark_on_a_scenario_path_names_files_by_its_stem(tmp_path, capsys):
     assert main(["benchmark", *args]) == 0
     assert (out / "curves_my_hall.png").is_file()
     assert (out / "trajectories_my_hall.png").is_file()
+
+
+def test_atomic_write_into_an_unwritable_directory_names_the_target(tmp_path):
+    """Issue #15 item 13: the error named the temporary file."""
+    from camp_mujoco.io.atomic import OutputPathError, atomic_write_text
+
+    target = _unwritable_dir(tmp_path) / "report.json"
+    with pytest.raises(OutputPathError) as info:
+        atomic_write_text(target, "{}")
+    assert str(target) in str(info.value) and ".report.json." not in str(info.value)
