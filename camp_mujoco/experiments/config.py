@@ -143,9 +143,11 @@ class RunConfig:
         }
 
     def run_name(self) -> str:
-        """``<env>__<quantizer>__seed<seed>`` (CleanRL-style run name)."""
+        """``<env>__<scenario>__<quantizer>__seed<seed>`` (CleanRL-style run name), a single
+        safe path component: a scenario given as a path contributes its file stem."""
         env = self.env.id.split("/")[-1]
-        return f"{env}__{self.env.scenario}__{self.quantizer.name}__seed{self.training.seed}"
+        return (f"{env}__{_path_label(self.env.scenario)}__{_path_label(self.quantizer.name)}"
+                f"__seed{self.training.seed}")
 
     def make_agent(self, observation_space, action_space):
         """A fresh HybridQAgent (and its quantizer) for this configuration."""
@@ -154,6 +156,12 @@ class RunConfig:
         quantizer = make_quantizer(self.quantizer.name, **self.quantizer.params)
         return HybridQAgent(observation_space, action_space, quantizer,
                             seed=self.training.seed, **self.agent)
+
+
+def _path_label(text: str) -> str:
+    from camp_mujoco.scenario import scenario_label
+
+    return scenario_label(text)
 
 
 # ---------------------------------------------------------------------------- loading

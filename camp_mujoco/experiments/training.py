@@ -49,19 +49,25 @@ from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
 from camp_mujoco.experiments.config import RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
                                                 save_trajectories, summarize)
-from camp_mujoco.io.atomic import atomic_path, atomic_write_text
+from camp_mujoco.io.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
 __all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
-           "save_checkpoint", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+           "save_checkpoint", "check_scenario", "check_training_state",
+           "check_agent_fits_env", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
+#: Every file a run writes into its directory.
+ARTEFACTS = (CHECKPOINT, FINAL_AGENT, "curve.csv", "config.json", "final_eval.json",
+             TRAJECTORIES)
 CURVE_FIELDS = ("episode", "eval_mean_full_return", "eval_success_rate", "K", "epsilon",
                 "train_mean_return", "train_decisions", "train_wall_s", "wall_s",
                 "decisions_per_s")
 _STATE_FORMAT = "camp_mujoco.experiments.training/1"
-#: Config fields that may differ between a checkpoint and the run that resumes it.
-_RESUMABLE_CHANGES = {("training", "episodes"), ("training", "checkpoint_every")}
+#: Config fields that may differ between a checkpoint and the run that resumes it (the
+#: scenario may be named differently: its content hash is checked instead).
+_RESUMABLE_CHANGES = {("training", "episodes"), ("training", "checkpoint_every"),
+                      ("env", "scenario")}
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -130,13 +136,81 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[HybridQAgent, dict | None]
     state = read_json(arrays, "training_state", path)
     if not isinstance(state, dict) or state.get("format") != _STATE_FORMAT:
         raise CheckpointError(f"{path}: training_state has an unknown format")
-    for key in ("config", "episode", "curve", "counters"):
-        if key not in state:
-            raise CheckpointError(f"{path}: training_state has no entry {key!r}")
+    check_training_state(state, path)
     if agent.episodes != state["episode"]:
         raise CheckpointError(f"{path}: agent has {agent.episodes} episodes but the loop state "
                               f"says {state['episode']}")
     return agent, state
+
+
+def check_training_state(state: dict, path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` unless a checkpoint's ``training_state`` has the entries
+    and types the loop reads: ``config`` a table of tables, ``episode`` an integer >= 0,
+    ``curve`` a list of rows, ``counters`` with finite numbers, ``scenario_hash`` (when
+    present) a string."""
+    for key in ("config", "episode", "curve", "counters"):
+        if key not in state:
+            raise CheckpointError(f"{path}: training_state has no entry {key!r}")
+    config = state["config"]
+    if not isinstance(config, dict) or not all(isinstance(v, dict) for v in config.values()):
+        raise CheckpointError(f"{path}: training_state.config must be a table of tables, got "
+                              f"{type(config).__name__}")
+    episode = state["episode"]
+    if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
+        raise CheckpointError(f"{path}: training_state.episode = {episode!r}: must be an "
+                              "integer >= 0")
+    if not isinstance(state["curve"], list) or not all(isinstance(r, dict) for r in state["curve"]):
+        raise CheckpointError(f"{path}: training_state.curve must be a list of rows")
+    counters = state["counters"]
+    if not isinstance(counters, dict):
+        raise CheckpointError(f"{path}: training_state.counters must be a table")
+    for key in ("train_decisions", "train_wall_s", "wall_s"):
+        value = counters.get(key)
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value) or value < 0):
+            raise CheckpointError(f"{path}: training_state.counters.{key} = {value!r}: must "
+                                  "be a finite number >= 0")
+    returns = counters.get("returns_since_eval")
+    if not isinstance(returns, list) or not all(
+            isinstance(r, (int, float)) and not isinstance(r, bool) and math.isfinite(r)
+            for r in returns):
+        raise CheckpointError(f"{path}: training_state.counters.returns_since_eval must be a "
+                              "list of finite numbers")
+    if not isinstance(state.get("scenario_hash", ""), str):
+        raise CheckpointError(f"{path}: training_state.scenario_hash must be a string")
+
+
+def check_scenario(state: dict, scenario_hash: str, path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` unless the training ``state`` of checkpoint ``path`` was
+    written on the scenario whose content hash is ``scenario_hash`` (`Scenario.hash`): an
+    edited or different hall must not resume or run a policy learnt on another."""
+    stored = state.get("scenario_hash")
+    name = state.get("config", {}).get("env", {}).get("scenario")
+    if stored is None:
+        raise CheckpointError(f"{path}: training_state records no scenario hash (written by "
+                              "an older version); cannot check that the scenario is "
+                              "unchanged: use --no-resume or another --out")
+    if stored != scenario_hash:
+        raise CheckpointError(f"{path}: trained on scenario {name!r} with other content "
+                              f"(hash {str(stored)[:12]}, now {scenario_hash[:12]}): the "
+                              "scenario file was edited or is another one")
+
+
+def check_agent_fits_env(agent: HybridQAgent, state: dict | None, env,
+                         path: str | os.PathLike) -> None:
+    """Raise ``CheckpointError`` unless the agent of checkpoint ``path`` (with its training
+    ``state``, None for a bare agent file) can act in ``env``: the same observation layout
+    and bounds (the hall's extent) and, when the state records it, the same scenario
+    content. A policy learnt on one hall means nothing on another."""
+    have, want = agent.observation_space, env.observation_space
+    if have.shape != want.shape:
+        raise CheckpointError(f"{path}: agent observes {have.shape}, the env gives {want.shape}")
+    if not (np.array_equal(have.low, want.low) and np.array_equal(have.high, want.high)):
+        raise CheckpointError(f"{path}: agent was trained on observations in "
+                              f"[{have.low.tolist()}, {have.high.tolist()}], this env's are "
+                              f"[{want.low.tolist()}, {want.high.tolist()}] (another hall)")
+    if state is not None and "scenario_hash" in state:
+        check_scenario(state, env.unwrapped.scenario.hash, path)
 
 
 def _config_changes(old: dict, new: dict) -> list[str]:
@@ -176,13 +250,15 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     env = make_env(config)
     eval_env = make_env(config)
     starts = evaluation_starts(env, tr.eval_starts, tr.eval_seed)
+    scenario_hash = env.unwrapped.scenario.hash
 
-    # -- agent: from the checkpoint, or fresh
+    # -- agent: from the checkpoint (same scenario content, same config), or fresh
     ckpt = out / CHECKPOINT
     if resume and ckpt.exists():
         agent, state = load_checkpoint(ckpt)
         if state is None:
             raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
+        check_scenario(state, scenario_hash, ckpt)
         changes = _config_changes(state["config"], resolved)
         if changes:
             raise CheckpointError(f"{ckpt}: was written with a different config ({'; '.join(changes)}); "
@@ -197,12 +273,13 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
                     "returns_since_eval": []}
 
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out, ARTEFACTS)  # left by a run killed while writing
     _write_json(out / "config.json", {**resolved, "source": config.source,
                                       "overrides": list(config.overrides)})
 
     def loop_state(episode: int) -> dict:
         return {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
-                "eval_starts": [list(s) for s in starts]}
+                "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
 
     def greedy_eval(trajectories: bool = False):
         return evaluate(agent.greedy_action, eval_env, starts, return_trajectories=trajectories)

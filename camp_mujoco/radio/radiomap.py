@@ -66,7 +66,9 @@ _FIELD_SPEC: dict[str, tuple[np.dtype, str]] = {
     "throughput_mbps": (np.dtype(np.float32), "YX"),
 }
 _ARRAY_FIELDS = tuple(_FIELD_SPEC)
-_CROSSING_CHUNK = 4096  # targets per count_crossings call (bounds its N x M x 3 temporaries)
+#: Targets x obstacles per count_crossings call: bounds its N x M x 3 float64 temporaries
+#: (24 MiB each) whatever the number of obstacles M.
+_CROSSING_BUDGET = 2**20
 
 
 def validate_fields(fields: Mapping[str, object], source: str = "RadioMap") -> None:
@@ -388,7 +390,8 @@ class RadioMap:
             rsrp, hysteresis_db=config.hysteresis_db, a3_offset_db=config.a3_offset_db,
             measurement_noise_db=config.measurement_noise_db,
             noise_figure_db=config.noise_figure_db,
-            subcarrier_spacing_hz=subcarrier_spacing_hz, bandwidth_mhz=bandwidth_mhz)
+            subcarrier_spacing_hz=subcarrier_spacing_hz, bandwidth_mhz=bandwidth_mhz,
+            max_spectral_efficiency=config.max_spectral_efficiency)
         meta: dict[str, str | float | int] = {
             "version": camp_mujoco.__version__,
             "hysteresis_db": float(config.hysteresis_db),
@@ -396,6 +399,7 @@ class RadioMap:
             "time_to_trigger_s": float(config.time_to_trigger_s),
             "measurement_noise_db": float(config.measurement_noise_db),
             "noise_figure_db": float(config.noise_figure_db),
+            "max_spectral_efficiency": float(config.max_spectral_efficiency),
         }
         meta.update(metadata or {})
         return cls(x=np.asarray(x, dtype=np.float64).copy(),
@@ -439,8 +443,9 @@ class RadioMap:
         for c, bs in enumerate(bss):
             src = np.asarray(bs.position, dtype=float)
             d3d = np.maximum(np.linalg.norm(targets - src, axis=1), d_min)
-            k = np.concatenate([layout.count_crossings(src, targets[i:i + _CROSSING_CHUNK])
-                                for i in range(0, len(targets), _CROSSING_CHUNK)])
+            chunk = max(64, _CROSSING_BUDGET // max(len(layout.obstacles), 1))
+            k = np.concatenate([layout.count_crossings(src, targets[i:i + chunk])
+                                for i in range(0, len(targets), chunk)])
             is_los = k == 0
             pl = path_loss_db(config.model, d3d, bs.carrier_ghz, is_los)
             pl = pl + config.penetration_loss_db * k
@@ -474,4 +479,5 @@ class RadioMap:
         }
         return cls.from_rsrp(layout.x_centers, layout.y_centers, names, rsrp, los, config,
                              subcarrier_spacing_hz=[b.subcarrier_spacing_hz for b in bss],
-                             bandwidth_mhz=[b.bandwidth_mhz for b in bss], metadata=meta)
+                             bandwidth_mhz=[b.occupied_bandwidth_mhz for b in bss],
+                             metadata=meta)

@@ -143,3 +143,78 @@ def test_key_follows_the_config_content_not_its_comments(tmp_path):
     mine.write_text("[training]\nepisodes = 3\n")
     assert RunSpec(str(mine), "open_hall").key != key
     assert RunSpec("astar", "open_hall").key == RunSpec("astar", "open_hall").key
+
+
+def _copy_scenario(src_name, dst):
+    from camp_mujoco.resources import data_dir
+
+    dst.write_text((data_dir() / f"{src_name}.toml").read_text())
+    return dst
+
+
+def test_key_follows_the_scenario_content_not_its_path(tmp_path):
+    a = _copy_scenario("open_hall", tmp_path / "a.toml")
+    key = RunSpec("astar", str(a)).key
+    assert key == RunSpec("astar", "open_hall").key  # same content as the shipped file
+    b = tmp_path / "sub" / "b.toml"
+    b.parent.mkdir()
+    b.write_text("# moved and commented\n" + a.read_text())
+    assert RunSpec("astar", str(b)).key == key
+    a.write_text(a.read_text().replace("tolerance = 1.0", "tolerance = 1.5"))
+    assert RunSpec("astar", str(a)).key != key
+    assert RunSpec("grid", str(a)).key != RunSpec("grid", str(b)).key
+
+
+def test_edited_scenario_is_computed_again(tmp_path):
+    """Issue #15 item 1: an edited scenario gave '0 runs computed, 2 reused'."""
+    scenario = _copy_scenario("open_hall", tmp_path / "hall.toml")
+    spec = RunSpec("astar", str(scenario), label="astar")
+    out = tmp_path / "out"
+    first = run_sweep([spec], out, backend="serial", progress=False)
+    assert first["computed"] == [spec.key]
+    assert run_sweep([spec], out, backend="serial", progress=False)["skipped"] == [spec.key]
+    scenario.write_text(scenario.read_text().replace("position = [32.0, 30.0]",
+                                                     "position = [30.0, 30.0]"))
+    edited = RunSpec("astar", str(scenario), label="astar")
+    again = run_sweep([edited], out, backend="serial", progress=False)
+    assert again["computed"] == [edited.key] and again["skipped"] == []
+    (record,) = again["results"]
+    final = [p["start"] for p in record["per_start"]]
+    assert final and record["key"] != first["results"][0]["key"]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
+    """Issue #15 item 6: after kill -9 of the benchmark, its workers finished the queue and
+    stayed alive."""
+    import os
+    import signal
+
+    script = (
+        "import time\n"
+        "from camp_mujoco.experiments.sweep import process_pool\n"
+        "pool = process_pool(2)\n"
+        "futures = [pool.submit(time.sleep, 60) for _ in range(6)]\n"
+        "time.sleep(1.0)\n"
+        "print(*[p.pid for p in pool._processes.values()], flush=True)\n"
+        "time.sleep(120)\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        workers = [int(p) for p in parent.stdout.readline().split()]
+        assert len(workers) == 2 and all(_alive(p) for p in workers)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(10)
+        deadline = time.monotonic() + 10.0
+        while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in workers)
+    finally:
+        parent.kill()
