@@ -192,7 +192,8 @@ class CampNavEnv(gym.Env):
         stations = self.scenario.base_stations
         radio = self.scenario.radio_config
         self._noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
-        self._bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
+        self._bandwidth_mhz = np.array([s.occupied_bandwidth_mhz for s in stations], dtype=float)
+        self._se_max = radio.max_spectral_efficiency
         self._handover = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
                                            radio.time_to_trigger_s, len(stations))
         # (C, ny * nx): bilinear patches where, with that cell serving, the A3 entering
@@ -368,7 +369,7 @@ class CampNavEnv(gym.Env):
         serving = self._handover.serving
         rsrp = episode["rsrp"]
         sinr_db, rate = serving_link_at_point(rsrp, serving, self._noise_dbm,
-                                              self._bandwidth_mhz)
+                                              self._bandwidth_mhz, self._se_max)
         x, y, yaw = self.backend.pose
         goal = self.layout.goal
         info = {

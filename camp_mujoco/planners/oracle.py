@@ -173,7 +173,7 @@ def a3_along_paths(rsrp: np.ndarray, serving: int, live: np.ndarray, dt: np.ndar
     cum = np.cumsum(dt)
     cum0 = np.concatenate([[0.0], cum])
     steady = s_len < 2 or np.ptp(dt) <= 1e-12
-    need = int(np.searchsorted(cum, time_to_trigger_s - _EPS)) + 1  # samples from a reset
+    need = int(np.searchsorted(cum - cum[:1], time_to_trigger_s - _EPS)) + 1  # samples from a reset
     after = np.full((n, s_len), serving, dtype=np.int64)
     handovers = np.zeros(n, dtype=np.int64)
     if n_cells < 2 or n == 0 or (steady and need > s_len):
@@ -213,7 +213,8 @@ def a3_along_paths(rsrp: np.ndarray, serving: int, live: np.ndarray, dt: np.ndar
                 fire[:, :, need:] = (run[:, :, need:] - run[:, :, :-need]) == need
         else:
             last_off = np.maximum.accumulate(np.where(entering, -1, k), axis=2)
-            fire = entering & (cum0[k + 1] - cum0[last_off + 1] >= time_to_trigger_s - _EPS)
+            held_s = cum0[k + 1] - cum0[np.minimum(last_off + 2, k + 1)]  # since first held
+            fire = entering & (held_s >= time_to_trigger_s - _EPS)
         fire_any = fire.any(axis=0)  # (m, S)
         fired = fire_any.any(axis=1)
         if not fired.any():
@@ -289,7 +290,7 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
     thr = hys + off
     ttt = radio_config.time_to_trigger_s
     # the kept sample at which a condition holding from the first sample fires
-    j_fire = int(np.searchsorted(np.cumsum(dt_kept), ttt - _EPS))
+    j_fire = int(np.searchsorted(np.cumsum(dt_kept) - dt_kept[0], ttt - _EPS))
     span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
     half = 0.5 * res
     starts = [(0.0, 0.0)]
