@@ -55,8 +55,13 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
            "run_benchmark", "add_benchmark_parser", "cmd_benchmark", "main", "pyplot_or_none",
            "draw_map", "draw_tracks", "codebook_figure", "save_figure", "machine_line"]
 
-METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "astar", "oracle")
+METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "astar", "oracle",
+           "oda_K49", "oda_K121", "voda_K49", "voda_K121")
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
+#: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
+MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
+#: Online VQ learners compared with the grids (their own rows in the comparison table).
+VQ_LEARNERS = ("oda", "voda", *MATCHED_BUDGETS)
 REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
 DEFAULT_OUT = "camp_results/benchmark"
 PLOT_HINT = "pip install 'camp-mujoco[plot]'"
@@ -110,6 +115,9 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             if method in GRID_BINS:
                 b = GRID_BINS[method]
                 extra.append(f"quantizer.params.bins=[{b}, {b}]")
+            if method in MATCHED_BUDGETS:
+                config, k_max = MATCHED_BUDGETS[method]
+                extra.append(f"quantizer.params.K_max={k_max}")
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method))
@@ -173,10 +181,12 @@ def aggregate(records: list[dict]) -> list[dict]:
 
 
 def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
-    """Per scenario with an ``oda`` row and grid rows: ODA against the grid budget whose
-    K is nearest to ODA's mean final K. Returns rows with the IQM difference of the
-    per-seed mean full returns (ODA - grid) and its 95 % bootstrap CI (seeds resampled
-    independently), and both success rates."""
+    """Per scenario and online VQ learner (`VQ_LEARNERS`: oda, voda and their matched-budget
+    runs) with grid rows: the learner against the grid budget whose K is nearest to its mean
+    final K (``"nearest K"``) and, for a matched-budget run ``X_K<n>``, against ``grid_K<n>``
+    (``"same K_max"``). Returns rows with the IQM difference of the per-seed mean full
+    returns (learner - grid) and its 95 % bootstrap CI (seeds resampled independently), and
+    both success rates."""
     by_label: dict[tuple[str, str], list[float]] = defaultdict(list)
     for r in records:
         by_label[(scenario_label(r["scenario"]), r["label"] or r["method"])].append(
@@ -184,18 +194,24 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     table = {(r["scenario"], r["method"]): r for r in rows}
     out = []
     for scenario in sorted({r["scenario"] for r in rows}):
-        oda = table.get((scenario, "oda"))
         grids = [r for (sc, m), r in table.items() if sc == scenario and m.startswith("grid")
                  and not math.isnan(r["K"])]
-        if oda is None or not grids or math.isnan(oda["K"]):
-            continue
-        grid = min(grids, key=lambda r: (abs(r["K"] - oda["K"]), r["K"]))
-        diff, low, high = iqm_difference_ci(by_label[(scenario, "oda")],
-                                            by_label[(scenario, grid["method"])])
-        out.append({"scenario": scenario, "grid": grid["method"], "grid_K": grid["K"],
-                    "oda_K": oda["K"], "difference": diff, "ci_low": low, "ci_high": high,
-                    "oda_success": oda["success_rate"], "grid_success": grid["success_rate"],
-                    "oda_seeds": oda["seeds"], "grid_seeds": grid["seeds"]})
+        for learner in VQ_LEARNERS:
+            oda = table.get((scenario, learner))
+            if oda is None or not grids or math.isnan(oda["K"]):
+                continue
+            pairs = [("nearest K", min(grids, key=lambda r: (abs(r["K"] - oda["K"]), r["K"])))]
+            if learner in MATCHED_BUDGETS:
+                same = table.get((scenario, f"grid_K{MATCHED_BUDGETS[learner][1]}"))
+                pairs = [("same K_max", same)] if same is not None else []
+            for basis, grid in pairs:
+                diff, low, high = iqm_difference_ci(by_label[(scenario, learner)],
+                                                    by_label[(scenario, grid["method"])])
+                out.append({"scenario": scenario, "learner": learner, "basis": basis,
+                            "grid": grid["method"], "grid_K": grid["K"],
+                            "oda_K": oda["K"], "difference": diff, "ci_low": low, "ci_high": high,
+                            "oda_success": oda["success_rate"], "grid_success": grid["success_rate"],
+                            "oda_seeds": oda["seeds"], "grid_seeds": grid["seeds"]})
     return out
 
 
@@ -255,17 +271,19 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
     comparison = oda_vs_equal_k_grid(records, rows)
     if comparison:
         lines += [
-            "", "## Q-ODA vs the grid budget nearest in K", "",
-            "IQM(ODA) - IQM(grid) of the per-seed mean full returns, 95 % bootstrap CI "
+            "", "## Online VQ learners vs grids: the budget nearest in K, and the same K_max", "",
+            "IQM(learner) - IQM(grid) of the per-seed mean full returns, 95 % bootstrap CI "
             "(seeds of each method resampled independently); an interval that excludes 0 "
-            "is a difference at that level.", "",
-            "| scenario | ODA K | grid | grid K | IQM difference [95 % CI] | ODA success | "
-            "grid success | seeds (ODA / grid) |",
-            "|---|---|---|---|---|---|---|---|",
+            "is a difference at that level. `X_K<n>` rows are learner X with K_max = n "
+            "against grid_K<n>.", "",
+            "| scenario | learner | K | grid | grid K | basis | IQM difference [95 % CI] | "
+            "learner success | grid success | seeds (learner / grid) |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for c in comparison:
             lines.append(
-                f"| {c['scenario']} | {c['oda_K']:.0f} | {c['grid']} | {c['grid_K']:.0f} | "
+                f"| {c['scenario']} | {c['learner']} | {c['oda_K']:.0f} | {c['grid']} | "
+                f"{c['grid_K']:.0f} | {c['basis']} | "
                 f"{c['difference']:+.1f} [{c['ci_low']:+.1f}, {c['ci_high']:+.1f}] | "
                 f"{c['oda_success']:.2f} | {c['grid_success']:.2f} | "
                 f"{c['oda_seeds']} / {c['grid_seeds']} |")
@@ -398,16 +416,18 @@ def write_figures(records: list[dict], out: Path) -> list[Path]:
         ax.set_title(f"{name}: learning curves (mean, 95 % CI over seeds)")
         ax.legend(fontsize=7)
         written.append(save_figure(fig, out / f"curves_{name}.png", plt))
-        ks = [r for r in runs if r["label"] == "oda" and r.get("curve")]
-        if ks:
+        for learner in ("oda", "voda"):
+            ks = [r for r in runs if r["label"] == learner and r.get("curve")]
+            if not ks:
+                continue
             fig, ax = plt.subplots(figsize=(6, 3.5))
             for r in ks:
                 ax.plot([float(c["episode"]) for c in r["curve"]],
                         [float(c["K"]) for c in r["curve"]], alpha=0.7)
             ax.set_xlabel("training episodes")
             ax.set_ylabel("codevectors K")
-            ax.set_title(f"{name}: ODA codevectors over training (one line per seed)")
-            written.append(save_figure(fig, out / f"oda_K_{name}.png", plt))
+            ax.set_title(f"{name}: {learner} codevectors over training (one line per seed)")
+            written.append(save_figure(fig, out / f"{learner}_K_{name}.png", plt))
         written += _trajectory_and_voronoi_figures(scenario, runs, Path(out), plt)
     return written
 
@@ -441,13 +461,15 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     ax.set_title(f"{name}: greedy trajectories from the same starts (seed 0)")
     paths = [save_figure(fig, out / f"trajectories_{name}.png", plt)]
 
-    oda = [r for r in runs if r["label"] == "oda" and r["seed"] == 0]
-    agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
-    if agent_path is not None and agent_path.is_file():
-        agent = HybridQAgent.load(agent_path)
-        paths.append(codebook_figure(
-            agent, env, out / f"oda_voronoi_{name}.png", plt,
-            f"{name}: ODA codevectors (K = {agent.quantizer.K}), Voronoi cells, greedy actions"))
+    for learner in ("oda", "voda"):
+        oda = [r for r in runs if r["label"] == learner and r["seed"] == 0]
+        agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
+        if agent_path is not None and agent_path.is_file():
+            agent = HybridQAgent.load(agent_path)
+            paths.append(codebook_figure(
+                agent, env, out / f"{learner}_voronoi_{name}.png", plt,
+                f"{name}: {learner} codevectors (K = {agent.quantizer.K}), Voronoi cells, "
+                "greedy actions"))
     env.close()
     return paths
 

@@ -408,7 +408,9 @@ def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ..
     import numpy as np
     from gymnasium import spaces
 
-    box = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float32)
+    # a bounded probe box: quantizers that size themselves from the state box (voda's
+    # novelty_radius="auto") are checked again against the env's own box when training starts
+    box = spaces.Box(0.0, 1.0, shape=(obs_dim,), dtype=np.float32)
     try:
         HybridQAgent(box, spaces.Discrete(8), quantizer, seed=training.seed, **agent)
     except (AgentConfigError, TypeError, ValueError) as exc:

@@ -106,8 +106,8 @@ def test_oda_is_compared_with_the_grid_nearest_in_k(tmp_path):
     assert (row["oda_success"], row["grid_success"]) == (1.0, 0.5)
     write_tables(records, rows, tmp_path, "camp benchmark --test")
     md = (tmp_path / "results.md").read_text()
-    assert "## Q-ODA vs the grid budget nearest in K" in md
-    assert "| thesis | 130 | grid_K121 | 121 | +17.5 [" in md
+    assert "## Online VQ learners vs grids: the budget nearest in K, and the same K_max" in md
+    assert "| thesis | oda | 130 | grid_K121 | 121 | nearest K | +17.5 [" in md
     assert oda_vs_equal_k_grid([r for r in records if r["label"] != "oda"], rows[:0]) == []
 
 
