@@ -9,23 +9,22 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights, combine, reward_terms
-from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
-from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
+from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
+from camp_mujoco.envs.task_model import (GOAL_MARGIN_M, HEADINGS_RAD, RADIO_STRIDE,
+                                         TaskModel)
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
 
-__all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES"]
+__all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES", "RADIO_STRIDE",
+           "RENDER_TIME_LAPSE", "make_camp_nav", "make_camp_nav_mujoco", "as_action"]
 
-#: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
-HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
-_HEADINGS = tuple(HEADINGS_RAD.tolist())
 
-#: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
-#: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
-RADIO_STRIDE = 2
+#: Recorded videos (``RecordVideo``, one frame per decision) play this many times faster
+#: than simulated time: ``render_fps = RENDER_TIME_LAPSE / decision_duration_s`` (4 fps for
+#: 3 s decisions, so a 100-decision episode is a 25 s video).
+RENDER_TIME_LAPSE = 12.0
 
 #: Documented agreement of the two backends: the same 10 decisions from the same start end
 #: within this distance [m] and heading [rad] of each other (measured: about 0.13 m and
@@ -33,11 +32,29 @@ RADIO_STRIDE = 2
 BACKEND_POSITION_TOLERANCE_M = 0.3
 BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
 
-#: Rounding allowance [m] of the goal pre-check (`CampNavEnv._first_goal_tick`).
-_GOAL_MARGIN_M = 1e-9
-
+_GOAL_MARGIN_M = GOAL_MARGIN_M
 _RESET_OPTIONS = {"start"}
 _RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
+
+
+def as_action(action) -> int:
+    """``action`` as an int in [0, 7]: a Python or numpy integer, a 0-d integer array or an
+    integral float; anything else (a bool, a shape-(1,) array, a string) is a ValueError."""
+    value = None
+    if isinstance(action, (bool, np.bool_)):
+        value = None
+    elif isinstance(action, (int, np.integer)):
+        value = int(action)
+    elif isinstance(action, (float, np.floating)) and math.isfinite(action) \
+            and float(action).is_integer():
+        value = int(action)
+    elif isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
+        value = int(action)
+    if value is None or not 0 <= value < 8:
+        raise ValueError(f"action must be an int in [0, 7], got {action!r}"
+                         + (f" (an array of shape {action.shape})"
+                            if isinstance(action, np.ndarray) else ""))
+    return value
 
 
 class CampNavEnv(gym.Env):
@@ -137,7 +154,7 @@ class CampNavEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / 3.0}  # one frame a decision
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_TIME_LAPSE / 3.0}
     backend_name = "kinematic"
     render_views: tuple[str, ...] = ("map",)
     default_render_view = "map"
@@ -182,30 +199,28 @@ class CampNavEnv(gym.Env):
         self.observe_heading = bool(observe_heading)
         self.observe_radio = bool(observe_radio)
 
-        self.backend = make_backend(self.backend_name, self.layout,
-                                    base_stations=self.scenario.base_stations,
-                                    radio_map=self.radio_map, params=robot_params)
+        self._robot_params_arg = robot_params
+        self.backend = self._make_backend()
         self.robot_params = self.backend.params
         self.metadata = dict(self.metadata,
-                             render_fps=1.0 / self.robot_params.decision_duration_s)
-
-        stations = self.scenario.base_stations
-        radio = self.scenario.radio_config
-        self._noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
-        self._bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
-        self._handover = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
-                                           radio.time_to_trigger_s, len(stations))
-        # (C, ny * nx): bilinear patches where, with that cell serving, the A3 entering
-        # condition may hold (the complement of a3_quiet_patches)
-        self._a3_loud = ~a3_quiet_patches(self.radio_map.rsrp_dbm, radio.hysteresis_db,
-                                          radio.a3_offset_db)
+                             render_fps=RENDER_TIME_LAPSE / self.robot_params.decision_duration_s)
+        self.model = TaskModel(self.scenario, step_length=self.step_length,
+                               reward_weights=self.reward_weights,
+                               reward_params=self.reward_params, robot_params=self.robot_params)
         self.action_space = spaces.Discrete(len(HEADINGS_RAD))
         self.observation_space = self._make_observation_space()
-        self._obs_low = self.observation_space.low.tolist()
-        self._obs_high = self.observation_space.high.tolist()
+        self._obs_low = self.observation_space.low
+        self._obs_high = self.observation_space.high
 
         self._canvas = None
         self._episode: dict | None = None
+        self._state = None  # TaskState of one robot
+        self._rsrp = None  # (1, C) RSRP of every cell at the robot [dBm]
+
+    def _make_backend(self):
+        return make_backend(self.backend_name, self.layout,
+                            base_stations=self.scenario.base_stations,
+                            radio_map=self.radio_map, params=self._robot_params_arg)
 
     # --------------------------------------------------------------- spaces
     def _make_observation_space(self) -> spaces.Box:
@@ -221,6 +236,23 @@ class CampNavEnv(gym.Env):
                           dtype=np.float32)
 
     # ------------------------------------------------------------------ API
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The robot's pose (x [m], y [m], yaw [rad]) at rest."""
+        return self.backend.pose
+
+    @property
+    def task_state(self):
+        """The robot's `TaskState` (N = 1): pose, time, A3 serving cell and timers (a copy)."""
+        if self._state is None:
+            raise RuntimeError("call reset() first")
+        return self._state.row(0)
+
+    @property
+    def serving_cell(self) -> int:
+        """The A3 serving cell now."""
+        return int(self._state.serving[0])
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = {} if options is None else dict(options)
@@ -239,159 +271,94 @@ class CampNavEnv(gym.Env):
             x, y = self.layout.sample_free(self.np_random, 1)[0]
             start = (float(x), float(y), float(self.np_random.uniform(-math.pi, math.pi)))
         self._begin_episode(start)
-        return self._get_obs(), self._get_info(handovers=0, terms=None)
+        return self._get_obs(), self._get_info(None)
 
     def _begin_episode(self, start: tuple[float, float, float]) -> None:
+        if self.backend is None:  # closed: the MuJoCo backend is rebuilt
+            self.backend = self._make_backend()
         pose = self.backend.reset(*start)
-        rsrp = self.radio_map.rsrp_at(np.array([pose[:2]]))[0]
-        self._handover.reset(rsrp)
+        self._state, self._rsrp = self.model.reset([pose[0]], [pose[1]], [pose[2]])
         self._episode = {
             "start": tuple(pose), "actions": [], "time_s": 0.0, "distance_m": 0.0,
-            "rsrp": rsrp, "trail": [np.array([pose[:2]])], "return": 0.0,
-            "reached": False, "collided": False,
+            "rsrp": self._rsrp[0], "trail": [np.array([pose[:2]])], "return": 0.0,
+            "reached": False, "collided": False, "handover_count": 0,
         }
 
     def step(self, action):
         episode = self._episode
         if episode is None:
             raise RuntimeError("call reset() before step()")
-        if isinstance(action, (bool, np.bool_)) or not 0 <= action < 8 or action != int(action):
-            raise ValueError(f"action must be an int in [0, 7], got {action!r}")
+        action = as_action(action)
         if episode["reached"] or episode["collided"]:
             raise RuntimeError("the episode has terminated; call reset()")
-        action = int(action)
         episode["actions"].append(action)
-        goal = self.layout.goal
-        x0, y0, _ = self.backend.pose
-        d_before = math.hypot(goal.x - x0, goal.y - y0)
-
-        result = self.backend.step_decision(_HEADINGS[action], self.step_length)
-        path, times = result.positions, result.times
-        distance = result.distance_m
-        hit, d_hit = self._first_goal_tick(path, d_before, distance)
-        reached = hit is not None
-        collided = result.collided and not reached
-        if reached:  # the episode ends at the first tick inside the goal
-            path, times = path[: hit + 1], times[: hit + 1]
-            steps = np.diff(np.vstack([[x0, y0], path]), axis=0)
-            distance = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
-            d_after = d_hit
-        else:
-            d_after = math.hypot(goal.x - result.pose[0], goal.y - result.pose[1])
-
-        handovers, path_rsrp, path_dt, rsrp = self._radio_along(path, times,
-                                                                (x0, y0, distance))
-        mean_rsrp = float(path_rsrp.sum()) / len(path_rsrp)
-        terms = reward_terms(distance_before=d_before, distance_after=d_after,
-                             step_length=self.step_length, reached_goal=reached,
-                             collided=collided, mean_rsrp_dbm=mean_rsrp, handovers=handovers,
-                             params=self.reward_params)
-        reward = combine(terms, self.reward_weights)
-
-        episode["distance_m"] += distance
-        episode["time_s"] = float(times[-1])
-        episode["rsrp"] = rsrp
-        episode["trail"].append(path)
+        self._state, out = self._decide(action)
+        self._rsrp = out.rsrp_dbm
+        reward = float(out.reward[0])
+        reached, collided = bool(out.reached[0]), bool(out.collided[0])
+        episode["distance_m"] += float(out.distance_m[0])
+        episode["time_s"] = float(self._state.time_s[0])
+        episode["rsrp"] = out.rsrp_dbm[0]
+        episode["trail"].append(out.paths[0])
         episode["return"] += reward
         episode["reached"], episode["collided"] = reached, collided
+        episode["handover_count"] += int(out.handovers[0])
         obs = self._get_obs()
-        info = self._get_info(handovers=handovers, terms=terms)
-        info["path_serving_rsrp_dbm"] = path_rsrp
-        info["path_dt_s"] = path_dt
+        info = self._get_info(out)
         return obs, reward, reached or collided, False, info
 
-    def _first_goal_tick(self, path: np.ndarray, d_before: float, length: float
-                         ) -> tuple[int | None, float]:
-        """Index of the first tick of ``path`` (T, 2) [m] within the goal tolerance and its
-        distance to the goal [m], or (None, nan).
-
-        ``d_before`` is the start's distance to the goal and ``length`` the decision's path
-        length [m]: no tick is farther than ``length`` from the start, so when
-        ``d_before - length`` clears the tolerance (the common case) no tick is checked."""
-        goal = self.layout.goal
-        if d_before - length > goal.tolerance + _GOAL_MARGIN_M:
-            return None, math.nan
-        to_goal = np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y)
-        hits = np.flatnonzero(to_goal <= goal.tolerance)
-        if not hits.size:
-            return None, math.nan
-        return int(hits[0]), float(to_goal[hits[0]])
-
-    def _radio_along(self, path: np.ndarray, times: np.ndarray,
-                     within: tuple[float, float, float]
-                     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-        """Measure the radio every `RADIO_STRIDE` control ticks along ``path`` (T, 2) at
-        ``times`` (T,) [s] (always including the last tick) and run the A3 rule on it.
-        ``within`` = (x, y, r) [m]: every tick is within r of (x, y).
-
-        Returns (handovers, serving RSRP at each sample (S,) [dBm], the time each sample
-        stands for (S,) [s], RSRP of every cell (C,) at the end [dBm])."""
-        first = (len(path) - 1) % RADIO_STRIDE
-        sample_times = times[first::RADIO_STRIDE]
-        dt = sample_times.copy()
-        dt[1:] -= sample_times[:-1]
-        dt[0] -= self._episode["time_s"]
-        samples = path.T[:, first::RADIO_STRIDE]  # (2, S)
-        if len(dt) > 1:
-            rsrp_t, patch = self.radio_map.rsrp_along(samples, within)  # (C, S), (S,)
-            serving = self._handover.serving
-            if not np.count_nonzero(self._a3_loud[serving].take(patch)):
-                # no neighbour can meet the A3 entering condition on this path: every
-                # timer resets, nothing else happens (exactly what update_path would do)
-                self._handover.skip_quiet()
-                return 0, rsrp_t[serving], dt, rsrp_t[:, -1]
-            rsrp = rsrp_t.T
-        else:
-            rsrp = self.radio_map.rsrp_at(samples.T)  # one sample: the scalar lookup
-        handovers, serving = self._handover.update_path(rsrp, dt)
-        if handovers:
-            path_rsrp = rsrp[np.arange(len(dt)), serving]
-        else:
-            path_rsrp = rsrp[:, serving[0]]
-        return handovers, path_rsrp, dt, rsrp[-1]
+    def _decide(self, action: int):
+        """One decision through the task model: the kinematic env lets the model move the
+        robot (its tabulated closed loop); the MuJoCo env overrides this with physics."""
+        state, out = self.model.step(self._state, np.array([action]), want_paths=True)
+        self.backend.place((state.x[0], state.y[0], state.yaw[0]))
+        return state, out
 
     # --------------------------------------------------------- obs and info
     def _get_obs(self) -> np.ndarray:
-        x, y, yaw = self.backend.pose
-        obs = [x, y]
+        """The observation (see the class docstring); a hook for more entries."""
+        state = self._state
+        parts = [state.x, state.y]
         if self.observe_heading:
-            obs.append(yaw)
+            parts.append(state.yaw)
         if self.observe_radio:
-            serving = self._handover.serving
-            obs += [float(self._episode["rsrp"][serving]), float(serving)]
-        low, high = self._obs_low, self._obs_high
-        return np.array([min(max(v, lo), hi) for v, lo, hi in zip(obs, low, high)],
-                        dtype=np.float32)
+            serving = state.serving
+            parts += [self._rsrp[np.arange(len(serving)), serving], serving.astype(float)]
+        obs = np.clip(np.stack(parts, axis=-1)[0], self._obs_low, self._obs_high)
+        return obs.astype(np.float32)
 
-    def _get_info(self, handovers: int, terms: dict | None) -> dict:
+    def _get_info(self, out) -> dict:
+        """The info dict of a reset (``out`` None) or a step (a `StepOutcome`)."""
         episode = self._episode
-        serving = self._handover.serving
+        state = self._state
+        serving = int(state.serving[0])
         rsrp = episode["rsrp"]
-        sinr_db, rate = serving_link_at_point(rsrp, serving, self._noise_dbm,
-                                              self._bandwidth_mhz)
-        x, y, yaw = self.backend.pose
-        goal = self.layout.goal
+        sinr_db, rate = self.model.link(self._rsrp, state.serving)
+        x, y, yaw = float(state.x[0]), float(state.y[0]), float(state.yaw[0])
         info = {
             "rsrp_dbm": rsrp.copy(),
-            "serving_cell": int(serving),
+            "serving_cell": serving,
             "serving_cell_name": self.radio_map.cell_names[serving],
             "serving_rsrp_dbm": float(rsrp[serving]),
-            "handover": handovers > 0,
-            "handovers": int(handovers),
-            "handover_count": int(self._handover.n_handovers),
-            "sinr_db": sinr_db,
-            "throughput_mbps": rate,
+            "handover": out is not None and bool(out.handovers[0] > 0),
+            "handovers": 0 if out is None else int(out.handovers[0]),
+            "handover_count": int(episode["handover_count"]),
+            "sinr_db": float(sinr_db[0]),
+            "throughput_mbps": float(rate[0]),
             "distance_m": float(episode["distance_m"]),
-            "goal_distance_m": float(math.hypot(goal.x - x, goal.y - y)),
+            "goal_distance_m": float(self.model.goal_distance(state.x, state.y)[0]),
             "collided": bool(episode["collided"]),
             "is_success": bool(episode["reached"]),
             "time_s": float(episode["time_s"]),
-            "pose": (float(x), float(y), float(yaw)),
+            "pose": (x, y, yaw),
         }
-        if terms is not None:
-            info["reward_delay"] = terms["delay"]
-            info["reward_signal"] = terms["signal"]
-            info["reward_handover"] = terms["handover"]
+        if out is not None:
+            info["reward_delay"] = float(out.delay[0])
+            info["reward_signal"] = float(out.signal[0])
+            info["reward_handover"] = float(out.handover[0])
+            info["path_serving_rsrp_dbm"] = out.path_serving_rsrp_dbm[0].copy()
+            info["path_dt_s"] = out.path_dt_s[0].copy()
+            info["path_samples"] = int(out.path_samples[0])
         return info
 
     # --------------------------------------------------------------- render
@@ -403,11 +370,20 @@ class CampNavEnv(gym.Env):
             raise RuntimeError("call reset() before render()")
         from camp_mujoco.envs.rendering import render_frame
 
+        if self.backend is None:
+            self.backend = self._make_backend()
+            self.backend.reset(*self._episode["start"])
+            for action in self._episode["actions"]:  # replay to the current state
+                self.backend.step_decision(HEADINGS_RAD[action], self.step_length)
         return render_frame(self)
 
     def close(self):
-        if getattr(self, "backend", None) is not None:
+        """Release the renderers (the map canvas; MuJoCo's off-screen contexts). The env
+        stays usable: the next reset (or render) rebuilds what it needs."""
+        self._canvas = None
+        if self.backend_name != "kinematic" and getattr(self, "backend", None) is not None:
             self.backend.close()
+            self.backend = None
         super().close()
 
     # --------------------------------------------------------------- pickle
@@ -451,6 +427,37 @@ class CampNavMujocoEnv(CampNavEnv):
     backend_name = "mujoco"
     render_views = ("follow", "top_down", "map", "follow+map")
     default_render_view = "follow"
+
+    def _decide(self, action: int):
+        """Physics moves the robot; the task model does the goal test, radio and reward."""
+        result = self.backend.step_decision(float(HEADINGS_RAD[action]), self.step_length)
+        return self.model.step_paths(self._state, [result.positions], [result.times],
+                                     [result.collided], [result.distance_m], [result.pose])
+
+
+def _creator(cls):
+    def make(render_mode: str | None = None, **kwargs):
+        if render_mode != "human":
+            return cls(render_mode=render_mode, **kwargs)
+        try:
+            import pygame  # noqa: F401
+        except ImportError:
+            raise gym.error.DependencyNotInstalled(
+                "render_mode='human' shows the frames in a pygame window and needs pygame "
+                "(pip install pygame); use render_mode='rgb_array' for frames as arrays") from None
+        from gymnasium.wrappers import HumanRendering
+
+        return HumanRendering(cls(render_mode="rgb_array", **kwargs))
+
+    make.metadata = dict(cls.metadata, render_modes=["rgb_array", "human"])
+    make.__doc__ = (f"Registry entry point of `{cls.__name__}`: ``render_mode='human'`` is "
+                    "gymnasium's HumanRendering over ``'rgb_array'`` when pygame is installed, "
+                    "otherwise DependencyNotInstalled at make time.")
+    return make
+
+
+make_camp_nav = _creator(CampNavEnv)
+make_camp_nav_mujoco = _creator(CampNavMujocoEnv)
 
 
 def _as_weights(value) -> RewardWeights:

@@ -45,11 +45,11 @@ def draw_hud(image: np.ndarray, lines: list[str]) -> np.ndarray:
 def hud_lines(env) -> list[str]:
     """Time, RSRP, serving cell, handovers and return of the running episode."""
     ep = env._episode
-    serving = env._handover.serving
+    serving = env.serving_cell
     return [
         f"t {ep['time_s']:6.1f} s   decisions {len(ep['actions'])}",
         f"RSRP {float(ep['rsrp'][serving]):7.1f} dBm   cell {env.radio_map.cell_names[serving]}",
-        f"handovers {env._handover.n_handovers}   return {ep['return']:8.2f}",
+        f"handovers {ep['handover_count']}   return {ep['return']:8.2f}",
     ]
 
 
@@ -63,7 +63,7 @@ def map_frame(env, width: int, height: int) -> np.ndarray:
     canvas = env._canvas
     image = canvas.base.copy()
     canvas.draw_path(image, np.concatenate(env._episode["trail"]), _TRAIL, 2)
-    x, y, yaw = env.backend.pose
+    x, y, yaw = env.pose
     canvas.draw_robot(image, x, y, yaw, (0, 0, 0))
     image = fit(image, width, height)
     return draw_hud(image, hud_lines(env))

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["RewardWeights", "RewardParams", "FULL_REWARD", "reward_terms", "combine"]
+__all__ = ["RewardWeights", "RewardParams", "FULL_REWARD", "reward_terms", "reward_terms_batch",
+           "combine"]
 
 
 @dataclass(frozen=True)
@@ -91,10 +92,42 @@ class RewardParams:
                              f"rsrp_ceiling_dbm ({self.rsrp_ceiling_dbm})")
 
 
+def reward_terms_batch(*, distance_before, distance_after, step_length: float, reached_goal,
+                       collided, mean_rsrp_dbm, handovers,
+                       params: RewardParams = RewardParams()) -> dict[str, np.ndarray]:
+    """The three unweighted terms for N decisions at once: every argument but
+    ``step_length`` and ``params`` is an array of shape (N,) (or broadcastable to it).
+
+    Args:
+        distance_before, distance_after: (N,) distance to the goal at the start and end of
+            each decision [m].
+        step_length: nominal step of one decision [m] (normalises the progress).
+        reached_goal: (N,) bool, the goal was reached during the decision.
+        collided: (N,) bool, the robot hit an obstacle (wins over reached_goal).
+        mean_rsrp_dbm: (N,) serving-cell RSRP averaged over the decision's path [dBm].
+        handovers: (N,) int, A3 handovers during the decision.
+
+    Returns:
+        ``{"delay": (N,), "signal": (N,), "handover": (N,)}`` float64 arrays. Element-wise
+        only, so each decision's terms are independent of the batch.
+    """
+    delay = np.where(collided, -params.collision_penalty,
+                     np.where(reached_goal, params.goal_reward,
+                              -(np.subtract(distance_after, distance_before)) / step_length
+                              - params.time_penalty))
+    span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
+    q = np.clip((np.asarray(mean_rsrp_dbm, dtype=float) - params.rsrp_floor_dbm) / span,
+                0.0, 1.0)
+    signal = params.signal_scale * (q * q - 1.0)
+    handover = -params.handover_penalty * np.asarray(handovers)
+    return {"delay": np.asarray(delay, dtype=float), "signal": signal,
+            "handover": np.asarray(handover, dtype=float)}
+
+
 def reward_terms(*, distance_before: float, distance_after: float, step_length: float,
                  reached_goal: bool, collided: bool, mean_rsrp_dbm: float, handovers: int,
                  params: RewardParams = RewardParams()) -> dict[str, float]:
-    """The three unweighted terms for one decision.
+    """The three unweighted terms for one decision (`reward_terms_batch` for N = 1).
 
     Args:
         distance_before, distance_after: distance to the goal at the start and end of the
@@ -108,20 +141,14 @@ def reward_terms(*, distance_before: float, distance_after: float, step_length: 
     Returns:
         ``{"delay": R_delay, "signal": R_signal, "handover": R_handover}``.
     """
-    if collided:
-        delay = -params.collision_penalty
-    elif reached_goal:
-        delay = params.goal_reward
-    else:
-        delay = -(distance_after - distance_before) / step_length - params.time_penalty
-    span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
-    q = min(max((mean_rsrp_dbm - params.rsrp_floor_dbm) / span, 0.0), 1.0)
-    signal = params.signal_scale * (q * q - 1.0)
-    handover = -params.handover_penalty * handovers
-    return {"delay": float(delay), "signal": float(signal), "handover": float(handover)}
+    terms = reward_terms_batch(distance_before=distance_before, distance_after=distance_after,
+                               step_length=step_length, reached_goal=reached_goal,
+                               collided=collided, mean_rsrp_dbm=mean_rsrp_dbm,
+                               handovers=handovers, params=params)
+    return {key: float(value) for key, value in terms.items()}
 
 
 def combine(terms: dict[str, float], weights: RewardWeights) -> float:
-    """The weighted sum of eq. 4.2."""
+    """The weighted sum of eq. 4.2 (floats, or (N,) arrays of `reward_terms_batch`)."""
     return (weights.delay * terms["delay"] + weights.signal * terms["signal"]
             + weights.handover * terms["handover"])

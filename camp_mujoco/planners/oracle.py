@@ -91,7 +91,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camp_mujoco.envs.reward import RewardParams, RewardWeights
+from camp_mujoco.envs.reward import RewardParams, RewardWeights, combine, reward_terms_batch
 from camp_mujoco.planners.decision_model import DecisionModel
 
 __all__ = ["OracleSolution", "OraclePolicy", "oracle_mdp", "solve_oracle", "a3_along_paths"]
@@ -290,7 +290,6 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
     ttt = radio_config.time_to_trigger_s
     # the kept sample at which a condition holding from the first sample fires
     j_fire = int(np.searchsorted(np.cumsum(dt_kept), ttt - _EPS))
-    span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
     half = 0.5 * res
     starts = [(0.0, 0.0)]
     if robust:
@@ -403,11 +402,7 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
             # Progress is measured between the cell centres the MDP moves between, so it
             # telescopes exactly on the discrete MDP (a short move that stays in its cell
             # earns nothing): every cycle has negative return and value iteration converges.
-            d_after = d_before[ey * nx + ex]
-            r_delay = np.where(
-                collided, -params.collision_penalty,
-                np.where(reached, params.goal_reward,
-                         -(d_after - d_before) / model.step_length - params.time_penalty))
+            d_after = d_before[ey * nx + ex]  # the reward terms: `reward_terms_batch` below
             p_next = model.end_yaw_index[p, a]
             landing = (ey * nx + ex) * 8 + p_next
             cut = end < n_samples - 1  # cut short: always the exact computation
@@ -497,11 +492,12 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
                             serving_end[sub[worse]] = last[worse]
                 count = np.minimum(np.searchsorted(keep, end, side="right"), n_kept)
                 count = np.maximum(count, 1).astype(float)
-                q_norm = np.clip((rsrp_sum / count - params.rsrp_floor_dbm) / span, 0.0, 1.0)
-                r_signal = params.signal_scale * (q_norm ** 2 - 1.0)
-                r_handover = -params.handover_penalty * handovers
-                reward[:, p, s, a] = (weights.delay * r_delay + weights.signal * r_signal
-                                      + weights.handover * r_handover)
+                terms = reward_terms_batch(distance_before=d_before, distance_after=d_after,
+                                           step_length=model.step_length,
+                                           reached_goal=reached, collided=collided,
+                                           mean_rsrp_dbm=rsrp_sum / count,
+                                           handovers=handovers, params=params)
+                reward[:, p, s, a] = combine(terms, weights)
                 terminal[:, p, s, a] = reached | collided
                 nxt[:, p, s, a] = landing * n_cells + serving_end
     return reward, nxt, terminal
@@ -632,18 +628,25 @@ class OraclePolicy:
 
     def q_values(self, state, depth: int | None = None) -> np.ndarray:
         """(8,) exact reward of each action from a `SimState` plus the best continuation:
-        ``depth - 1`` more exact decisions, then the value at the landing pose."""
+        ``depth - 1`` more exact decisions, then the value at the landing pose. Each level
+        of the tree is one vectorised call of the task model (8, then 64 decisions)."""
         depth = self.depth if depth is None else depth
-        q = np.empty(8)
-        for action in range(8):
-            reward, nxt, done = self.replica.step(state, action)
-            if done:
-                q[action] = reward
-            elif depth > 1:
-                q[action] = reward + self.q_values(nxt, depth - 1).max()
+        return self._q_level([state], depth)[0]
+
+    def _q_level(self, states: list, depth: int) -> np.ndarray:
+        """(len(states), 8) lookahead values of every action from each state."""
+        n = len(states)
+        rewards, nxt, done = self.replica.step_many([s for s in states for _ in range(8)],
+                                                    list(range(8)) * n)
+        q = np.array(rewards, dtype=float)
+        live = np.flatnonzero(~done)
+        if live.size:
+            if depth > 1:
+                tail = self._q_level([nxt[i] for i in live.tolist()], depth - 1).max(axis=1)
             else:
-                q[action] = reward + self._tail(nxt)
-        return q
+                tail = np.array([self._tail(nxt[i]) for i in live.tolist()])
+            q[live] = q[live] + tail
+        return q.reshape(n, 8)
 
     def action_from(self, state) -> int:
         """The lookahead action from a `SimState` (the first best one on ties)."""

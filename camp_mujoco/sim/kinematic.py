@@ -44,8 +44,8 @@ import numpy as np
 from camp_mujoco.robot.tracker import HeadingTracker
 from camp_mujoco.sim.base import Backend, DecisionResult
 
-__all__ = ["KinematicBackend", "closed_loop", "table_pair", "BIN_RAD", "TABLE_HALF_BINS",
-           "clear_table"]
+__all__ = ["KinematicBackend", "DecisionTable", "Decisions", "closed_loop", "table_pair",
+           "BIN_RAD", "TABLE_HALF_BINS", "clear_table"]
 
 BIN_RAD = math.radians(0.5)  #: table bin width [rad]
 TABLE_HALF_BINS = 360  #: bins k = -360 .. 360 cover [-180, 180] deg
@@ -171,6 +171,14 @@ class KinematicBackend(Backend):
         self._reset(x, y, yaw)
         self._pose = (x, y, yaw)
 
+    def place(self, pose) -> None:
+        """Adopt a pose computed elsewhere verbatim (at rest; no collision check, no yaw
+        wrap, clock unchanged): the kinematic env moves the robot with its vectorised task
+        model and keeps this backend's ``pose`` in step with it."""
+        x, y, yaw = (float(c) for c in pose)
+        self._reset(x, y, yaw)
+        self._pose = (x, y, yaw)
+
     def warm_up(self, step_length_m: float = 1.0) -> int:
         """Compute every table bin for this step length; returns the number of bins."""
         step = float(step_length_m)
@@ -253,3 +261,137 @@ class KinematicBackend(Backend):
         return DecisionResult._make(
             (x, y, yaw), out[:2].T, yaws, out[8], out[3], out[4], duration,
             float(out[7, -1]), collided, None, out[5], out[6])
+
+
+class DecisionTable:
+    """The kinematic backend's tabulated closed loop for N robots at once.
+
+    The same table (`table_pair`, shared module cache), the same bin interpolation and the
+    same collision rule on the inflated occupancy grid as `KinematicBackend`, and the same
+    rounding: positions, yaw and path length come from the products of the backend's
+    interpolation matrix with the bin (rotation, fraction and offset applied in one matrix
+    product), here one small product per robot in a batched ``np.matmul``, so every
+    robot's numbers equal `KinematicBackend`'s bit for bit and do not depend on N
+    (tested). Used by the vectorised task model (`camp_mujoco.envs.task_model`).
+
+    Args:
+        layout: the hall (occupancy grid, resolution).
+        params: `RobotParams`.
+        step_length: target distance of one decision [m].
+        lag_v_s, lag_omega_s: first-order plant lags [s] (`KINEMATIC_LAG`).
+        sample_ticks: tick indices whose positions are asked for most often (the radio
+            samples of a full decision); a contiguous copy of the table is kept for them.
+
+    Attributes:
+        n_ticks: control ticks T of a full decision.
+        tick_times: (T,) time since the decision's start at the end of each tick [s].
+    """
+
+    def __init__(self, layout, params, step_length: float, lag_v_s: float = 0.0,
+                 lag_omega_s: float = 0.0, sample_ticks: np.ndarray | None = None) -> None:
+        from scipy.ndimage import distance_transform_edt
+
+        self.params, self.step_length = params, float(step_length)
+        self.lag_v_s, self.lag_omega_s = float(lag_v_s), float(lag_omega_s)
+        self.n_ticks = n = params.ticks_per_decision
+        self.tick_times = params.control_dt * np.arange(1, n + 1)
+        self.sample_ticks = (np.arange(n) if sample_ticks is None
+                             else np.asarray(sample_ticks, dtype=np.intp))
+        self._inv = inv = 1.0 / layout.resolution
+        self._pad = pad = int(math.ceil(params.max_speed * params.decision_duration_s * inv)) + 2
+        self._occ = np.pad(layout.occupancy(inflate=True), pad, constant_values=True)
+        self._free_dist = distance_transform_edt(~self._occ) * layout.resolution
+        self._diag = math.sqrt(2.0) * layout.resolution
+        bins = 2 * TABLE_HALF_BINS
+        # per bin: (5, T) rows A_x, A_y, D_x, D_y, 1 (D = A_{k+1} - A_k) for the positions,
+        # the same at the sample ticks, and (T, 4) A_yaw, D_yaw, A_len, D_len per tick
+        self._xy = np.zeros((bins, 5, n))
+        self._xy_samples = np.zeros((bins, 5, len(self.sample_ticks)))
+        self._yaw_len = np.zeros((bins, n, 4))
+        self._reach = np.zeros(bins)
+        self._yaw_lo = np.zeros(bins)
+        self._yaw_hi = np.zeros(bins)
+        self._filled = np.zeros(bins, dtype=bool)
+
+    def _fill(self, k: np.ndarray) -> None:
+        """Compute the missing table bins among ``k`` (N,) (bin index + TABLE_HALF_BINS)."""
+        missing = np.unique(k[~self._filled[k]])
+        for i in missing.tolist():
+            pair = table_pair(self.params, self.step_length, self.lag_v_s, self.lag_omega_s,
+                              i - TABLE_HALF_BINS)
+            a, d = pair[:8], pair[8:16]
+            b = a + d
+            self._xy[i] = np.vstack([a[0], a[1], d[0], d[1], np.ones(self.n_ticks)])
+            self._xy_samples[i] = self._xy[i][:, self.sample_ticks]
+            self._yaw_len[i] = np.column_stack([a[2], d[2], a[7], d[7]])
+            self._yaw_lo[i] = min(a[2].min(), b[2].min())
+            self._yaw_hi[i] = max(a[2].max(), b[2].max())
+            self._reach[i] = max(np.hypot(a[0], a[1]).max(), np.hypot(b[0], b[1]).max())
+            self._filled[i] = True
+
+    def lookup(self, x0: np.ndarray, y0: np.ndarray, yaw0: np.ndarray,
+               heading: np.ndarray) -> "Decisions":
+        """The decisions of N robots at rest at (x0, y0, yaw0) (N,) [m, m, rad] toward
+        ``heading`` (N,) [rad]: bins, fractions and the collision pre-check."""
+        e0 = np.remainder(heading - yaw0 + math.pi, _TWO_PI) - math.pi
+        u = e0 / BIN_RAD
+        k = np.minimum(np.floor(u), TABLE_HALF_BINS - 1)
+        f = u - k
+        k = k.astype(np.intp) + TABLE_HALF_BINS
+        self._fill(k)
+        inv, pad = self._inv, self._pad
+        ci = (x0 * inv).astype(np.intp) + pad
+        cj = (y0 * inv).astype(np.intp) + pad
+        check = self._reach[k] + self._diag >= self._free_dist[cj, ci]
+        wrap = (yaw0 + self._yaw_lo[k] < -math.pi) | (yaw0 + self._yaw_hi[k] >= math.pi)
+        c, s = np.cos(yaw0), np.sin(yaw0)
+        fc, fs = f * c, f * s
+        # the backend's interpolation matrix, x and y rows, over (A_x, A_y, D_x, D_y, 1)
+        w = np.stack([np.stack([c, -s, fc, -fs, x0], axis=-1),
+                      np.stack([s, c, fs, fc, y0], axis=-1)], axis=1)  # (N, 2, 5)
+        return Decisions(self, x0, y0, yaw0, k, f, w, check, wrap)
+
+
+class Decisions:
+    """N looked-up decisions of a `DecisionTable`; positions on demand."""
+
+    def __init__(self, table: DecisionTable, x0, y0, yaw0, k, f, w, check, wrap):
+        self.table = table
+        self.x0, self.y0, self.yaw0 = x0, y0, yaw0
+        self.k, self.f, self.w = k, f, w
+        self.check, self.wrap = check, wrap
+
+    def sample_xy(self) -> np.ndarray:
+        """(N, 2, S) positions (x, y) [m] of every robot at the table's sample ticks."""
+        return np.matmul(self.w, self.table._xy_samples[self.k])
+
+    def xy(self, rows: np.ndarray, ticks: int | None = None) -> np.ndarray:
+        """(n, 2, ticks) positions (x, y) [m] of ``rows`` at the first ``ticks`` ticks
+        (default all)."""
+        m = self.table._xy[self.k[rows]]
+        if ticks is not None:
+            m = m[:, :, :ticks]
+        return np.matmul(self.w[rows], m)
+
+    def yaw_length_at(self, tick: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Heading [rad] (wrapped to [-pi, pi) where the bin leaves that range, as the
+        backend does) and path length [m] of every robot at tick ``tick`` (N,)."""
+        n = len(self.k)
+        g = self.table._yaw_len[self.k, tick]  # (N, 4): A_yaw, D_yaw, A_len, D_len
+        one = np.ones(n)
+        yaw = np.matmul(np.stack([one, self.f, self.yaw0], axis=-1)[:, None, :],
+                        np.stack([g[:, 0], g[:, 1], one], axis=-1)[:, :, None])[:, 0, 0]
+        length = np.matmul(np.stack([one, self.f], axis=-1)[:, None, :],
+                           g[:, 2:, None])[:, 0, 0]
+        yaw = np.where(self.wrap, np.remainder(yaw + math.pi, _TWO_PI) - math.pi, yaw)
+        return yaw, length
+
+    def first_hits(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For ``rows`` (n,) the first tick whose position is on an occupied cell of the
+        inflated grid and whether there is one: ((n,) int, (n,) bool)."""
+        t = self.table
+        xy = self.xy(rows)
+        g = (xy * t._inv).astype(np.intp)
+        hit = t._occ[g[:, 1] + t._pad, g[:, 0] + t._pad]
+        first = hit.argmax(axis=1)
+        return first, hit[np.arange(len(rows)), first]

@@ -113,8 +113,24 @@ def _type(value) -> str:
     return type(value).__name__
 
 
+def _unpadded(info: dict) -> dict:
+    """The info as recorded: since the fixed-shape info the per-path arrays are padded to
+    a fixed length with their valid count in ``path_samples``; the fixture holds the valid
+    samples only and predates that key."""
+    if "path_samples" not in info:
+        return info
+    info = dict(info)
+    k = info.pop("path_samples")
+    rsrp, dt = info["path_serving_rsrp_dbm"], info["path_dt_s"]
+    assert np.all(rsrp[k:] == rsrp[k - 1]), "the padding repeats the last sample"
+    assert np.all(dt[k:] == 0.0), "the padding stands for no time"
+    for key in PATH_KEYS:
+        info[key] = info[key][:k]
+    return info
+
+
 def _table(rows: list[tuple]) -> dict[str, np.ndarray]:
-    infos = [r[4] for r in rows]
+    infos = [_unpadded(r[4]) for r in rows]
     out = {
         "obs": np.array([r[0] for r in rows]),
         "reward": np.array([r[1] for r in rows], dtype=float),

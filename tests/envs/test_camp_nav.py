@@ -175,7 +175,8 @@ def test_observation_flags():
 @pytest.mark.parametrize("kwargs, match", [
     ({"step_length": 0.0}, "step_length"),
     ({"step_length": float("nan")}, "step_length"),
-    ({"render_mode": "human"}, "render_mode"),
+    ({"render_mode": "human"}, "render_mode"),  # the class: human only via the registry
+    ({"render_mode": "rgb_array_list"}, "render_mode"),
     ({"render_view": "follow"}, "render_view"),
     ({"reward_weights": (1, 1)}, "reward_weights"),
     ({"reward_weights": {"delay": 1, "speed": 2}}, "speed"),
@@ -197,10 +198,13 @@ def test_unknown_option_and_reset_option_raise():
         env.reset(options={"begin": (1, 1)})
 
 
-def test_render_fps_matches_decision_period():
+def test_render_fps_is_the_documented_time_lapse():
+    from camp_mujoco.envs.camp_nav import RENDER_TIME_LAPSE
+
     env = gym.make(KINEMATIC, render_mode="rgb_array")
     period = env.unwrapped.robot_params.decision_duration_s
-    assert env.metadata["render_fps"] == pytest.approx(1.0 / period)
+    assert env.metadata["render_fps"] == pytest.approx(RENDER_TIME_LAPSE / period)
+    assert env.metadata["render_fps"] >= 2  # a watchable video, one frame per decision
 
 
 def test_info_fields():

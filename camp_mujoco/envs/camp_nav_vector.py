@@ -1,0 +1,331 @@
+"""CampNav for N robots in one numpy step: the native vector env of ``camp_mujoco/CampNav-v0``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from camp_mujoco.envs.camp_nav import (_RESET_OPTIONS, _RSRP_OBS_RANGE_DBM, _as_reward_params,
+                                       _as_weights)
+from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
+from camp_mujoco.envs.task_model import HEADINGS_RAD, TaskModel, TaskState
+from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.scenario import Scenario, load_scenario
+from camp_mujoco.sim import make_backend
+
+__all__ = ["CampNavVectorEnv"]
+
+#: info entries present only after a decision (False in their ``_key`` mask on a reset).
+STEP_ONLY_KEYS = ("reward_delay", "reward_signal", "reward_handover", "path_serving_rsrp_dbm",
+                  "path_dt_s", "path_samples")
+
+
+class CampNavVectorEnv(VectorEnv):
+    """``num_envs`` independent CampNav robots on one scenario, stepped together.
+
+    ## Description
+
+    The task of `camp_mujoco.envs.camp_nav.CampNavEnv` (kinematic backend), for N robots
+    in one call of the vectorised task model (`camp_mujoco.envs.task_model.TaskModel`):
+    robot i with seed ``s_i`` and actions ``a_i`` returns exactly (bit for bit) what
+    ``gym.make("camp_mujoco/CampNav-v0")`` returns for ``reset(seed=s_i)`` and the same
+    actions, with ``reset()`` after each episode end (tested over episodes with
+    handovers, collisions and goal arrivals). Robots do not interact.
+
+    ## Spaces
+
+    ``single_action_space`` ``Discrete(8)``, ``action_space`` ``MultiDiscrete([8] * N)``;
+    ``single_observation_space`` the single env's ``Box`` (x, y [m], optionally the yaw
+    [rad], serving RSRP [dBm] and serving cell index), ``observation_space`` that batched
+    to (N, d) float32.
+
+    ## Rewards, Episode End
+
+    As `CampNavEnv`: ``reward`` (N,) is the weighted sum of the terms in ``info``;
+    terminated at the goal or on a collision, truncated after ``max_episode_steps``
+    decisions (1000; ``gym.make_vec`` passes the registry's value).
+
+    ## Autoreset
+
+    Gymnasium 1.x ``AutoresetMode.NEXT_STEP`` (the default of gymnasium's own vector envs
+    in the installed 1.4): the step after a robot's episode ended resets that robot (its
+    action is ignored) and returns its first observation with reward 0, terminated and
+    truncated False, and the reset's info. The robot's generator continues, as
+    ``CampNavEnv.reset()`` without a seed does.
+
+    ## Seeding
+
+    ``reset(seed=s)`` seeds robot i with ``s + i``; ``reset(seed=[s_0, ..., s_N-1])``
+    seeds each (None: from entropy). ``options``: ``{"start": (N, 3) poses (x, y, yaw)}``
+    and/or ``{"reset_mask": (N,) bool}`` (reset only those robots; the others keep their
+    episode and return their current observation, reward 0).
+
+    ## Info
+
+    A dict of arrays over robots, the single env's keys: ``rsrp_dbm`` (N, C),
+    ``serving_cell``, ``serving_cell_name`` (object), ``serving_rsrp_dbm``, ``handover``,
+    ``handovers``, ``handover_count``, ``sinr_db``, ``throughput_mbps``, ``distance_m``,
+    ``goal_distance_m``, ``collided``, ``is_success``, ``time_s`` (N,), ``pose`` (N, 3),
+    and after a decision ``reward_delay``, ``reward_signal``, ``reward_handover`` (N,),
+    ``path_serving_rsrp_dbm``, ``path_dt_s`` (N, S) padded and ``path_samples`` (N,) (see
+    `camp_mujoco.envs.task_model`). Every key ``k`` has a mask ``info["_" + k]`` (N,)
+    bool, as gymnasium's vector envs produce: the step-only keys are False (and 0) for a
+    robot that was reset in this call.
+
+    ## Arguments
+
+    | parameter | type | default | meaning |
+    |---|---|---|---|
+    | ``num_envs`` | int | 1 | number of robots N >= 1 |
+    | ``scenario`` | str, Path or Scenario | ``"default"`` | as `CampNavEnv` |
+    | ``max_episode_steps`` | int or None | 1000 | truncation (None: never) |
+    | ``step_length``, ``reward_weights``, ``reward_params``, ``observe_heading``, ``observe_radio``, ``robot_params`` | | | as `CampNavEnv` |
+    | ``render_mode`` | None | None | rendering is not supported (use the single env) |
+
+    ## Version History
+
+    - v0: initial version (the native vector env of ``camp_mujoco/CampNav-v0``).
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, scenario: str | Any = "default", *,
+                 max_episode_steps: int | None = 1000, step_length: float = 1.0,
+                 reward_weights: RewardWeights | tuple | dict = FULL_REWARD,
+                 reward_params: RewardParams | dict | None = None,
+                 observe_heading: bool = False, observe_radio: bool = False,
+                 robot_params: RobotParams | None = None, render_mode: str | None = None):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
+                or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(f"CampNavVectorEnv does not render (render_mode must be None, "
+                             f"got {render_mode!r}); render a single CampNav env instead")
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not
+                                              isinstance(max_episode_steps, (int, np.integer))
+                                              or max_episode_steps < 1):
+            raise ValueError(f"max_episode_steps must be an int >= 1 or None, got "
+                             f"{max_episode_steps!r}")
+        step_length = float(step_length)
+        if not math.isfinite(step_length) or step_length <= 0:
+            raise ValueError(f"step_length must be a finite number > 0 [m], got {step_length!r}")
+        self.num_envs = n = int(num_envs)
+        self.render_mode = None
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.scenario: Scenario = (scenario if isinstance(scenario, Scenario)
+                                   else load_scenario(scenario))
+        self.layout = self.scenario.layout
+        self.radio_map = self.scenario.radio_map
+        self.observe_heading, self.observe_radio = bool(observe_heading), bool(observe_radio)
+        # validates start poses exactly as the single env's backend does
+        self._validator = make_backend("kinematic", self.layout, params=robot_params)
+        self.robot_params = self._validator.params
+        self.model = TaskModel(self.scenario, step_length=step_length,
+                               reward_weights=_as_weights(reward_weights),
+                               reward_params=_as_reward_params(reward_params),
+                               robot_params=self.robot_params)
+        self.step_length = step_length
+        low = [0.0, 0.0]
+        high = [self.layout.width, self.layout.depth]
+        if self.observe_heading:
+            low.append(-math.pi)
+            high.append(math.pi)
+        if self.observe_radio:
+            low += [_RSRP_OBS_RANGE_DBM[0], 0.0]
+            high += [_RSRP_OBS_RANGE_DBM[1], float(self.radio_map.n_cells - 1)]
+        self.single_observation_space = spaces.Box(np.array(low, np.float32),
+                                                   np.array(high, np.float32), dtype=np.float32)
+        self.single_action_space = spaces.Discrete(len(HEADINGS_RAD))
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self._obs_low = self.single_observation_space.low
+        self._obs_high = self.single_observation_space.high
+        self._names = np.array(self.radio_map.cell_names, dtype=object)
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._state: TaskState | None = None
+        self._rsrp = np.zeros((n, self.radio_map.n_cells))
+        self._steps = np.zeros(n, dtype=int)
+        self._distance = np.zeros(n)
+        self._handover_count = np.zeros(n, dtype=int)
+        self._reached = np.zeros(n, dtype=bool)
+        self._collided = np.zeros(n, dtype=bool)
+        self._autoreset = np.zeros(n, dtype=bool)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        n = self.num_envs
+        options = {} if options is None else dict(options)
+        unknown = set(options) - _RESET_OPTIONS - {"reset_mask"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: "
+                             f"{sorted(_RESET_OPTIONS | {'reset_mask'})}")
+        mask = np.ones(n, dtype=bool)
+        if "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (n,) or mask.dtype != bool:
+                raise ValueError(f"options['reset_mask'] must be {n} bools, got "
+                                 f"{options['reset_mask']!r}")
+            if self._state is None and not mask.all():
+                raise ValueError("the first reset must reset every robot")
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int, None or {n} seeds, got {seed!r}")
+        starts = None
+        if "start" in options:
+            starts = np.asarray(options["start"], dtype=float)
+            if starts.ndim == 2 and starts.shape[1] == 2:
+                starts = np.column_stack([starts, np.zeros(len(starts))])
+            if starts.shape != (n, 3):
+                raise ValueError(f"options['start'] must be ({n}, 3) poses (x, y, yaw), got "
+                                 f"shape {starts.shape}")
+        for i in np.flatnonzero(mask).tolist():
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(seeds[i])
+        self._reset_rows(np.flatnonzero(mask), starts)
+        self._autoreset[:] = False
+        obs = self._observe()
+        return obs, self._info(None, mask)
+
+    def _reset_rows(self, rows: np.ndarray, starts: np.ndarray | None) -> None:
+        """Draw (or take) start poses of ``rows`` and begin their episodes."""
+        if not rows.size:
+            return
+        poses = np.empty((len(rows), 3))
+        for j, i in enumerate(rows.tolist()):
+            if starts is not None:
+                start = tuple(float(v) for v in starts[i])
+            else:
+                rng = self._rngs[i]
+                x, y = self.layout.sample_free(rng, 1)[0]
+                start = (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+            poses[j] = self._validator.reset(*start)
+        fresh, rsrp = self.model.reset(poses[:, 0], poses[:, 1], poses[:, 2])
+        if self._state is None:
+            self._state = fresh
+        else:
+            for field, value in zip(self._state, fresh):
+                field[rows] = value
+        self._rsrp[rows] = rsrp
+        self._steps[rows] = 0
+        self._distance[rows] = 0.0
+        self._handover_count[rows] = 0
+        self._reached[rows] = False
+        self._collided[rows] = False
+
+    # ------------------------------------------------------------------- step
+    def step(self, actions):
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        n = self.num_envs
+        a = np.asarray(actions)
+        if a.shape != (n,) or a.dtype.kind not in "iu" or not (
+                (a >= 0).all() and (a < 8).all()):
+            raise ValueError(f"actions must be {n} ints in [0, 7] (shape ({n},)), got "
+                             f"{actions!r}")
+        resetting = self._autoreset.copy()
+        stepping = ~resetting
+        rows = np.flatnonzero(stepping)
+        reward = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        out = None
+        if rows.size:
+            whole = rows.size == n
+            state = self._state if whole else TaskState(*(v[rows] for v in self._state))
+            nxt, out = self.model.step(state, a[rows].astype(np.intp))
+            if whole:
+                self._state = nxt
+            else:
+                for field, value in zip(self._state, nxt):
+                    field[rows] = value
+            self._rsrp[rows] = out.rsrp_dbm
+            self._distance[rows] += out.distance_m
+            self._handover_count[rows] += out.handovers
+            self._reached[rows] = out.reached
+            self._collided[rows] = out.collided
+            self._steps[rows] += 1
+            reward[rows] = out.reward
+            terminated[rows] = out.reached | out.collided
+            if self.max_episode_steps is not None:
+                truncated[rows] = ~terminated[rows] & (self._steps[rows]
+                                                       >= self.max_episode_steps)
+        self._reset_rows(np.flatnonzero(resetting), None)
+        self._autoreset = terminated | truncated
+        return self._observe(), reward, terminated, truncated, self._info((rows, out),
+                                                                           resetting)
+
+    # --------------------------------------------------------- obs and info
+    def _observe(self) -> np.ndarray:
+        state = self._state
+        parts = [state.x, state.y]
+        if self.observe_heading:
+            parts.append(state.yaw)
+        if self.observe_radio:
+            serving = state.serving
+            parts += [self._rsrp[np.arange(self.num_envs), serving], serving.astype(float)]
+        obs = np.clip(np.stack(parts, axis=-1), self._obs_low, self._obs_high)
+        return obs.astype(np.float32)
+
+    def _info(self, stepped, reset_rows: np.ndarray) -> dict:
+        n = self.num_envs
+        state = self._state
+        serving = state.serving
+        rows = np.arange(n)
+        sinr_db, rate = self.model.link(self._rsrp, serving)
+        handovers = np.zeros(n, dtype=int)
+        info = {
+            "rsrp_dbm": self._rsrp.copy(),
+            "serving_cell": serving.copy(),
+            "serving_cell_name": self._names[serving],
+            "serving_rsrp_dbm": self._rsrp[rows, serving],
+            "handover": np.zeros(n, dtype=bool),
+            "handovers": handovers,
+            "handover_count": self._handover_count.copy(),
+            "sinr_db": sinr_db,
+            "throughput_mbps": rate,
+            "distance_m": self._distance.copy(),
+            "goal_distance_m": self.model.goal_distance(state.x, state.y),
+            "collided": self._collided.copy(),
+            "is_success": self._reached.copy(),
+            "time_s": state.time_s.copy(),
+            "pose": np.column_stack([state.x, state.y, state.yaw]),
+        }
+        all_rows = np.ones(n, dtype=bool)
+        for key in list(info):
+            info["_" + key] = all_rows
+        if stepped is not None:
+            step_rows, out = stepped
+            s_max = self.model.n_samples_max
+            extra = {"reward_delay": np.zeros(n), "reward_signal": np.zeros(n),
+                     "reward_handover": np.zeros(n),
+                     "path_serving_rsrp_dbm": np.zeros((n, s_max)),
+                     "path_dt_s": np.zeros((n, s_max)),
+                     "path_samples": np.zeros(n, dtype=int)}
+            mask = ~reset_rows
+            if out is not None:
+                handovers[step_rows] = out.handovers
+                info["handover"] = handovers > 0
+                extra["reward_delay"][step_rows] = out.delay
+                extra["reward_signal"][step_rows] = out.signal
+                extra["reward_handover"][step_rows] = out.handover
+                extra["path_serving_rsrp_dbm"][step_rows] = out.path_serving_rsrp_dbm
+                extra["path_dt_s"][step_rows] = out.path_dt_s
+                extra["path_samples"][step_rows] = out.path_samples
+            for key, value in extra.items():
+                info[key] = value
+                info["_" + key] = mask
+        return info
+
+    def close_extras(self, **kwargs) -> None:
+        """Nothing to release (no renderer, no subprocess)."""

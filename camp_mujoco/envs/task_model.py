@@ -1,0 +1,397 @@
+"""The CampNav task as one pure, vectorised model: state + action -> next state, reward terms
+and flags, for N robots at once.
+
+Every user of the task's dynamics calls this module instead of mirroring it: `CampNavEnv`
+(N = 1), `CampNavVectorEnv` (N robots), the oracle's lookahead (`planners.replica`) and,
+for its reward and flags, the MuJoCo env (physics gives the path, `TaskModel.step_paths`
+does the rest) and the oracle's MDP builder (`reward_terms_batch`).
+
+**State** (`TaskState`, arrays over N robots): pose (x, y, yaw) [m, m, rad] at rest,
+simulated time since the episode's start [s], the A3 serving cell and the A3 timers of
+every cell [s]. Decisions are rest-to-rest, so nothing else carries over.
+
+**One decision** (`TaskModel.step`), per robot:
+
+1. motion: the kinematic backend's tabulated closed loop (`sim.kinematic.DecisionTable`)
+   toward heading ``action * 45 deg``; a path that reaches an occupied cell of the
+   inflated grid stops at the tick before (collision; blocked at once: one tick at the
+   start pose);
+2. goal: the first control tick within the goal tolerance ends the episode there (only
+   checked when the goal is within the decision's path length, plus `GOAL_MARGIN_M`);
+   the path, its length and the time are cut at that tick, the pose is the motion's end;
+3. radio: the RSRP of every cell measured every `RADIO_STRIDE` ticks, ending at the last
+   tick of the (cut) path (bilinear `RadioMap.rsrp_along`), the A3 rule on those samples
+   (`radio.handover.A3HandoverTracker`, skipped where `a3_quiet_patches` proves that no
+   neighbour can meet the entering condition: the timers reset, nothing else happens);
+4. reward: `reward.reward_terms_batch` from the distance to the goal before and after,
+   the flags, the mean serving RSRP over the samples and the handover count.
+
+Per-path radio arrays are padded to a fixed length ``n_samples_max`` (= ceil(T / stride),
+75 by default) by repeating the last sample with a time of 0 s, so time-weighted means,
+minima and "time below" statistics over them are those of the valid samples; the count of
+valid samples is ``path_samples``.
+
+All arithmetic is element-wise over robots (rare branches, such as collisions, goal
+arrivals and paths where the A3 rule must run, loop over their robots with the same
+per-robot code), so robot i's numbers do not depend on N or on the other robots: a batch
+of N equals N single-robot calls bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from camp_mujoco.envs.reward import RewardParams, RewardWeights, combine, reward_terms_batch
+from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
+from camp_mujoco.radio.derived import SHANNON_ALPHA, SINR_MIN_DB, SPECTRAL_EFFICIENCY_MAX
+from camp_mujoco.radio.link import noise_per_re_dbm
+from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.sim import KINEMATIC_LAG
+from camp_mujoco.sim.kinematic import DecisionTable
+
+__all__ = ["TaskModel", "TaskState", "StepOutcome", "HEADINGS_RAD", "RADIO_STRIDE",
+           "GOAL_MARGIN_M"]
+
+#: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
+HEADINGS_RAD = np.arange(8) * (math.pi / 4)
+
+#: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
+#: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
+RADIO_STRIDE = 2
+
+#: Rounding allowance [m] of the goal pre-check (a path no longer than the distance to the
+#: goal minus the tolerance minus this is not checked tick by tick).
+GOAL_MARGIN_M = 1e-9
+
+# libm's pow / log10 / log2 element by element (numpy's SIMD versions round differently)
+_POW = np.frompyfunc(math.pow, 2, 1)
+_LOG10 = np.frompyfunc(math.log10, 1, 1)
+_LOG2 = np.frompyfunc(math.log2, 1, 1)
+
+
+class TaskState(NamedTuple):
+    """The state of N robots, every field an array over robots.
+
+    Attributes:
+        x, y: (N,) position [m]. yaw: (N,) heading [rad] in [-pi, pi].
+        time_s: (N,) simulated time since the episode's start [s].
+        serving: (N,) int A3 serving cell. timers: (N, C) A3 timers [s].
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    time_s: np.ndarray
+    serving: np.ndarray
+    timers: np.ndarray
+
+    def row(self, i: int) -> "TaskState":
+        """Robot ``i`` as a state of N = 1 (copies)."""
+        return TaskState(*(np.array(v[i:i + 1]) for v in self))
+
+
+class StepOutcome(NamedTuple):
+    """What one decision did, per robot (arrays over N robots).
+
+    Attributes:
+        reward: (N,) weighted reward (eq. 4.2).
+        delay, signal, handover: (N,) unweighted reward terms.
+        reached, collided: (N,) bool; ``collided`` is False when the goal was reached.
+        handovers: (N,) int A3 handovers during the decision.
+        distance_m: (N,) path length of the decision, cut at the goal [m].
+        rsrp_dbm: (N, C) RSRP of every cell at the last radio sample [dBm].
+        path_serving_rsrp_dbm: (N, S) serving RSRP at each radio sample [dBm], padded.
+        path_dt_s: (N, S) time each sample stands for [s] (0 in the padding).
+        path_samples: (N,) int number of valid samples (the rest is padding).
+        paths: per-tick positions (T_i, 2) [m] of each robot's (cut) path, or None.
+    """
+
+    reward: np.ndarray
+    delay: np.ndarray
+    signal: np.ndarray
+    handover: np.ndarray
+    reached: np.ndarray
+    collided: np.ndarray
+    handovers: np.ndarray
+    distance_m: np.ndarray
+    rsrp_dbm: np.ndarray
+    path_serving_rsrp_dbm: np.ndarray
+    path_dt_s: np.ndarray
+    path_samples: np.ndarray
+    paths: list | None
+
+
+class TaskModel:
+    """The CampNav task on one scenario, for any number of robots. Holds read-only tables
+    only (occupancy, decision table, radio map, A3 quiet patches); every method is a pure
+    function of its arguments (the decision table fills lazily, a cache).
+
+    Args:
+        scenario: a `camp_mujoco.scenario.Scenario`.
+        step_length: target distance of one decision [m].
+        reward_weights, reward_params: the reward (eq. 4.2) and its constants.
+        robot_params: robot limits and tracker timing (default `RobotParams()`).
+        lag_v_s, lag_omega_s: plant lags of the kinematic motion [s] (default: the
+            identified `camp_mujoco.sim.KINEMATIC_LAG`).
+    """
+
+    def __init__(self, scenario, *, step_length: float = 1.0,
+                 reward_weights: RewardWeights = RewardWeights(),
+                 reward_params: RewardParams = RewardParams(),
+                 robot_params: RobotParams | None = None,
+                 lag_v_s: float = KINEMATIC_LAG["lag_v_s"],
+                 lag_omega_s: float = KINEMATIC_LAG["lag_omega_s"]) -> None:
+        self.scenario = scenario
+        self.layout = scenario.layout
+        self.radio_map = scenario.radio_map
+        self.step_length = float(step_length)
+        self.reward_weights = reward_weights
+        self.reward_params = reward_params
+        self.robot_params = RobotParams() if robot_params is None else robot_params
+        goal = self.layout.goal
+        self._goal = (float(goal.x), float(goal.y), float(goal.tolerance))
+        radio = scenario.radio_config
+        stations = scenario.base_stations
+        self.n_cells = self.radio_map.n_cells
+        self.noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
+        self.bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
+        self._noise_lin = np.array([10.0 ** (v / 10.0) for v in self.noise_dbm.tolist()])
+        self._tracker = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
+                                          radio.time_to_trigger_s, self.n_cells)
+        # (C, ny * nx): bilinear patches where, with that cell serving, the A3 entering
+        # condition may hold (the complement of a3_quiet_patches)
+        self._a3_loud = ~a3_quiet_patches(self.radio_map.rsrp_dbm, radio.hysteresis_db,
+                                          radio.a3_offset_db)
+        n = self.robot_params.ticks_per_decision
+        self.n_samples_max = -(-n // RADIO_STRIDE)
+        self._sample_ticks = np.arange((n - 1) % RADIO_STRIDE, n, RADIO_STRIDE)
+        self.table = DecisionTable(self.layout, self.robot_params, self.step_length,
+                                   lag_v_s, lag_omega_s, sample_ticks=self._sample_ticks)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, x, y, yaw) -> tuple[TaskState, np.ndarray]:
+        """Robots at rest at validated poses (N,) each: the state (time 0, timers 0, the
+        strongest cell serving) and the RSRP of every cell there (N, C) [dBm]."""
+        x, y, yaw = (np.asarray(v, dtype=float).reshape(-1) for v in (x, y, yaw))
+        rsrp = self._rsrp(x, y).T  # (N, C)
+        serving = np.argmax(rsrp, axis=1)
+        return TaskState(x.copy(), y.copy(), yaw.copy(), np.zeros(len(x)), serving,
+                         np.zeros((len(x), self.n_cells))), rsrp
+
+    def _rsrp(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(C, M) RSRP of every cell at M points [dBm]; (C, M) patches too via rsrp_along."""
+        return self.radio_map.rsrp_along(np.stack([x, y]))[0]
+
+    # ------------------------------------------------------------------- step
+    def step(self, state: TaskState, actions, want_paths: bool = False
+             ) -> tuple[TaskState, StepOutcome]:
+        """One kinematic decision of every robot: ``actions`` (N,) ints in [0, 7].
+
+        ``want_paths`` also returns each robot's per-tick positions (for trails)."""
+        a = np.asarray(actions)
+        n = len(state.x)
+        if a.shape != (n,) or a.dtype.kind not in "iu" or (n and not (
+                0 <= a.min() and a.max() < 8)):
+            raise ValueError(f"actions must be {n} ints in [0, 7], got {actions!r}")
+        x0, y0, yaw0, t0 = state.x, state.y, state.yaw, state.time_s
+        dec = self.table.lookup(x0, y0, yaw0, HEADINGS_RAD[a])
+        last = self.table.n_ticks - 1
+        n_ticks = np.full(n, last + 1)
+        collided = np.zeros(n, dtype=bool)
+        rows = np.flatnonzero(dec.check)
+        if rows.size:
+            first, hit = dec.first_hits(rows)
+            n_ticks[rows[hit]] = first[hit]
+            collided[rows[hit]] = True
+        blocked = collided & (n_ticks == 0)
+        end_tick = np.maximum(n_ticks - 1, 0)
+        yaw_end, length = dec.yaw_length_at(end_tick)
+        if blocked.any():  # one sample at rest at the start pose
+            n_ticks[blocked] = 1
+            length[blocked] = 0.0
+            yaw_end[blocked] = np.where(dec.wrap[blocked],
+                                        np.remainder(yaw0[blocked] + math.pi, 2 * math.pi)
+                                        - math.pi, yaw0[blocked])
+        gx, gy, tol = self._goal
+        d_before = np.hypot(gx - x0, gy - y0)
+        near = d_before - length <= tol + GOAL_MARGIN_M
+        special = np.flatnonzero(collided | near)
+        sxy = dec.sample_xy()  # (N, 2, S): the full path's radio samples
+        sx, sy = sxy[:, 0], sxy[:, 1]
+        st = self.table.tick_times[self._sample_ticks] + t0[:, None]
+        x_end, y_end = sx[:, -1].copy(), sy[:, -1].copy()
+        n_samples = np.full(n, len(self._sample_ticks))
+        reached = np.zeros(n, dtype=bool)
+        distance = length.copy()
+        d_after = np.empty(n)
+        paths = [None] * n if want_paths else None
+        for i in special.tolist():
+            m = int(n_ticks[i])
+            if blocked[i]:
+                path = np.array([[x0[i], y0[i]]])
+            else:
+                path = dec.xy(np.array([i]), m)[0].T
+            x_end[i], y_end[i] = path[-1]
+            times = self.table.tick_times[:m] + t0[i]
+            path, times, reached[i], cut_distance, d_hit = self._cut_at_goal(
+                path, times, x0[i], y0[i], d_before[i], length[i])
+            if reached[i]:
+                distance[i], d_after[i] = cut_distance, d_hit
+            n_samples[i] = self._fill_samples(path, times, sx[i], sy[i], st[i])
+            if want_paths:
+                paths[i] = path
+        plain = ~reached
+        d_after[plain] = np.hypot(gx - x_end[plain], gy - y_end[plain])
+        if want_paths:
+            full = np.setdiff1d(np.arange(n), special, assume_unique=True)
+            if full.size:
+                xy = dec.xy(full)
+                for j, i in enumerate(full.tolist()):
+                    paths[i] = xy[j].T
+        collided &= ~reached
+        nxt = (x_end, y_end, yaw_end)
+        return self._finish(state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
+                            collided, distance, paths)
+
+    def step_paths(self, state: TaskState, paths: Sequence[np.ndarray],
+                   times: Sequence[np.ndarray], collided, distance_m, poses
+                   ) -> tuple[TaskState, StepOutcome]:
+        """One decision whose motion came from elsewhere (the MuJoCo physics): per robot
+        the per-tick positions (T_i, 2) [m], their times since the episode's start (T_i,)
+        [s], whether it collided, its path length [m] and its end pose (x, y, yaw). The
+        goal test, radio, A3 rule and reward are those of `step`."""
+        n = len(state.x)
+        s_max = self.n_samples_max
+        sx, sy, st = np.empty((n, s_max)), np.empty((n, s_max)), np.empty((n, s_max))
+        n_samples = np.empty(n, dtype=int)
+        reached = np.zeros(n, dtype=bool)
+        distance = np.asarray(distance_m, dtype=float).copy()
+        gx, gy, tol = self._goal
+        d_before = np.hypot(gx - state.x, gy - state.y)
+        d_after = np.empty(n)
+        poses = np.asarray(poses, dtype=float).reshape(n, 3)
+        cut_paths = []
+        for i in range(n):
+            path = np.asarray(paths[i], dtype=float)
+            tick_times = np.asarray(times[i], dtype=float)
+            if len(path) > RADIO_STRIDE * s_max:
+                raise ValueError(f"a path of {len(path)} ticks is longer than a decision "
+                                 f"({self.table.n_ticks} ticks)")
+            path, tick_times, reached[i], cut_distance, d_hit = self._cut_at_goal(
+                path, tick_times, state.x[i], state.y[i], d_before[i], distance[i])
+            if reached[i]:
+                distance[i], d_after[i] = cut_distance, d_hit
+            else:
+                d_after[i] = math.hypot(gx - poses[i, 0], gy - poses[i, 1])
+            n_samples[i] = self._fill_samples(path, tick_times, sx[i], sy[i], st[i])
+            cut_paths.append(path)
+        hit = np.asarray(collided, dtype=bool) & ~reached
+        nxt = (poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy())
+        return self._finish(state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
+                            hit, distance, cut_paths)
+
+    # ---------------------------------------------------------------- helpers
+    def _cut_at_goal(self, path, times, x0, y0, d_before, length):
+        """The first tick of ``path`` (T, 2) within the goal tolerance: returns (path and
+        times cut there, reached, the cut path's length [m], its distance to the goal [m]);
+        unchanged (and nan, nan) when no tick is. No tick is farther than ``length`` from
+        the start, so when ``d_before - length`` clears the tolerance nothing is checked."""
+        gx, gy, tol = self._goal
+        if d_before - length > tol + GOAL_MARGIN_M:
+            return path, times, False, math.nan, math.nan
+        to_goal = np.hypot(path[:, 0] - gx, path[:, 1] - gy)
+        hits = np.flatnonzero(to_goal <= tol)
+        if not hits.size:
+            return path, times, False, math.nan, math.nan
+        hit = int(hits[0])
+        path, times = path[:hit + 1], times[:hit + 1]
+        steps = np.diff(np.vstack([[x0, y0], path]), axis=0)
+        return path, times, True, float(np.hypot(steps[:, 0], steps[:, 1]).sum()), \
+            float(to_goal[hit])
+
+    def _fill_samples(self, path, times, sx, sy, st) -> int:
+        """Write the radio samples of one path (every `RADIO_STRIDE` ticks, ending at the
+        last) into the rows ``sx, sy, st`` (S,), padded with the last; returns their count."""
+        first = (len(path) - 1) % RADIO_STRIDE
+        k = len(range(first, len(path), RADIO_STRIDE))
+        sx[:k], sy[:k] = path[first::RADIO_STRIDE, 0], path[first::RADIO_STRIDE, 1]
+        st[:k] = times[first::RADIO_STRIDE]
+        sx[k:], sy[k:], st[k:] = sx[k - 1], sy[k - 1], st[k - 1]
+        return k
+
+    def _finish(self, state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
+                collided, distance, paths) -> tuple[TaskState, StepOutcome]:
+        """Radio, A3 rule and reward from the radio samples (N, S) of every robot."""
+        n, s_max = sx.shape
+        dt = st.copy()
+        dt[:, 1:] -= st[:, :-1]
+        dt[:, 0] -= state.time_s
+        rsrp, patch = self.radio_map.rsrp_along(np.stack([sx.reshape(-1), sy.reshape(-1)]))
+        rsrp = rsrp.reshape(self.n_cells, n, s_max)
+        patch = patch.reshape(n, s_max)
+        serving = state.serving
+        rows = np.arange(n)
+        path_rsrp = rsrp[serving, rows]  # (N, S)
+        new_serving = serving.copy()
+        timers = np.zeros_like(state.timers)
+        handovers = np.zeros(n, dtype=int)
+        loud = np.flatnonzero(self._a3_loud[serving[:, None], patch].any(axis=1))
+        tracker = self._tracker
+        for i in loud.tolist():
+            k = int(n_samples[i])
+            tracker.serving = int(serving[i])
+            tracker.timers_s = np.array(state.timers[i], dtype=float)
+            tracker.n_handovers = 0
+            handovers[i], after = tracker.update_path(rsrp[:, i, :k].T, dt[i, :k])
+            if handovers[i]:
+                path_rsrp[i, :k] = rsrp[after, i, np.arange(k)]
+                path_rsrp[i, k:] = path_rsrp[i, k - 1]
+            new_serving[i] = tracker.serving
+            timers[i] = tracker.timers_s
+        valid = np.arange(s_max)[None, :] < n_samples[:, None]
+        mean_rsrp = np.where(valid, path_rsrp, 0.0).sum(axis=1) / n_samples
+        terms = reward_terms_batch(distance_before=d_before, distance_after=d_after,
+                                   step_length=self.step_length, reached_goal=reached,
+                                   collided=collided, mean_rsrp_dbm=mean_rsrp,
+                                   handovers=handovers, params=self.reward_params)
+        reward = combine(terms, self.reward_weights)
+        end = n_samples - 1
+        time_s = st[rows, end]
+        x, y, yaw = nxt
+        next_state = TaskState(x, y, yaw, time_s, new_serving, timers)
+        outcome = StepOutcome(reward, terms["delay"], terms["signal"], terms["handover"],
+                              reached, collided, handovers, distance,
+                              np.ascontiguousarray(rsrp[:, rows, end].T), path_rsrp, dt,
+                              n_samples, paths)
+        return next_state, outcome
+
+    # ------------------------------------------------------------- observing
+    def link(self, rsrp_dbm: np.ndarray, serving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """SINR [dB] and throughput [Mbit/s] (N,) of the serving cells (N,) given every
+        cell's RSRP (N, C) [dBm]: `radio.link.serving_link_at_point` for N robots, with
+        the same C library calls (``pow``, ``log10``, ``log2``) and the same order of
+        operations, so bit-identical to it (numpy's SIMD ``power`` / ``log10`` differ from
+        libm in the last bit; tested in tests/envs/test_task_model.py)."""
+        r = np.asarray(rsrp_dbm, dtype=float)
+        serving = np.asarray(serving)
+        lin = _POW(10.0, r / 10.0).astype(float)  # (N, C)
+        rows = np.arange(len(r))
+        signal = lin[rows, serving]
+        total = lin[:, 0].copy()
+        for c in range(1, lin.shape[1]):  # left to right, as Python's sum
+            total += lin[:, c]
+        interference = np.maximum(total - signal, 0.0)
+        sinr = signal / (interference + self._noise_lin[serving])
+        sinr_db = 10.0 * _LOG10(sinr).astype(float)
+        se = np.minimum(SHANNON_ALPHA * _LOG2(1.0 + sinr).astype(float),
+                        SPECTRAL_EFFICIENCY_MAX)
+        rate = np.where(sinr_db < SINR_MIN_DB, 0.0, se * self.bandwidth_mhz[serving])
+        return sinr_db, rate
+
+    def goal_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(N,) distance of positions (N,) to the goal centre [m]."""
+        gx, gy, _ = self._goal
+        return np.hypot(gx - x, gy - y)
