@@ -1,7 +1,13 @@
 """Random-policy throughput of the registered CAMP environments, in decisions per second.
 
     python benchmarks/env_throughput.py [--decisions N] [--repeats R] [--scenario NAME]
-                                        [--out FILE.md]
+                                        [--num-envs N] [--no-mujoco] [--out FILE.md]
+
+The native vector env (``gym.make_vec("camp_mujoco/CampNav-v0", num_envs=N,
+vectorization_mode="vector_entry_point")``, default N = 256) is timed in the same run,
+alternating with ``CampNav-v0``, one process, one thread (``OMP_NUM_THREADS=1`` etc. are
+set before numpy is imported), with uniformly random actions and its own autoreset; its
+decisions/s count every robot's decision (N per step).
 
 Each env is made with ``gym.make`` (so the registry's wrappers are included), reset with a
 fixed seed and stepped with uniformly random actions (seeded), resetting at episode end.
@@ -19,6 +25,9 @@ from __future__ import annotations
 
 import argparse
 import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core: no BLAS threads in the batched products
 import statistics
 import sys
 import time
@@ -80,6 +89,24 @@ def time_backend(env_id: str, scenario: str, decisions: int, seed: int = 0) -> f
     return decisions / elapsed
 
 
+def time_vector(env_id: str, scenario: str, num_envs: int, decisions: int,
+                seed: int = 0) -> float:
+    """Decisions/s of the native vector env over at least ``decisions`` robot decisions."""
+    envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                        scenario=scenario)
+    rng = np.random.default_rng(seed)
+    envs.reset(seed=seed)
+    for _ in range(10):  # warm-up (fills the decision table's bins)
+        envs.step(rng.integers(8, size=num_envs))
+    steps = max(1, -(-decisions // num_envs))
+    start = time.perf_counter()
+    for _ in range(steps):
+        envs.step(rng.integers(8, size=num_envs))
+    elapsed = time.perf_counter() - start
+    envs.close()
+    return steps * num_envs / elapsed
+
+
 def _rate(values: list[float]) -> str:
     """Median of decisions/s, with the range when there are several runs."""
     median = statistics.median(values)
@@ -97,20 +124,33 @@ def main() -> None:
     parser.add_argument("--scenario", default="thesis")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" /
                                              "env_throughput.md"))
+    parser.add_argument("--num-envs", type=int, default=256,
+                        help="robots of the native vector env (its decisions/s count all)")
+    parser.add_argument("--no-mujoco", action="store_true", help="skip CampNavMujoco-v0")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
     rows = []
-    for env_id, n, repeats in (
-            ("camp_mujoco/CampNav-v0", args.decisions, max(1, args.repeats)),
-            ("camp_mujoco/CampNavMujoco-v0", max(50, args.decisions // 10), 1)):
-        raws, fulls = [], []
-        for _ in range(repeats):
-            raws.append(time_backend(env_id, args.scenario, n))
-            fulls.append(time_env(env_id, args.scenario, n))
-        ratio = statistics.median(fulls) / statistics.median(raws)
-        rows.append((env_id, n, repeats, fulls, raws, ratio))
-        print(f"{env_id:30s} env {_rate(fulls):>20s} decisions/s   backend alone "
-              f"{_rate(raws):>20s} decisions/s   env/backend {ratio:.2f}")
+    kinematic = "camp_mujoco/CampNav-v0"
+    repeats = max(1, args.repeats)
+    raws, fulls, vectors = [], [], []
+    for _ in range(repeats):  # alternating, so a slow phase of the machine hits all three
+        raws.append(time_backend(kinematic, args.scenario, args.decisions))
+        fulls.append(time_env(kinematic, args.scenario, args.decisions))
+        vectors.append(time_vector(kinematic, args.scenario, args.num_envs,
+                                   20 * args.decisions))
+    ratio = statistics.median(fulls) / statistics.median(raws)
+    rows.append((kinematic, args.decisions, repeats, fulls, raws, ratio))
+    speedup = statistics.median(vectors) / statistics.median(fulls)
+    per_run = [v / f for v, f in zip(vectors, fulls)]
+    print(f"{kinematic:30s} env {_rate(fulls):>20s} decisions/s   backend alone "
+          f"{_rate(raws):>20s} decisions/s   env/backend {ratio:.2f}")
+    print(f"vector env N={args.num_envs:<5d}           {_rate(vectors):>20s} decisions/s   "
+          f"/ CampNav-v0 {speedup:.1f}x (per run {min(per_run):.1f}-{max(per_run):.1f}x)")
+    if not args.no_mujoco:
+        env_id, n = "camp_mujoco/CampNavMujoco-v0", max(50, args.decisions // 10)
+        raw, full = [time_backend(env_id, args.scenario, n)], [time_env(env_id, args.scenario, n)]
+        rows.append((env_id, n, 1, full, raw, full[0] / raw[0]))
+        print(f"{env_id:30s} env {_rate(full):>20s} decisions/s")
     load_after = os.getloadavg()[0]
     command = "python benchmarks/env_throughput.py " + " ".join(sys.argv[1:])
     lines = [
@@ -122,7 +162,8 @@ def main() -> None:
         f"{load_before:.2f} before and {load_after:.2f} after the run.",
         f"Scenario `{args.scenario}`, uniformly random actions (seed 0), reset at episode end.",
         "Decisions/s: median of the runs (range in brackets); env / backend: ratio of the "
-        "medians.",
+        "medians. The kinematic env, its backend and the vector env were timed alternately "
+        "in the same run.",
         "",
         "| env id | decisions timed | runs | env decisions/s | backend alone decisions/s "
         "| env / backend |",
@@ -130,6 +171,20 @@ def main() -> None:
     ]
     lines += [f"| `{e}` | {n} | {k} | {_rate(f)} | {_rate(r)} | {q:.2f} |"
               for e, n, k, f, r, q in rows]
+    lines += [
+        "",
+        "## Native vector env",
+        "",
+        f"`gym.make_vec(\"{kinematic}\", num_envs={args.num_envs}, "
+        "vectorization_mode=\"vector_entry_point\")`, uniformly random actions, its own "
+        f"NEXT_STEP autoreset; at least {20 * args.decisions} robot decisions per run.",
+        "",
+        "| N | runs | decisions/s (all robots) | / `CampNav-v0` (ratio of medians) "
+        "| per-run ratio |",
+        "|---|---|---|---|---|",
+        f"| {args.num_envs} | {repeats} | {_rate(vectors)} | {speedup:.1f}x "
+        f"| {min(per_run):.1f}-{max(per_run):.1f}x |",
+    ]
     atomic_write_text(args.out, "\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 

@@ -49,7 +49,8 @@ class CampNavVectorEnv(VectorEnv):
 
     As `CampNavEnv`: ``reward`` (N,) is the weighted sum of the terms in ``info``;
     terminated at the goal or on a collision, truncated after ``max_episode_steps``
-    decisions (1000; ``gym.make_vec`` passes the registry's value).
+    decisions (1000; ``gym.make_vec`` passes the registry's value), also when that decision
+    terminated, as gymnasium's ``TimeLimit`` does for the single env.
 
     ## Autoreset
 
@@ -203,13 +204,13 @@ class CampNavVectorEnv(VectorEnv):
             return
         poses = np.empty((len(rows), 3))
         for j, i in enumerate(rows.tolist()):
-            if starts is not None:
-                start = tuple(float(v) for v in starts[i])
-            else:
+            if starts is not None:  # checked (finite, collision-free) as the single env does
+                poses[j] = self._validator.reset(*(float(v) for v in starts[i]))
+            else:  # collision-free by construction; the yaw wrapped as Backend.reset does
                 rng = self._rngs[i]
                 x, y = self.layout.sample_free(rng, 1)[0]
-                start = (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
-            poses[j] = self._validator.reset(*start)
+                yaw = float(rng.uniform(-math.pi, math.pi))
+                poses[j] = (float(x), float(y), (yaw + math.pi) % (2 * math.pi) - math.pi)
         fresh, rsrp = self.model.reset(poses[:, 0], poses[:, 1], poses[:, 2])
         if self._state is None:
             self._state = fresh
@@ -258,8 +259,8 @@ class CampNavVectorEnv(VectorEnv):
             reward[rows] = out.reward
             terminated[rows] = out.reached | out.collided
             if self.max_episode_steps is not None:
-                truncated[rows] = ~terminated[rows] & (self._steps[rows]
-                                                       >= self.max_episode_steps)
+                # as gymnasium's TimeLimit: truncated at the limit, terminated or not
+                truncated[rows] = self._steps[rows] >= self.max_episode_steps
         self._reset_rows(np.flatnonzero(resetting), None)
         self._autoreset = terminated | truncated
         return self._observe(), reward, terminated, truncated, self._info((rows, out),

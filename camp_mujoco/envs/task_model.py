@@ -47,7 +47,7 @@ import numpy as np
 from camp_mujoco.envs.reward import RewardParams, RewardWeights, combine, reward_terms_batch
 from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
 from camp_mujoco.radio.derived import SHANNON_ALPHA, SINR_MIN_DB, SPECTRAL_EFFICIENCY_MAX
-from camp_mujoco.radio.link import noise_per_re_dbm
+from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.sim import KINEMATIC_LAG
 from camp_mujoco.sim.kinematic import DecisionTable
@@ -202,10 +202,12 @@ class TaskModel:
         n_ticks = np.full(n, last + 1)
         collided = np.zeros(n, dtype=bool)
         rows = np.flatnonzero(dec.check)
+        hit_rows = rows[:0]
         if rows.size:
-            first, hit = dec.first_hits(rows)
-            n_ticks[rows[hit]] = first[hit]
-            collided[rows[hit]] = True
+            first, hit, check_xy = dec.first_hits(rows)
+            hit_rows, hit_xy = rows[hit], check_xy[hit]  # (h, 2, T)
+            n_ticks[hit_rows] = first[hit]
+            collided[hit_rows] = True
         blocked = collided & (n_ticks == 0)
         end_tick = np.maximum(n_ticks - 1, 0)
         yaw_end, length = dec.yaw_length_at(end_tick)
@@ -218,24 +220,51 @@ class TaskModel:
         gx, gy, tol = self._goal
         d_before = np.hypot(gx - x0, gy - y0)
         near = d_before - length <= tol + GOAL_MARGIN_M
-        special = np.flatnonzero(collided | near)
-        sxy = dec.sample_xy()  # (N, 2, S): the full path's radio samples
+        if want_paths:  # every tick, and the radio samples among them
+            full_xy = dec.xy(np.arange(n))
+            sxy = full_xy[:, :, self._sample_ticks]
+        else:
+            sxy = dec.sample_xy()  # (N, 2, S): the full path's radio samples
         sx, sy = sxy[:, 0], sxy[:, 1]
-        st = self.table.tick_times[self._sample_ticks] + t0[:, None]
+        tick_times = self.table.tick_times
+        st = tick_times[self._sample_ticks] + t0[:, None]
         x_end, y_end = sx[:, -1].copy(), sy[:, -1].copy()
         n_samples = np.full(n, len(self._sample_ticks))
         reached = np.zeros(n, dtype=bool)
         distance = length.copy()
         d_after = np.empty(n)
         paths = [None] * n if want_paths else None
-        for i in special.tolist():
+        # collisions away from the goal: the cut paths' samples, all robots at once
+        keep = ~near[hit_rows]
+        if keep.any():
+            cr, cxy = hit_rows[keep], hit_xy[keep]
+            m = n_ticks[cr]
+            idx = np.minimum((m - 1)[:, None] % RADIO_STRIDE
+                             + RADIO_STRIDE * np.arange(sx.shape[1]), (m - 1)[:, None])
+            sx[cr] = np.take_along_axis(cxy[:, 0], idx, axis=1)
+            sy[cr] = np.take_along_axis(cxy[:, 1], idx, axis=1)
+            st[cr] = tick_times[idx] + t0[cr, None]
+            lin = np.arange(len(cr))
+            x_end[cr], y_end[cr] = cxy[lin, 0, m - 1], cxy[lin, 1, m - 1]
+            stuck = blocked[cr]
+            if stuck.any():  # at the start pose
+                sb = cr[stuck]
+                sx[sb], sy[sb] = x0[sb, None], y0[sb, None]
+                x_end[sb], y_end[sb] = x0[sb], y0[sb]
+            n_samples[cr] = -(-m // RADIO_STRIDE)
+            if want_paths:
+                for j, i in enumerate(cr.tolist()):
+                    paths[i] = (np.array([[x0[i], y0[i]]]) if blocked[i]
+                                else cxy[j, :, :m[j]].T)
+        # near the goal: the tick-by-tick goal test, robot by robot
+        for i in np.flatnonzero(near).tolist():
             m = int(n_ticks[i])
             if blocked[i]:
                 path = np.array([[x0[i], y0[i]]])
             else:
                 path = dec.xy(np.array([i]), m)[0].T
             x_end[i], y_end[i] = path[-1]
-            times = self.table.tick_times[:m] + t0[i]
+            times = tick_times[:m] + t0[i]
             path, times, reached[i], cut_distance, d_hit = self._cut_at_goal(
                 path, times, x0[i], y0[i], d_before[i], length[i])
             if reached[i]:
@@ -246,11 +275,9 @@ class TaskModel:
         plain = ~reached
         d_after[plain] = np.hypot(gx - x_end[plain], gy - y_end[plain])
         if want_paths:
-            full = np.setdiff1d(np.arange(n), special, assume_unique=True)
-            if full.size:
-                xy = dec.xy(full)
-                for j, i in enumerate(full.tolist()):
-                    paths[i] = xy[j].T
+            for i in range(n):
+                if paths[i] is None:
+                    paths[i] = full_xy[i].T
         collided &= ~reached
         nxt = (x_end, y_end, yaw_end)
         return self._finish(state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
@@ -377,6 +404,10 @@ class TaskModel:
         libm in the last bit; tested in tests/envs/test_task_model.py)."""
         r = np.asarray(rsrp_dbm, dtype=float)
         serving = np.asarray(serving)
+        if len(r) == 1:  # the radio's own scalar function (the same numbers)
+            sinr_db, rate = serving_link_at_point(r[0], int(serving[0]), self.noise_dbm,
+                                                  self.bandwidth_mhz)
+            return np.array([sinr_db]), np.array([rate])
         lin = _POW(10.0, r / 10.0).astype(float)  # (N, C)
         rows = np.arange(len(r))
         signal = lin[rows, serving]

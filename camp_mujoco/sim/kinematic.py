@@ -315,8 +315,10 @@ class DecisionTable:
 
     def _fill(self, k: np.ndarray) -> None:
         """Compute the missing table bins among ``k`` (N,) (bin index + TABLE_HALF_BINS)."""
-        missing = np.unique(k[~self._filled[k]])
-        for i in missing.tolist():
+        filled = self._filled[k]
+        if filled.all():
+            return
+        for i in np.unique(k[~filled]).tolist():
             pair = table_pair(self.params, self.step_length, self.lag_v_s, self.lag_omega_s,
                               i - TABLE_HALF_BINS)
             a, d = pair[:8], pair[8:16]
@@ -345,10 +347,17 @@ class DecisionTable:
         check = self._reach[k] + self._diag >= self._free_dist[cj, ci]
         wrap = (yaw0 + self._yaw_lo[k] < -math.pi) | (yaw0 + self._yaw_hi[k] >= math.pi)
         c, s = np.cos(yaw0), np.sin(yaw0)
-        fc, fs = f * c, f * s
         # the backend's interpolation matrix, x and y rows, over (A_x, A_y, D_x, D_y, 1)
-        w = np.stack([np.stack([c, -s, fc, -fs, x0], axis=-1),
-                      np.stack([s, c, fs, fc, y0], axis=-1)], axis=1)  # (N, 2, 5)
+        w = np.empty((len(k), 2, 5))
+        w[:, 0, 0] = w[:, 1, 1] = c
+        w[:, 1, 0] = s
+        np.negative(s, out=w[:, 0, 1])
+        np.multiply(f, c, out=w[:, 0, 2])
+        w[:, 1, 3] = w[:, 0, 2]
+        np.multiply(f, s, out=w[:, 1, 2])
+        np.negative(w[:, 1, 2], out=w[:, 0, 3])
+        w[:, 0, 4] = x0
+        w[:, 1, 4] = y0
         return Decisions(self, x0, y0, yaw0, k, f, w, check, wrap)
 
 
@@ -362,7 +371,8 @@ class Decisions:
         self.check, self.wrap = check, wrap
 
     def sample_xy(self) -> np.ndarray:
-        """(N, 2, S) positions (x, y) [m] of every robot at the table's sample ticks."""
+        """(N, 2, S) positions (x, y) [m] of every robot at the table's sample ticks (the
+        same numbers as the columns of `xy`: each is its own product)."""
         return np.matmul(self.w, self.table._xy_samples[self.k])
 
     def xy(self, rows: np.ndarray, ticks: int | None = None) -> np.ndarray:
@@ -378,20 +388,29 @@ class Decisions:
         backend does) and path length [m] of every robot at tick ``tick`` (N,)."""
         n = len(self.k)
         g = self.table._yaw_len[self.k, tick]  # (N, 4): A_yaw, D_yaw, A_len, D_len
-        one = np.ones(n)
-        yaw = np.matmul(np.stack([one, self.f, self.yaw0], axis=-1)[:, None, :],
-                        np.stack([g[:, 0], g[:, 1], one], axis=-1)[:, :, None])[:, 0, 0]
-        length = np.matmul(np.stack([one, self.f], axis=-1)[:, None, :],
-                           g[:, 2:, None])[:, 0, 0]
+        # rows (1, f, yaw0) @ (A_yaw, D_yaw, 1) and (1, f) @ (A_len, D_len), as the backend
+        w = np.empty((n, 2, 3))
+        w[:, :, 0] = 1.0
+        w[:, 0, 1] = w[:, 1, 1] = self.f
+        w[:, 0, 2] = self.yaw0
+        w[:, 1, 2] = 0.0
+        m = np.empty((n, 3, 2))
+        m[:, :2, 0] = g[:, :2]
+        m[:, 2, 0] = 1.0
+        m[:, :2, 1] = g[:, 2:]
+        m[:, 2, 1] = 0.0
+        out = np.matmul(w, m)
+        yaw, length = out[:, 0, 0], out[:, 1, 1]
         yaw = np.where(self.wrap, np.remainder(yaw + math.pi, _TWO_PI) - math.pi, yaw)
         return yaw, length
 
-    def first_hits(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def first_hits(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For ``rows`` (n,) the first tick whose position is on an occupied cell of the
-        inflated grid and whether there is one: ((n,) int, (n,) bool)."""
+        inflated grid, whether there is one, and the positions of every tick:
+        ((n,) int, (n,) bool, (n, 2, T) [m])."""
         t = self.table
         xy = self.xy(rows)
         g = (xy * t._inv).astype(np.intp)
         hit = t._occ[g[:, 1] + t._pad, g[:, 0] + t._pad]
         first = hit.argmax(axis=1)
-        return first, hit[np.arange(len(rows)), first]
+        return first, hit[np.arange(len(rows)), first], xy
