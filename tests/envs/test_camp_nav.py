@@ -93,6 +93,11 @@ def test_record_video_writes_a_file(tmp_path):
     env.close()
     files = list(tmp_path.glob("*.mp4"))
     assert files and files[0].stat().st_size > 1000
+    import cv2
+
+    video = cv2.VideoCapture(str(files[0]))
+    assert video.get(cv2.CAP_PROP_FPS) == pytest.approx(4.0, abs=0.01)  # the time-lapse
+    video.release()
 
 
 def test_reward_equals_weighted_sum_of_terms():
@@ -240,3 +245,83 @@ def test_same_decisions_on_both_backends_end_within_tolerance():
         assert math.hypot(xk - xm, yk - ym) < BACKEND_POSITION_TOLERANCE_M
         dyaw = (yaw_k - yaw_m + math.pi) % (2 * math.pi) - math.pi
         assert abs(dyaw) < BACKEND_HEADING_TOLERANCE_RAD
+
+
+# ------------------------------------------------------------- ecosystem checks (#15)
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_close_is_not_final(env_id):
+    """Like gymnasium's own envs: close() releases the renderers, the env stays usable."""
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(0)
+    first = env.render()
+    env.close()
+    env.close()  # twice is fine
+    assert env.render().shape == first.shape  # rebuilt on demand
+    env.close()
+    obs, _ = env.reset(seed=0)
+    obs2, *_ = env.step(0)
+    fresh = gym.make(env_id)
+    fresh.reset(seed=0)
+    np.testing.assert_array_equal(obs2, fresh.step(0)[0])
+    env.close()
+
+
+def test_human_render_mode_fails_at_make_time_without_pygame():
+    try:
+        import pygame  # noqa: F401
+    except ImportError:
+        with pytest.raises(gym.error.DependencyNotInstalled, match="pygame"):
+            gym.make(KINEMATIC, render_mode="human")
+    else:  # with pygame: gymnasium's HumanRendering over rgb_array frames
+        env = gym.make(KINEMATIC, render_mode="human")
+        assert env.render_mode == "human"
+        env.close()
+    for env_id in ALL_IDS:
+        assert gym.spec(env_id).entry_point.endswith(("make_camp_nav", "make_camp_nav_mujoco"))
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+@pytest.mark.parametrize("action", [np.array([3]), np.array([[1]]), np.array([1, 2]), True,
+                                    np.bool_(False), "2", 8, -1, 2.5, None, np.array(1.5)])
+def test_bad_actions_are_the_envs_value_error(env_id, action):
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be an int in \[0, 7\]"):
+        env.step(action)
+
+
+@pytest.mark.parametrize("action", [np.int64(2), np.array(2), 2.0, np.uint8(2)])
+def test_integer_like_actions_are_accepted(action):
+    env = gym.make(KINEMATIC).unwrapped
+    env.reset(seed=0)
+    a = env.step(action)
+    env.reset(seed=0)
+    np.testing.assert_array_equal(a[0], env.step(2)[0])
+
+
+def test_info_has_a_fixed_shape():
+    env = gym.make(KINEMATIC, scenario="thesis")
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    cut = 0
+    for _ in range(200):
+        _, _, terminated, truncated, info = env.step(int(rng.integers(8)))
+        assert info["path_serving_rsrp_dbm"].shape == info["path_dt_s"].shape == (75,)
+        k = info["path_samples"]
+        cut += k < 75
+        assert np.all(info["path_dt_s"][k:] == 0.0) and np.all(info["path_dt_s"][:k] > 0)
+        if terminated or truncated:
+            env.reset()
+    assert cut > 0
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_stable_baselines3_check_env_with_render(env_id):
+    """SB3's own checker, render check included (runs when stable_baselines3 is installed)."""
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make(env_id, render_mode="rgb_array")
+    sb3.check_env(env.unwrapped, warn=True, skip_render_check=False)
+    env.reset(seed=0)  # still usable after the checker closed it
+    env.step(0)
+    env.close()
