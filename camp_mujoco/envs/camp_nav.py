@@ -78,10 +78,19 @@ class CampNavEnv(gym.Env):
     tabulated over the heading change, collisions on the inflated occupancy grid); the
     subclass `CampNavMujocoEnv` runs MuJoCo physics.
 
+    The decision itself (motion, goal test, radio, A3 rule, reward) is
+    `camp_mujoco.envs.task_model.TaskModel.step` for one robot: the same function as the
+    native vector env (`camp_mujoco.envs.camp_nav_vector.CampNavVectorEnv`, reachable with
+    ``gym.make_vec("camp_mujoco/CampNav-v0", num_envs=N,
+    vectorization_mode="vector_entry_point")``) and the oracle's lookahead; the MuJoCo env
+    takes the motion from physics and the rest from the same model.
+
     ## Action Space
 
     ``Discrete(8)``: heading ``a * 45 deg`` counter-clockwise from east
-    (0 E, 1 NE, 2 N, 3 NW, 4 W, 5 SW, 6 S, 7 SE).
+    (0 E, 1 NE, 2 N, 3 NW, 4 W, 5 SW, 6 S, 7 SE). Accepted: a Python or numpy integer, a
+    0-d integer array, an integral float; anything else (a bool, a shape-(1,) array, a
+    string, an integer outside 0..7) is a ``ValueError`` naming the action.
 
     ## Observation Space
 
@@ -119,7 +128,12 @@ class CampNavEnv(gym.Env):
     ``distance_m`` (travelled this episode); ``goal_distance_m``; ``collided``;
     ``is_success``; ``time_s`` (simulated); ``pose`` (x, y, yaw); after a step also
     ``path_serving_rsrp_dbm`` (S,) and ``path_dt_s`` (S,): the serving RSRP measured every
-    40 ms along the decision's path and the time each sample stands for.
+    40 ms along the decision's path and the time each sample stands for, both of the fixed
+    length S = ceil(150 / 2) = 75 (so gymnasium's vector envs can stack them), and
+    ``path_samples``, the number of valid samples: a decision cut short at the goal or by
+    a collision has fewer, and the rest is padding that repeats the last sample with a
+    time of 0 s (so time-weighted means, minima and time-below statistics over the whole
+    arrays equal those over the valid samples).
 
     ## Starting State
 
@@ -134,12 +148,25 @@ class CampNavEnv(gym.Env):
     decision) or touches a shelf or wall (the robot stops there; it never passes through).
     Truncated by the registry's ``max_episode_steps`` (1000 decisions, as in the thesis).
 
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns the frame of ``render_view``.
+    ``metadata["render_fps"]`` is a time-lapse: ``RENDER_TIME_LAPSE`` (12) decisions' worth
+    of simulated time per second of video, 4 fps for 3 s decisions, so ``RecordVideo`` (one
+    frame per decision) writes watchable videos (a 100-decision episode plays in 25 s).
+    ``gym.make(..., render_mode="human")`` shows the frames in a pygame window through
+    gymnasium's ``HumanRendering`` when pygame is installed, and raises
+    ``DependencyNotInstalled`` at make time otherwise (the registry's entry point,
+    `make_camp_nav`, declares both modes; the class itself renders ``"rgb_array"`` only).
+    ``close()`` releases the renderers (the map canvas, MuJoCo's off-screen contexts) and
+    leaves the env usable: the next ``reset()`` or ``render()`` rebuilds what it needs.
+
     ## Arguments
 
     | parameter | type | default | meaning |
     |---|---|---|---|
     | ``scenario`` | str or Path | ``"default"`` | shipped scenario name or TOML path |
-    | ``render_mode`` | str or None | None | ``"rgb_array"`` or None |
+    | ``render_mode`` | str or None | None | ``"rgb_array"`` or None (``"human"`` through ``gym.make``) |
     | ``step_length`` | float | 1.0 | target distance of one decision [m], > 0 |
     | ``reward_weights`` | RewardWeights, (3,) or dict | (1, 1, 1) | (alpha, beta, gamma) of eq. 4.2 |
     | ``reward_params`` | RewardParams or dict | defaults | constants of the reward terms |
@@ -151,7 +178,11 @@ class CampNavEnv(gym.Env):
 
     ## Version History
 
-    - v0: initial version.
+    - v0: initial version. Revised without a version bump (dynamics, rewards and
+      observations unchanged: the recorded reference trajectories still match to 1e-12):
+      the per-path info arrays are padded to a fixed length with ``path_samples``,
+      ``render_fps`` is the 12x time-lapse (was 1/3), ``close()`` is not final, ``"human"``
+      fails at make time without pygame, bad actions are a ``ValueError``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_TIME_LAPSE / 3.0}

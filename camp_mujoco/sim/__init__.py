@@ -14,8 +14,8 @@
   ``backend.obstacle_contacts()``, ``backend.model`` / ``backend.data``.
 
 Decision semantics (both backends, same `HeadingTracker`): a decision lasts exactly
-``params.decision_duration_s`` = 3.0 s = 150 control ticks at 50 Hz (so an environment's
-``render_fps`` is 1/3) and is REST-TO-REST: it starts from the measured state (MuJoCo:
+``params.decision_duration_s`` = 3.0 s = 150 control ticks at 50 Hz and is REST-TO-REST:
+it starts from the measured state (MuJoCo:
 the small residual velocities left by physics; kinematic: exact zero) and the tracker
 brings the robot to rest, omega -> 0, by the end (references zero ``rest_margin_s`` =
 0.2 s before it). Rationale: the learner's state is the position (x, y) only; with speed
