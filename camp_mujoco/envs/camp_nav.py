@@ -302,7 +302,7 @@ class CampNavEnv(gym.Env):
             x, y = self.layout.sample_free(self.np_random, 1)[0]
             start = (float(x), float(y), float(self.np_random.uniform(-math.pi, math.pi)))
         self._begin_episode(start)
-        return self._get_obs(), self._get_info(None)
+        return self._get_obs(), self._get_info()
 
     def _begin_episode(self, start: tuple[float, float, float]) -> None:
         if self.backend is None:  # closed: the MuJoCo backend is rebuilt
@@ -335,7 +335,7 @@ class CampNavEnv(gym.Env):
         episode["reached"], episode["collided"] = reached, collided
         episode["handover_count"] += int(out.handovers[0])
         obs = self._get_obs()
-        info = self._get_info(out)
+        info = self._get_info(out=out)
         return obs, reward, reached or collided, False, info
 
     def _decide(self, action: int):
@@ -358,8 +358,10 @@ class CampNavEnv(gym.Env):
         obs = np.clip(np.stack(parts, axis=-1)[0], self._obs_low, self._obs_high)
         return obs.astype(np.float32)
 
-    def _get_info(self, out) -> dict:
-        """The info dict of a reset (``out`` None) or a step (a `StepOutcome`)."""
+    def _get_info(self, handovers: int = 0, terms: dict | None = None, *, out=None) -> dict:
+        """The info dict now: after a step pass its `StepOutcome` as ``out``; without one
+        (a reset, or a look at the current state) ``handovers`` is reported as this
+        decision's count and ``terms``, if given, as the reward terms."""
         episode = self._episode
         state = self._state
         serving = int(state.serving[0])
@@ -371,8 +373,8 @@ class CampNavEnv(gym.Env):
             "serving_cell": serving,
             "serving_cell_name": self.radio_map.cell_names[serving],
             "serving_rsrp_dbm": float(rsrp[serving]),
-            "handover": out is not None and bool(out.handovers[0] > 0),
-            "handovers": 0 if out is None else int(out.handovers[0]),
+            "handover": (handovers > 0) if out is None else bool(out.handovers[0] > 0),
+            "handovers": int(handovers) if out is None else int(out.handovers[0]),
             "handover_count": int(episode["handover_count"]),
             "sinr_db": float(sinr_db[0]),
             "throughput_mbps": float(rate[0]),
@@ -383,6 +385,10 @@ class CampNavEnv(gym.Env):
             "time_s": float(episode["time_s"]),
             "pose": (x, y, yaw),
         }
+        if out is None and terms is not None:
+            info["reward_delay"] = float(terms["delay"])
+            info["reward_signal"] = float(terms["signal"])
+            info["reward_handover"] = float(terms["handover"])
         if out is not None:
             info["reward_delay"] = float(out.delay[0])
             info["reward_signal"] = float(out.signal[0])
