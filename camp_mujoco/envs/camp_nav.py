@@ -9,6 +9,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from camp_mujoco.envs.readout import (RSRP_OBS_RANGE_DBM, info_arrays, observation_space,
+                                      observation_structure, observations, row_info,
+                                      step_info_arrays)
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
 from camp_mujoco.envs.task_model import (GOAL_MARGIN_M, HEADINGS_RAD, RADIO_STRIDE,
                                          TaskModel)
@@ -34,7 +37,7 @@ BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
 
 _GOAL_MARGIN_M = GOAL_MARGIN_M
 _RESET_OPTIONS = {"start"}
-_RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
+_RSRP_OBS_RANGE_DBM = RSRP_OBS_RANGE_DBM
 
 
 def as_action(action) -> int:
@@ -239,9 +242,10 @@ class CampNavEnv(gym.Env):
                                reward_weights=self.reward_weights,
                                reward_params=self.reward_params, robot_params=self.robot_params)
         self.action_space = spaces.Discrete(len(HEADINGS_RAD))
-        self.observation_space = self._make_observation_space()
-        self._obs_low = self.observation_space.low
-        self._obs_high = self.observation_space.high
+        self.observation_structure = observation_structure(self.observe_heading,
+                                                           self.observe_radio)
+        self.observation_space = observation_space(self.layout, self.radio_map.n_cells,
+                                                   self.observation_structure)
 
         self._canvas = None
         self._episode: dict | None = None
@@ -252,19 +256,6 @@ class CampNavEnv(gym.Env):
         return make_backend(self.backend_name, self.layout,
                             base_stations=self.scenario.base_stations,
                             radio_map=self.radio_map, params=self._robot_params_arg)
-
-    # --------------------------------------------------------------- spaces
-    def _make_observation_space(self) -> spaces.Box:
-        low = [0.0, 0.0]
-        high = [self.layout.width, self.layout.depth]
-        if self.observe_heading:
-            low.append(-math.pi)
-            high.append(math.pi)
-        if self.observe_radio:
-            low += [_RSRP_OBS_RANGE_DBM[0], 0.0]
-            high += [_RSRP_OBS_RANGE_DBM[1], float(self.radio_map.n_cells - 1)]
-        return spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
-                          dtype=np.float32)
 
     # ------------------------------------------------------------------ API
     @property
@@ -347,55 +338,27 @@ class CampNavEnv(gym.Env):
 
     # --------------------------------------------------------- obs and info
     def _get_obs(self) -> np.ndarray:
-        """The observation (see the class docstring); a hook for more entries."""
-        state = self._state
-        parts = [state.x, state.y]
-        if self.observe_heading:
-            parts.append(state.yaw)
-        if self.observe_radio:
-            serving = state.serving
-            parts += [self._rsrp[np.arange(len(serving)), serving], serving.astype(float)]
-        obs = np.clip(np.stack(parts, axis=-1)[0], self._obs_low, self._obs_high)
-        return obs.astype(np.float32)
+        """The observation (`readout.observations` of the one robot)."""
+        return observations(self.observation_space, self.observation_structure,
+                            self._state, self._rsrp)[0]
 
     def _get_info(self, handovers: int = 0, terms: dict | None = None, *, out=None) -> dict:
         """The info dict now: after a step pass its `StepOutcome` as ``out``; without one
         (a reset, or a look at the current state) ``handovers`` is reported as this
         decision's count and ``terms``, if given, as the reward terms."""
         episode = self._episode
-        state = self._state
-        serving = int(state.serving[0])
-        rsrp = episode["rsrp"]
-        sinr_db, rate = self.model.link(self._rsrp, state.serving)
-        x, y, yaw = float(state.x[0]), float(state.y[0]), float(state.yaw[0])
-        info = {
-            "rsrp_dbm": rsrp.copy(),
-            "serving_cell": serving,
-            "serving_cell_name": self.radio_map.cell_names[serving],
-            "serving_rsrp_dbm": float(rsrp[serving]),
-            "handover": (handovers > 0) if out is None else bool(out.handovers[0] > 0),
-            "handovers": int(handovers) if out is None else int(out.handovers[0]),
-            "handover_count": int(episode["handover_count"]),
-            "sinr_db": float(sinr_db[0]),
-            "throughput_mbps": float(rate[0]),
-            "distance_m": float(episode["distance_m"]),
-            "goal_distance_m": float(self.model.goal_distance(state.x, state.y)[0]),
-            "collided": bool(episode["collided"]),
-            "is_success": bool(episode["reached"]),
-            "time_s": float(episode["time_s"]),
-            "pose": (x, y, yaw),
-        }
-        if out is None and terms is not None:
-            info["reward_delay"] = float(terms["delay"])
-            info["reward_signal"] = float(terms["signal"])
-            info["reward_handover"] = float(terms["handover"])
+        arrays = info_arrays(
+            self.model, self._state, self._rsrp,
+            handovers=out.handovers if out is not None else np.array([int(handovers)]),
+            handover_count=np.array([episode["handover_count"]]),
+            distance_m=np.array([episode["distance_m"]]),
+            reached=np.array([episode["reached"]]), collided=np.array([episode["collided"]]))
         if out is not None:
-            info["reward_delay"] = float(out.delay[0])
-            info["reward_signal"] = float(out.signal[0])
-            info["reward_handover"] = float(out.handover[0])
-            info["path_serving_rsrp_dbm"] = out.path_serving_rsrp_dbm[0].copy()
-            info["path_dt_s"] = out.path_dt_s[0].copy()
-            info["path_samples"] = int(out.path_samples[0])
+            arrays.update(step_info_arrays(out))
+        info = row_info(arrays)
+        if out is None and terms is not None:
+            info.update(reward_delay=float(terms["delay"]), reward_signal=float(terms["signal"]),
+                        reward_handover=float(terms["handover"]))
         return info
 
     # --------------------------------------------------------------- render

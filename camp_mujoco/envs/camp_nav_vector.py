@@ -11,8 +11,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from camp_mujoco.envs.camp_nav import (_RESET_OPTIONS, _RSRP_OBS_RANGE_DBM, _as_reward_params,
-                                       _as_weights)
+from camp_mujoco.envs.camp_nav import _RESET_OPTIONS, _as_reward_params, _as_weights
+from camp_mujoco.envs.readout import (STEP_INFO_TYPES, info_arrays, observation_space,
+                                      observation_structure, observations, step_info_arrays)
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
 from camp_mujoco.envs.task_model import HEADINGS_RAD, TaskModel, TaskState
 from camp_mujoco.robot.params import RobotParams
@@ -22,8 +23,7 @@ from camp_mujoco.sim import make_backend
 __all__ = ["CampNavVectorEnv"]
 
 #: info entries present only after a decision (False in their ``_key`` mask on a reset).
-STEP_ONLY_KEYS = ("reward_delay", "reward_signal", "reward_handover", "path_serving_rsrp_dbm",
-                  "path_dt_s", "path_samples")
+STEP_ONLY_KEYS = tuple(STEP_INFO_TYPES)
 
 
 class CampNavVectorEnv(VectorEnv):
@@ -132,22 +132,13 @@ class CampNavVectorEnv(VectorEnv):
                                reward_params=_as_reward_params(reward_params),
                                robot_params=self.robot_params)
         self.step_length = step_length
-        low = [0.0, 0.0]
-        high = [self.layout.width, self.layout.depth]
-        if self.observe_heading:
-            low.append(-math.pi)
-            high.append(math.pi)
-        if self.observe_radio:
-            low += [_RSRP_OBS_RANGE_DBM[0], 0.0]
-            high += [_RSRP_OBS_RANGE_DBM[1], float(self.radio_map.n_cells - 1)]
-        self.single_observation_space = spaces.Box(np.array(low, np.float32),
-                                                   np.array(high, np.float32), dtype=np.float32)
+        self.observation_structure = observation_structure(self.observe_heading,
+                                                           self.observe_radio)
+        self.single_observation_space = observation_space(
+            self.layout, self.radio_map.n_cells, self.observation_structure)
         self.single_action_space = spaces.Discrete(len(HEADINGS_RAD))
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
-        self._obs_low = self.single_observation_space.low
-        self._obs_high = self.single_observation_space.high
-        self._names = np.array(self.radio_map.cell_names, dtype=object)
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._state: TaskState | None = None
         self._rsrp = np.zeros((n, self.radio_map.n_cells))
@@ -268,40 +259,18 @@ class CampNavVectorEnv(VectorEnv):
 
     # --------------------------------------------------------- obs and info
     def _observe(self) -> np.ndarray:
-        state = self._state
-        parts = [state.x, state.y]
-        if self.observe_heading:
-            parts.append(state.yaw)
-        if self.observe_radio:
-            serving = state.serving
-            parts += [self._rsrp[np.arange(self.num_envs), serving], serving.astype(float)]
-        obs = np.clip(np.stack(parts, axis=-1), self._obs_low, self._obs_high)
-        return obs.astype(np.float32)
+        return observations(self.single_observation_space, self.observation_structure,
+                            self._state, self._rsrp)
 
     def _info(self, stepped, reset_rows: np.ndarray) -> dict:
+        """The info dict (`readout`), with a ``_key`` mask for every key."""
         n = self.num_envs
-        state = self._state
-        serving = state.serving
-        rows = np.arange(n)
-        sinr_db, rate = self.model.link(self._rsrp, serving)
         handovers = np.zeros(n, dtype=int)
-        info = {
-            "rsrp_dbm": self._rsrp.copy(),
-            "serving_cell": serving.copy(),
-            "serving_cell_name": self._names[serving],
-            "serving_rsrp_dbm": self._rsrp[rows, serving],
-            "handover": np.zeros(n, dtype=bool),
-            "handovers": handovers,
-            "handover_count": self._handover_count.copy(),
-            "sinr_db": sinr_db,
-            "throughput_mbps": rate,
-            "distance_m": self._distance.copy(),
-            "goal_distance_m": self.model.goal_distance(state.x, state.y),
-            "collided": self._collided.copy(),
-            "is_success": self._reached.copy(),
-            "time_s": state.time_s.copy(),
-            "pose": np.column_stack([state.x, state.y, state.yaw]),
-        }
+        if stepped is not None and stepped[1] is not None:
+            handovers[stepped[0]] = stepped[1].handovers
+        info = info_arrays(self.model, self._state, self._rsrp, handovers=handovers,
+                           handover_count=self._handover_count, distance_m=self._distance,
+                           reached=self._reached, collided=self._collided)
         all_rows = np.ones(n, dtype=bool)
         for key in list(info):
             info["_" + key] = all_rows
@@ -313,16 +282,10 @@ class CampNavVectorEnv(VectorEnv):
                      "path_serving_rsrp_dbm": np.zeros((n, s_max)),
                      "path_dt_s": np.zeros((n, s_max)),
                      "path_samples": np.zeros(n, dtype=int)}
-            mask = ~reset_rows
             if out is not None:
-                handovers[step_rows] = out.handovers
-                info["handover"] = handovers > 0
-                extra["reward_delay"][step_rows] = out.delay
-                extra["reward_signal"][step_rows] = out.signal
-                extra["reward_handover"][step_rows] = out.handover
-                extra["path_serving_rsrp_dbm"][step_rows] = out.path_serving_rsrp_dbm
-                extra["path_dt_s"][step_rows] = out.path_dt_s
-                extra["path_samples"][step_rows] = out.path_samples
+                for key, value in step_info_arrays(out).items():
+                    extra[key][step_rows] = value
+            mask = ~reset_rows
             for key, value in extra.items():
                 info[key] = value
                 info["_" + key] = mask

@@ -156,6 +156,7 @@ class TaskModel:
         radio = scenario.radio_config
         stations = scenario.base_stations
         self.n_cells = self.radio_map.n_cells
+        self.cell_names = np.array(self.radio_map.cell_names, dtype=object)
         self.noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
         self.bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
         self._noise_lin = np.array([10.0 ** (v / 10.0) for v in self.noise_dbm.tolist()])

@@ -175,6 +175,8 @@ def test_observation_flags():
     assert obs[3] == pytest.approx(info["serving_rsrp_dbm"], abs=1e-3)
     assert obs[4] == info["serving_cell"]
     assert env.observation_space.contains(obs)
+    assert env.observation_structure == {"x": 0, "y": 1, "yaw": 2, "serving_rsrp_dbm": 3,
+                                         "serving_cell": 4}
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -1,0 +1,110 @@
+"""What the CampNav envs show of the task state: the observation (layout, space, values)
+and the info entries, for N robots at once. The single env takes row 0 of these arrays, the
+vector env all of them, so an observation or info entry is added in one place."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["observation_structure", "observation_space", "observations", "info_arrays",
+           "step_info_arrays", "INFO_TYPES", "STEP_INFO_TYPES", "RSRP_OBS_RANGE_DBM"]
+
+#: Bounds of the observed serving RSRP [dBm] (measurements are clipped to them).
+RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
+
+#: info key -> the Python type of its value in the single env (arrays stay arrays).
+INFO_TYPES = {"rsrp_dbm": np.ndarray, "serving_cell": int, "serving_cell_name": str,
+              "serving_rsrp_dbm": float, "handover": bool, "handovers": int,
+              "handover_count": int, "sinr_db": float, "throughput_mbps": float,
+              "distance_m": float, "goal_distance_m": float, "collided": bool,
+              "is_success": bool, "time_s": float, "pose": tuple}
+#: the entries present after a decision only.
+STEP_INFO_TYPES = {"reward_delay": float, "reward_signal": float, "reward_handover": float,
+                   "path_serving_rsrp_dbm": np.ndarray, "path_dt_s": np.ndarray,
+                   "path_samples": int}
+
+
+def observation_structure(observe_heading: bool, observe_radio: bool) -> dict[str, int]:
+    """Name -> index of each observation entry (``x``, ``y``, then ``yaw`` with
+    ``observe_heading``, ``serving_rsrp_dbm`` and ``serving_cell`` with ``observe_radio``)."""
+    names = ["x", "y"]
+    if observe_heading:
+        names.append("yaw")
+    if observe_radio:
+        names += ["serving_rsrp_dbm", "serving_cell"]
+    return {name: i for i, name in enumerate(names)}
+
+
+def observation_space(layout, n_cells: int, structure: dict[str, int]) -> spaces.Box:
+    """The single-robot ``Box`` (float32) of ``structure`` in hall ``layout``."""
+    bounds = {"x": (0.0, layout.width), "y": (0.0, layout.depth), "yaw": (-math.pi, math.pi),
+              "serving_rsrp_dbm": RSRP_OBS_RANGE_DBM, "serving_cell": (0.0, n_cells - 1.0)}
+    low, high = zip(*(bounds[name] for name in structure))
+    return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
+
+
+def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.ndarray
+                 ) -> np.ndarray:
+    """(N, d) float32 observations of a `TaskState` of N robots with every cell's RSRP
+    (N, C) [dBm] at them, clipped to ``space``."""
+    serving = state.serving
+    values = {"x": lambda: state.x, "y": lambda: state.y, "yaw": lambda: state.yaw,
+              "serving_rsrp_dbm": lambda: rsrp[np.arange(len(serving)), serving],
+              "serving_cell": lambda: serving.astype(float)}
+    parts = np.stack([values[name]() for name in structure], axis=-1)
+    return np.clip(parts, space.low, space.high).astype(np.float32)
+
+
+def info_arrays(model, state, rsrp: np.ndarray, *, handovers: np.ndarray,
+                handover_count: np.ndarray, distance_m: np.ndarray, reached: np.ndarray,
+                collided: np.ndarray) -> dict[str, np.ndarray]:
+    """The info entries of `INFO_TYPES` as arrays over N robots (``pose`` (N, 3),
+    ``rsrp_dbm`` (N, C)): the state, every cell's RSRP (N, C) [dBm] and the episode's
+    counters (N,) each."""
+    serving = state.serving
+    rows = np.arange(len(serving))
+    sinr_db, rate = model.link(rsrp, serving)
+    return {
+        "rsrp_dbm": rsrp.copy(),
+        "serving_cell": serving.copy(),
+        "serving_cell_name": model.cell_names[serving],
+        "serving_rsrp_dbm": rsrp[rows, serving],
+        "handover": handovers > 0,
+        "handovers": handovers.copy(),
+        "handover_count": handover_count.copy(),
+        "sinr_db": sinr_db,
+        "throughput_mbps": rate,
+        "distance_m": distance_m.copy(),
+        "goal_distance_m": model.goal_distance(state.x, state.y),
+        "collided": collided.copy(),
+        "is_success": reached.copy(),
+        "time_s": state.time_s.copy(),
+        "pose": np.column_stack([state.x, state.y, state.yaw]),
+    }
+
+
+def step_info_arrays(out) -> dict[str, np.ndarray]:
+    """The entries of `STEP_INFO_TYPES` of a `StepOutcome` (arrays over its robots)."""
+    return {"reward_delay": out.delay, "reward_signal": out.signal,
+            "reward_handover": out.handover, "path_serving_rsrp_dbm": out.path_serving_rsrp_dbm,
+            "path_dt_s": out.path_dt_s, "path_samples": out.path_samples}
+
+
+def row_info(arrays: dict[str, np.ndarray], i: int = 0) -> dict:
+    """Robot ``i``'s entries as the single env reports them (Python scalars, a tuple pose,
+    array copies)."""
+    types = {**INFO_TYPES, **STEP_INFO_TYPES}
+    out = {}
+    for key, value in arrays.items():
+        kind = types[key]
+        v = value[i]
+        if kind is np.ndarray:
+            out[key] = np.array(v)
+        elif kind is tuple:
+            out[key] = tuple(float(c) for c in v)
+        else:
+            out[key] = kind(v)
+    return out
