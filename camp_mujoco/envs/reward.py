@@ -111,17 +111,16 @@ def reward_terms_batch(*, distance_before, distance_after, step_length: float, r
         ``{"delay": (N,), "signal": (N,), "handover": (N,)}`` float64 arrays. Element-wise
         only, so each decision's terms are independent of the batch.
     """
+    delay = np.subtract(distance_after, distance_before)
+    delay = -delay / step_length - params.time_penalty
     delay = np.where(collided, -params.collision_penalty,
-                     np.where(reached_goal, params.goal_reward,
-                              -(np.subtract(distance_after, distance_before)) / step_length
-                              - params.time_penalty))
+                     np.where(reached_goal, params.goal_reward, delay))
     span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
-    q = np.clip((np.asarray(mean_rsrp_dbm, dtype=float) - params.rsrp_floor_dbm) / span,
-                0.0, 1.0)
+    q = np.subtract(mean_rsrp_dbm, params.rsrp_floor_dbm) / span
+    q = np.minimum(np.maximum(q, 0.0), 1.0)  # np.clip's numbers, without its overhead
     signal = params.signal_scale * (q * q - 1.0)
-    handover = -params.handover_penalty * np.asarray(handovers)
-    return {"delay": np.asarray(delay, dtype=float), "signal": signal,
-            "handover": np.asarray(handover, dtype=float)}
+    handover = -params.handover_penalty * np.asarray(handovers, dtype=float)
+    return {"delay": delay, "signal": signal, "handover": handover}
 
 
 def reward_terms(*, distance_before: float, distance_after: float, step_length: float,

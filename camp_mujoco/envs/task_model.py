@@ -166,6 +166,8 @@ class TaskModel:
         # condition may hold (the complement of a3_quiet_patches)
         self._a3_loud = ~a3_quiet_patches(self.radio_map.rsrp_dbm, radio.hysteresis_db,
                                           radio.a3_offset_db)
+        self._n_patches = self._a3_loud.shape[1]
+        self._a3_loud_flat = self._a3_loud.reshape(-1)
         n = self.robot_params.ticks_per_decision
         self.n_samples_max = -(-n // RADIO_STRIDE)
         self._sample_ticks = np.arange((n - 1) % RADIO_STRIDE, n, RADIO_STRIDE)
@@ -200,9 +202,10 @@ class TaskModel:
         x0, y0, yaw0, t0 = state.x, state.y, state.yaw, state.time_s
         dec = self.table.lookup(x0, y0, yaw0, HEADINGS_RAD[a])
         last = self.table.n_ticks - 1
-        n_ticks = np.full(n, last + 1)
+        n_ticks = np.empty(n, dtype=np.intp)
+        n_ticks.fill(last + 1)
         collided = np.zeros(n, dtype=bool)
-        rows = np.flatnonzero(dec.check)
+        rows = dec.check.nonzero()[0]
         hit_rows = rows[:0]
         if rows.size:
             first, hit, check_xy = dec.first_hits(rows)
@@ -230,10 +233,11 @@ class TaskModel:
         tick_times = self.table.tick_times
         st = tick_times[self._sample_ticks] + t0[:, None]
         x_end, y_end = sx[:, -1].copy(), sy[:, -1].copy()
-        n_samples = np.full(n, len(self._sample_ticks))
+        n_samples = np.empty(n, dtype=np.intp)
+        n_samples.fill(len(self._sample_ticks))
         reached = np.zeros(n, dtype=bool)
         distance = length.copy()
-        d_after = np.empty(n)
+        d_after = np.zeros(n)
         paths = [None] * n if want_paths else None
         # collisions away from the goal: the cut paths' samples, all robots at once
         keep = ~near[hit_rows]
@@ -258,7 +262,7 @@ class TaskModel:
                     paths[i] = (np.array([[x0[i], y0[i]]]) if blocked[i]
                                 else cxy[j, :, :m[j]].T)
         # near the goal: the tick-by-tick goal test, robot by robot
-        for i in np.flatnonzero(near).tolist():
+        for i in near.nonzero()[0].tolist():
             m = int(n_ticks[i])
             if blocked[i]:
                 path = np.array([[x0[i], y0[i]]])
@@ -273,8 +277,7 @@ class TaskModel:
             n_samples[i] = self._fill_samples(path, times, sx[i], sy[i], st[i])
             if want_paths:
                 paths[i] = path
-        plain = ~reached
-        d_after[plain] = np.hypot(gx - x_end[plain], gy - y_end[plain])
+        d_after = np.where(reached, d_after, np.hypot(gx - x_end, gy - y_end))
         if want_paths:
             for i in range(n):
                 if paths[i] is None:
@@ -364,9 +367,10 @@ class TaskModel:
         rows = np.arange(n)
         path_rsrp = rsrp[serving, rows]  # (N, S)
         new_serving = serving.copy()
-        timers = np.zeros_like(state.timers)
+        timers = np.zeros(state.timers.shape)
         handovers = np.zeros(n, dtype=int)
-        loud = np.flatnonzero(self._a3_loud[serving[:, None], patch].any(axis=1))
+        loud = self._a3_loud_flat.take(patch + (serving * self._n_patches)[:, None])
+        loud = loud.any(axis=1).nonzero()[0]
         tracker = self._tracker
         for i in loud.tolist():
             k = int(n_samples[i])
@@ -379,8 +383,12 @@ class TaskModel:
                 path_rsrp[i, k:] = path_rsrp[i, k - 1]
             new_serving[i] = tracker.serving
             timers[i] = tracker.timers_s
-        valid = np.arange(s_max)[None, :] < n_samples[:, None]
-        mean_rsrp = np.where(valid, path_rsrp, 0.0).sum(axis=1) / n_samples
+        total = path_rsrp.sum(axis=1)
+        cut = (n_samples < s_max).nonzero()[0]
+        if cut.size:  # the padding does not count
+            valid = np.arange(s_max)[None, :] < n_samples[cut, None]
+            total[cut] = np.where(valid, path_rsrp[cut], 0.0).sum(axis=1)
+        mean_rsrp = total / n_samples
         terms = reward_terms_batch(distance_before=d_before, distance_after=d_after,
                                    step_length=self.step_length, reached_goal=reached,
                                    collided=collided, mean_rsrp_dbm=mean_rsrp,

@@ -307,8 +307,10 @@ class DecisionTable:
         # the same at the sample ticks, and (T, 4) A_yaw, D_yaw, A_len, D_len per tick
         self._xy = np.zeros((bins, 5, n))
         self._xy_samples = np.zeros((bins, 5, len(self.sample_ticks)))
-        self._yaw_len = np.zeros((bins, n, 4))
-        self._reach = np.zeros(bins)
+        # per bin and tick the (3, 2) right factor of yaw and length:
+        # [[A_yaw, A_len], [D_yaw, D_len], [1, 0]]
+        self._yaw_len = np.zeros((bins, n, 3, 2))
+        self._reach = np.zeros(bins)  # + one cell diagonal
         self._yaw_lo = np.zeros(bins)
         self._yaw_hi = np.zeros(bins)
         self._filled = np.zeros(bins, dtype=bool)
@@ -325,10 +327,13 @@ class DecisionTable:
             b = a + d
             self._xy[i] = np.vstack([a[0], a[1], d[0], d[1], np.ones(self.n_ticks)])
             self._xy_samples[i] = self._xy[i][:, self.sample_ticks]
-            self._yaw_len[i] = np.column_stack([a[2], d[2], a[7], d[7]])
+            self._yaw_len[i, :, 0] = np.column_stack([a[2], a[7]])
+            self._yaw_len[i, :, 1] = np.column_stack([d[2], d[7]])
+            self._yaw_len[i, :, 2, 0] = 1.0
             self._yaw_lo[i] = min(a[2].min(), b[2].min())
             self._yaw_hi[i] = max(a[2].max(), b[2].max())
-            self._reach[i] = max(np.hypot(a[0], a[1]).max(), np.hypot(b[0], b[1]).max())
+            self._reach[i] = max(np.hypot(a[0], a[1]).max(),
+                                 np.hypot(b[0], b[1]).max()) + self._diag
             self._filled[i] = True
 
     def lookup(self, x0: np.ndarray, y0: np.ndarray, yaw0: np.ndarray,
@@ -340,11 +345,12 @@ class DecisionTable:
         k = np.minimum(np.floor(u), TABLE_HALF_BINS - 1)
         f = u - k
         k = k.astype(np.intp) + TABLE_HALF_BINS
-        self._fill(k)
+        if not self._filled[k].all():
+            self._fill(k)
         inv, pad = self._inv, self._pad
         ci = (x0 * inv).astype(np.intp) + pad
         cj = (y0 * inv).astype(np.intp) + pad
-        check = self._reach[k] + self._diag >= self._free_dist[cj, ci]
+        check = self._reach[k] >= self._free_dist[cj, ci]
         wrap = (yaw0 + self._yaw_lo[k] < -math.pi) | (yaw0 + self._yaw_hi[k] >= math.pi)
         c, s = np.cos(yaw0), np.sin(yaw0)
         # the backend's interpolation matrix, x and y rows, over (A_x, A_y, D_x, D_y, 1)
@@ -387,18 +393,13 @@ class Decisions:
         """Heading [rad] (wrapped to [-pi, pi) where the bin leaves that range, as the
         backend does) and path length [m] of every robot at tick ``tick`` (N,)."""
         n = len(self.k)
-        g = self.table._yaw_len[self.k, tick]  # (N, 4): A_yaw, D_yaw, A_len, D_len
-        # rows (1, f, yaw0) @ (A_yaw, D_yaw, 1) and (1, f) @ (A_len, D_len), as the backend
+        m = self.table._yaw_len[self.k, tick]  # (N, 3, 2)
+        # rows (1, f, yaw0) and (1, f, 0), as the backend's matrix does it
         w = np.empty((n, 2, 3))
         w[:, :, 0] = 1.0
-        w[:, 0, 1] = w[:, 1, 1] = self.f
+        w[:, :, 1] = self.f[:, None]
         w[:, 0, 2] = self.yaw0
         w[:, 1, 2] = 0.0
-        m = np.empty((n, 3, 2))
-        m[:, :2, 0] = g[:, :2]
-        m[:, 2, 0] = 1.0
-        m[:, :2, 1] = g[:, 2:]
-        m[:, 2, 1] = 0.0
         out = np.matmul(w, m)
         yaw, length = out[:, 0, 0], out[:, 1, 1]
         yaw = np.where(self.wrap, np.remainder(yaw + math.pi, _TWO_PI) - math.pi, yaw)
