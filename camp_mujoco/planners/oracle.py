@@ -8,7 +8,8 @@ the robot's decision model and the exact env dynamics. It has two parts.
     (grid cell of the robot, heading index it is settled on, serving cell)
 
 and whose actions are the 8 headings, for the env's own reward (eq. 4.1-4.2, same weights,
-same constants), undiscounted, like the evaluation. A transition translates the tabulated
+same constants, the terms of `envs.reward.reward_terms_batch`), undiscounted, like the
+evaluation. A transition translates the tabulated
 decision path of (heading, action) (`DecisionModel`) to the cell centre, checks it against
 the inflated occupancy grid (grown by half a cell diagonal, so a path free from the centre
 is free from anywhere in the cell), measures the radio at the env's own samples (every
@@ -23,8 +24,9 @@ as the worst case over the paths from the cell's centre and its four corners.
 
 **2. The policy** (`OraclePolicy`) acts on the real env. At every decision it simulates the
 next two decisions exactly (all 8 x 8), from the env's true state (pose, yaw, serving cell
-and A3 timers), with `EnvReplica` (the env's own backend, goal test, radio sampling, A3
-tracker and reward: the same numbers as ``env.step`` on the kinematic env), and adds the
+and A3 timers), with `EnvReplica` (the env's own task model, `envs.task_model`, 8 and then
+64 decisions per vectorised call: the same numbers as ``env.step`` on the kinematic env),
+and adds the
 value function at the landing pose, re-based from the cell centre to the pose
 (`OracleSolution.value_from_pose`). On the kinematic env it also plans before acting
 (*fortified*): at its first decision it simulates its own closed-loop rollout and the A*
