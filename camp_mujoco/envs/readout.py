@@ -51,11 +51,17 @@ def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.n
     """(N, d) float32 observations of a `TaskState` of N robots with every cell's RSRP
     (N, C) [dBm] at them, clipped to ``space``."""
     serving = state.serving
-    values = {"x": lambda: state.x, "y": lambda: state.y, "yaw": lambda: state.yaw,
-              "serving_rsrp_dbm": lambda: rsrp[np.arange(len(serving)), serving],
-              "serving_cell": lambda: serving.astype(float)}
-    parts = np.stack([values[name]() for name in structure], axis=-1)
-    return np.clip(parts, space.low, space.high).astype(np.float32)
+    out = np.empty((len(serving), len(structure)))
+    for name, j in structure.items():
+        if name == "serving_rsrp_dbm":
+            out[:, j] = rsrp[np.arange(len(serving)), serving]
+        elif name == "serving_cell":
+            out[:, j] = serving
+        else:  # x, y, yaw: fields of the state
+            out[:, j] = getattr(state, name)
+    np.maximum(out, space.low, out=out)  # np.clip's numbers, without its overhead
+    np.minimum(out, space.high, out=out)
+    return out.astype(np.float32)
 
 
 def info_arrays(model, state, rsrp: np.ndarray, *, handovers: np.ndarray,
@@ -82,8 +88,15 @@ def info_arrays(model, state, rsrp: np.ndarray, *, handovers: np.ndarray,
         "collided": collided.copy(),
         "is_success": reached.copy(),
         "time_s": state.time_s.copy(),
-        "pose": np.column_stack([state.x, state.y, state.yaw]),
+        "pose": _columns(state.x, state.y, state.yaw),
     }
+
+
+def _columns(*columns: np.ndarray) -> np.ndarray:
+    out = np.empty((len(columns[0]), len(columns)))
+    for j, c in enumerate(columns):
+        out[:, j] = c
+    return out
 
 
 def step_info_arrays(out) -> dict[str, np.ndarray]:
@@ -96,15 +109,16 @@ def step_info_arrays(out) -> dict[str, np.ndarray]:
 def row_info(arrays: dict[str, np.ndarray], i: int = 0) -> dict:
     """Robot ``i``'s entries as the single env reports them (Python scalars, a tuple pose,
     array copies)."""
-    types = {**INFO_TYPES, **STEP_INFO_TYPES}
     out = {}
     for key, value in arrays.items():
-        kind = types[key]
-        v = value[i]
+        kind = _TYPES[key]
         if kind is np.ndarray:
-            out[key] = np.array(v)
+            out[key] = np.array(value[i])
         elif kind is tuple:
-            out[key] = tuple(float(c) for c in v)
-        else:
-            out[key] = kind(v)
+            out[key] = tuple(value[i].tolist())
+        else:  # tolist gives the Python int / float / bool / str
+            out[key] = value[i:i + 1].tolist()[0]
     return out
+
+
+_TYPES = {**INFO_TYPES, **STEP_INFO_TYPES}
