@@ -284,7 +284,7 @@ class TaskModel:
                     paths[i] = full_xy[i].T
         collided &= ~reached
         nxt = (x_end, y_end, yaw_end)
-        return self._finish(state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
+        return self._finish(state, nxt, sxy, st, n_samples, d_before, d_after, reached,
                             collided, distance, paths)
 
     def step_paths(self, state: TaskState, paths: Sequence[np.ndarray],
@@ -296,7 +296,8 @@ class TaskModel:
         goal test, radio, A3 rule and reward are those of `step`."""
         n = len(state.x)
         s_max = self.n_samples_max
-        sx, sy, st = np.empty((n, s_max)), np.empty((n, s_max)), np.empty((n, s_max))
+        sxy, st = np.empty((n, 2, s_max)), np.empty((n, s_max))
+        sx, sy = sxy[:, 0], sxy[:, 1]
         n_samples = np.empty(n, dtype=int)
         reached = np.zeros(n, dtype=bool)
         distance = np.asarray(distance_m, dtype=float).copy()
@@ -321,7 +322,7 @@ class TaskModel:
             cut_paths.append(path)
         hit = np.asarray(collided, dtype=bool) & ~reached
         nxt = (poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy())
-        return self._finish(state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
+        return self._finish(state, nxt, sxy, st, n_samples, d_before, d_after, reached,
                             hit, distance, cut_paths)
 
     # ---------------------------------------------------------------- helpers
@@ -353,14 +354,20 @@ class TaskModel:
         sx[k:], sy[k:], st[k:] = sx[k - 1], sy[k - 1], st[k - 1]
         return k
 
-    def _finish(self, state, nxt, sx, sy, st, n_samples, d_before, d_after, reached,
+    def _finish(self, state, nxt, sxy, st, n_samples, d_before, d_after, reached,
                 collided, distance, paths) -> tuple[TaskState, StepOutcome]:
-        """Radio, A3 rule and reward from the radio samples (N, S) of every robot."""
-        n, s_max = sx.shape
+        """Radio, A3 rule and reward from the radio samples (N, 2, S) [m] of every robot
+        at times ``st`` (N, S) [s]."""
+        n, _, s_max = sxy.shape
         dt = st.copy()
         dt[:, 1:] -= st[:, :-1]
         dt[:, 0] -= state.time_s
-        rsrp, patch = self.radio_map.rsrp_along(np.stack([sx.reshape(-1), sy.reshape(-1)]))
+        if n == 1:  # every sample lies within the path length of the start
+            rsrp, patch = self.radio_map.rsrp_along(
+                sxy[0], (float(state.x[0]), float(state.y[0]), float(distance[0])))
+        else:
+            rsrp, patch = self.radio_map.rsrp_along(
+                np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1))
         rsrp = rsrp.reshape(self.n_cells, n, s_max)
         patch = patch.reshape(n, s_max)
         serving = state.serving
