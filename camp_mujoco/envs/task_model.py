@@ -185,7 +185,7 @@ class TaskModel:
                          np.zeros((len(x), self.n_cells))), rsrp
 
     def _rsrp(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """(C, M) RSRP of every cell at M points [dBm]; (C, M) patches too via rsrp_along."""
+        """(C, M) RSRP of every cell at M points (x, y) (M,) each [m] [dBm]."""
         return self.radio_map.rsrp_along(np.stack([x, y]))[0]
 
     # ------------------------------------------------------------------- step
