@@ -9,12 +9,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from camp_mujoco.envs.readout import (RSRP_OBS_RANGE_DBM, info_arrays, observation_space,
-                                      observation_structure, observations, row_info,
-                                      step_info_arrays)
+from camp_mujoco.envs.readout import (info_arrays, observation_space, observation_structure,
+                                      observations, row_info, step_info_arrays)
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
-from camp_mujoco.envs.task_model import (GOAL_MARGIN_M, HEADINGS_RAD, RADIO_STRIDE,
-                                         TaskModel)
+from camp_mujoco.envs.task_model import HEADINGS_RAD, RADIO_STRIDE, TaskModel
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
@@ -35,9 +33,7 @@ RENDER_TIME_LAPSE = 12.0
 BACKEND_POSITION_TOLERANCE_M = 0.3
 BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
 
-_GOAL_MARGIN_M = GOAL_MARGIN_M  # the former private name, for callers
 _RESET_OPTIONS = {"start"}
-_RSRP_OBS_RANGE_DBM = RSRP_OBS_RANGE_DBM
 
 
 def as_action(action) -> int:
