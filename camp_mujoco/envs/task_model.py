@@ -22,7 +22,7 @@ every cell [s]. Decisions are rest-to-rest, so nothing else carries over.
 3. radio: the RSRP of every cell measured every `RADIO_STRIDE` ticks, ending at the last
    tick of the (cut) path (bilinear `RadioMap.rsrp_along`), the A3 rule on those samples
    (`radio.handover.A3HandoverTracker`, skipped where `a3_quiet_patches` proves that no
-   neighbour can meet the entering condition: the timers reset, nothing else happens);
+   neighbour can meet the entering condition: the timers stop, nothing else happens);
 4. reward: `reward.reward_terms_batch` from the distance to the goal before and after,
    the flags, the mean serving RSRP over the samples and the handover count.
 
@@ -45,8 +45,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from camp_mujoco.envs.reward import RewardParams, RewardWeights, combine, reward_terms_batch
-from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
-from camp_mujoco.radio.derived import SHANNON_ALPHA, SINR_MIN_DB, SPECTRAL_EFFICIENCY_MAX
+from camp_mujoco.radio.handover import NOT_HELD, A3HandoverTracker, a3_quiet_patches
+from camp_mujoco.radio.derived import SHANNON_ALPHA, SINR_MIN_DB
 from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.sim import KINEMATIC_LAG
@@ -78,7 +78,8 @@ class TaskState(NamedTuple):
     Attributes:
         x, y: (N,) position [m]. yaw: (N,) heading [rad] in [-pi, pi].
         time_s: (N,) simulated time since the episode's start [s].
-        serving: (N,) int A3 serving cell. timers: (N, C) A3 timers [s].
+        serving: (N,) int A3 serving cell. timers: (N, C) A3 timers [s]
+            (`radio.handover.NOT_HELD` where the entering condition did not hold).
     """
 
     x: np.ndarray
@@ -158,7 +159,10 @@ class TaskModel:
         self.n_cells = self.radio_map.n_cells
         self.cell_names = np.array(self.radio_map.cell_names, dtype=object)
         self.noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
-        self.bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
+        # throughput scales with the occupied bandwidth 12 N_PRB SCS, capped at the
+        # scenario's spectral efficiency (radio.link)
+        self.bandwidth_mhz = np.array([s.occupied_bandwidth_mhz for s in stations], dtype=float)
+        self.max_spectral_efficiency = float(radio.max_spectral_efficiency)
         self._noise_lin = np.array([10.0 ** (v / 10.0) for v in self.noise_dbm.tolist()])
         self._tracker = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
                                           radio.time_to_trigger_s, self.n_cells)
@@ -176,13 +180,13 @@ class TaskModel:
 
     # ------------------------------------------------------------------ reset
     def reset(self, x, y, yaw) -> tuple[TaskState, np.ndarray]:
-        """Robots at rest at validated poses (N,) each: the state (time 0, timers 0, the
+        """Robots at rest at validated poses (N,) each: the state (time 0, timers stopped, the
         strongest cell serving) and the RSRP of every cell there (N, C) [dBm]."""
         x, y, yaw = (np.asarray(v, dtype=float).reshape(-1) for v in (x, y, yaw))
         rsrp = self._rsrp(x, y).T  # (N, C)
         serving = np.argmax(rsrp, axis=1)
         return TaskState(x.copy(), y.copy(), yaw.copy(), np.zeros(len(x)), serving,
-                         np.zeros((len(x), self.n_cells))), rsrp
+                         np.full((len(x), self.n_cells), NOT_HELD)), rsrp
 
     def _rsrp(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(C, M) RSRP of every cell at M points (x, y) (M,) each [m] [dBm]."""
@@ -374,7 +378,7 @@ class TaskModel:
         rows = np.arange(n)
         path_rsrp = rsrp[serving, rows]  # (N, S)
         new_serving = serving.copy()
-        timers = np.zeros(state.timers.shape)
+        timers = np.full(state.timers.shape, NOT_HELD)
         handovers = np.zeros(n, dtype=int)
         loud = self._a3_loud_flat.take(patch + (serving * self._n_patches)[:, None])
         loud = loud.any(axis=1).nonzero()[0]
@@ -422,7 +426,8 @@ class TaskModel:
         serving = np.asarray(serving)
         if len(r) == 1:  # the radio's own scalar function (the same numbers)
             sinr_db, rate = serving_link_at_point(r[0], int(serving[0]), self.noise_dbm,
-                                                  self.bandwidth_mhz)
+                                                  self.bandwidth_mhz,
+                                                  self.max_spectral_efficiency)
             return np.array([sinr_db]), np.array([rate])
         lin = _POW(10.0, r / 10.0).astype(float)  # (N, C)
         rows = np.arange(len(r))
@@ -434,7 +439,7 @@ class TaskModel:
         sinr = signal / (interference + self._noise_lin[serving])
         sinr_db = 10.0 * _LOG10(sinr).astype(float)
         se = np.minimum(SHANNON_ALPHA * _LOG2(1.0 + sinr).astype(float),
-                        SPECTRAL_EFFICIENCY_MAX)
+                        self.max_spectral_efficiency)
         rate = np.where(sinr_db < SINR_MIN_DB, 0.0, se * self.bandwidth_mhz[serving])
         return sinr_db, rate
 

@@ -5,8 +5,8 @@ is a pure function of the spec (training is seeded, evaluation starts are fixed)
 sweep can execute runs in any order, on any worker, and an interrupted sweep picks up
 where it stopped: `run_sweep` stores each result as ``<out>/runs/<key>.json`` (atomically,
 as soon as the run ends), where ``key`` is a hash of the spec and of the content of its
-config file, and skips every spec whose result file exists (editing a config therefore
-gives new runs, not stale results).
+config file and of the content of its scenario file, and skips every spec whose result file
+exists (editing a config or a scenario therefore gives new runs, not stale results).
 
 Methods: a shipped or user training config (``"grid"``, ``"svq"``, ``"som"``, ``"oda"`` or
 a TOML path; the agent is trained, then evaluated greedily), or a map-aware planner
@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -44,7 +45,7 @@ from camp_mujoco.io.atomic import atomic_write_text
 
 __all__ = ["PLANNERS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
            "learner_config", "planner_policy", "run_one", "run_sweep", "load_results",
-           "result_path"]
+           "result_path", "process_pool"]
 
 PLANNERS = ("astar", "oracle")
 #: Evaluation starts of planner runs, matching the shipped training configs.
@@ -78,10 +79,18 @@ class RunSpec:
 
     @property
     def key(self) -> str:
-        """Stable identifier of the run: 16 hex digits of SHA-256 of the spec's JSON and, for
-        a learner, of its config file's content (`config_digest`), so that a retuned config
-        gives new runs instead of reusing results stored with the old one."""
+        """Stable identifier of the run: 16 hex digits of SHA-256 of the spec's JSON with the
+        scenario replaced by its content hash (`scenario_digest`) and, for a learner, of its
+        config file's content (`config_digest`), so that an edited scenario or a retuned
+        config gives new runs instead of reusing results stored with the old one (and a
+        moved or renamed scenario file reuses them)."""
+        from camp_mujoco.scenario import ScenarioError, scenario_digest
+
         payload = asdict(self)
+        try:
+            payload["scenario"] = scenario_digest(self.scenario)
+        except (ScenarioError, OSError):  # check_specs reports it before any use
+            pass
         if self.method not in PLANNERS:
             from camp_mujoco.experiments.config import ConfigError, config_digest
 
@@ -270,8 +279,34 @@ def load_results(out_dir: str | os.PathLike, specs: Iterable[RunSpec] | None = N
         if not isinstance(record, dict) or record.get("key") != path.stem or "summary" not in record:
             raise SweepError(f"{path}: not a result record of this run; delete it to compute "
                              "the run again")
+        problem = _record_problem(record)
+        if problem:
+            raise SweepError(f"{path}: tampered result record ({problem}); delete it to "
+                             "compute the run again")
         records.append(record)
     return records
+
+
+#: Entries of a result record the tables and figures read, with their JSON types.
+_RECORD_FIELDS = {"key": str, "method": str, "scenario": str, "label": str, "seed": int,
+                  "summary": dict}
+_SUMMARY_FIELDS = ("success_rate", "mean_full_return", "mean_handovers", "mean_rsrp_dbm")
+
+
+def _record_problem(record: dict) -> str | None:
+    """What is missing or mistyped in a stored result record (None if nothing)."""
+    for name, kind in _RECORD_FIELDS.items():
+        value = record.get(name)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            return f"{name} = {value!r}, expected {kind.__name__}"
+    for name in _SUMMARY_FIELDS:
+        value = record["summary"].get(name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f"summary.{name} = {value!r}, expected a number"
+    k = record.get("K")
+    if k is not None and (isinstance(k, bool) or not isinstance(k, (int, float))):
+        return f"K = {k!r}, expected a number"
+    return None
 
 
 def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str = "process",
@@ -310,8 +345,7 @@ def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str
             _execute(payload, str(out), run_progress, i + 1)
             bar.update()
     elif backend == "process":
-        pool = ProcessPoolExecutor(max_workers=min(workers or os.cpu_count() or 1, len(payloads)),
-                                   initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),))
+        pool = process_pool(min(workers or os.cpu_count() or 1, len(payloads)))
         try:
             futures = [pool.submit(_execute, payload, str(out), run_progress, i + 1)
                        for i, payload in enumerate(payloads)]
@@ -325,6 +359,33 @@ def run_sweep(specs: Sequence[RunSpec], out_dir: str | os.PathLike, backend: str
     bar.close()
     return {"computed": [s.key for s in pending], "skipped": skipped,
             "results": load_results(out, specs)}
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A local pool of ``workers`` processes sharing tqdm's lock, whose workers exit when
+    the process that made the pool dies (killed, even by SIGKILL): otherwise they would
+    finish the queued runs for nobody and then wait forever for more."""
+    from tqdm import tqdm
+
+    return ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                               initargs=(tqdm.get_lock(), os.getpid()))
+
+
+def _worker_init(lock, parent_pid: int) -> None:
+    from tqdm import tqdm
+
+    tqdm.set_lock(lock)
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True,
+                     name="exit-with-parent").start()
+
+
+def _exit_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """Poll the parent's pid; once this process is re-parented, end it at once (a run's
+    result is written atomically at its end, so nothing half-written remains)."""
+    while True:
+        time.sleep(poll_s)
+        if os.getppid() != parent_pid:
+            os._exit(1)
 
 
 def _run_on_ray(payloads: list[dict], out_dir: str, workers: int | None, bar) -> None:

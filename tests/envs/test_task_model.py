@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from camp_mujoco.envs.task_model import HEADINGS_RAD, TaskModel, TaskState
+from camp_mujoco.radio.handover import NOT_HELD
 from camp_mujoco.radio.link import serving_link_at_point
 from camp_mujoco.scenario import load_scenario
 from camp_mujoco.sim import make_backend
@@ -38,7 +39,7 @@ def _states(model, rng, n):
     yaw = rng.uniform(-math.pi, math.pi, n)
     state, _ = model.reset(pick[:, 0], pick[:, 1], yaw)
     timers = np.where(rng.random((n, model.n_cells)) < 0.3,
-                      rng.uniform(0, 0.2, (n, model.n_cells)), 0.0)
+                      rng.uniform(0, 0.2, (n, model.n_cells)), NOT_HELD)
     return state._replace(time_s=rng.uniform(0, 500, n), timers=timers,
                           serving=rng.integers(model.n_cells, size=n))
 
@@ -50,7 +51,8 @@ def test_link_equals_the_radio_scalar_function(three_cell):
     sinr, rate = three_cell.link(rsrp, serving)
     for i in range(500):
         s, r = serving_link_at_point(rsrp[i], int(serving[i]), three_cell.noise_dbm,
-                                     three_cell.bandwidth_mhz)
+                                     three_cell.bandwidth_mhz,
+                                     three_cell.max_spectral_efficiency)
         assert (sinr[i], rate[i]) == (s, r)
 
 
