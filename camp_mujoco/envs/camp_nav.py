@@ -9,8 +9,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from camp_mujoco.envs.readout import (info_arrays, observation_space, observation_structure,
-                                      observations, row_info, step_info_arrays)
+from camp_mujoco.envs.readout import (info_row, observation_space, observation_structure,
+                                      observations)
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
 from camp_mujoco.envs.task_model import HEADINGS_RAD, RADIO_STRIDE, TaskModel
 from camp_mujoco.robot.params import RobotParams
@@ -35,10 +35,17 @@ BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
 
 _RESET_OPTIONS = {"start"}
 
+# the (1,) action array of each action for the task model (read-only, shared)
+_ACTION_ARRAYS = [np.array([a]) for a in range(len(HEADINGS_RAD))]
+for _a in _ACTION_ARRAYS:
+    _a.setflags(write=False)
+
 
 def as_action(action) -> int:
     """``action`` as an int in [0, 7]: a Python or numpy integer, a 0-d integer array or an
     integral float; anything else (a bool, a shape-(1,) array, a string) is a ValueError."""
+    if type(action) is int and 0 <= action < 8:  # the common case first
+        return action
     value = None
     if isinstance(action, (bool, np.bool_)):
         value = None
@@ -312,15 +319,15 @@ class CampNavEnv(gym.Env):
         episode["actions"].append(action)
         self._state, out = self._decide(action)
         self._rsrp = out.rsrp_dbm
-        reward = float(out.reward[0])
-        reached, collided = bool(out.reached[0]), bool(out.collided[0])
-        episode["distance_m"] += float(out.distance_m[0])
-        episode["time_s"] = float(self._state.time_s[0])
+        reward = out.reward.item(0)
+        reached, collided = out.reached.item(0), out.collided.item(0)
+        episode["distance_m"] += out.distance_m.item(0)
+        episode["time_s"] = self._state.time_s.item(0)
         episode["rsrp"] = out.rsrp_dbm[0]
         episode["trail"].append(out.paths[0])
         episode["return"] += reward
         episode["reached"], episode["collided"] = reached, collided
-        episode["handover_count"] += int(out.handovers[0])
+        episode["handover_count"] += out.handovers.item(0)
         obs = self._get_obs()
         info = self._get_info(out=out)
         return obs, reward, reached or collided, False, info
@@ -328,8 +335,8 @@ class CampNavEnv(gym.Env):
     def _decide(self, action: int):
         """One decision through the task model: the kinematic env lets the model move the
         robot (its tabulated closed loop); the MuJoCo env overrides this with physics."""
-        state, out = self.model.step(self._state, np.array([action]), want_paths=True)
-        self.backend.place((state.x[0], state.y[0], state.yaw[0]))
+        state, out = self.model.step(self._state, _ACTION_ARRAYS[action], want_paths=True)
+        self.backend.place((state.x.item(0), state.y.item(0), state.yaw.item(0)))
         return state, out
 
     # --------------------------------------------------------- obs and info
@@ -343,15 +350,11 @@ class CampNavEnv(gym.Env):
         (a reset, or a look at the current state) ``handovers`` is reported as this
         decision's count and ``terms``, if given, as the reward terms."""
         episode = self._episode
-        arrays = info_arrays(
-            self.model, self._state, self._rsrp,
-            handovers=out.handovers if out is not None else np.array([int(handovers)]),
-            handover_count=np.array([episode["handover_count"]]),
-            distance_m=np.array([episode["distance_m"]]),
-            reached=np.array([episode["reached"]]), collided=np.array([episode["collided"]]))
-        if out is not None:
-            arrays.update(step_info_arrays(out))
-        info = row_info(arrays)
+        info = info_row(self.model, self._state, self._rsrp,
+                        handovers=out.handovers.item(0) if out is not None else int(handovers),
+                        handover_count=episode["handover_count"],
+                        distance_m=episode["distance_m"], reached=episode["reached"],
+                        collided=episode["collided"], out=out)
         if out is None and terms is not None:
             info.update(reward_delay=float(terms["delay"]), reward_signal=float(terms["signal"]),
                         reward_handover=float(terms["handover"]))

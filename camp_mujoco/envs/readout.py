@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 __all__ = ["observation_structure", "observation_space", "observations", "info_arrays",
-           "step_info_arrays", "INFO_TYPES", "STEP_INFO_TYPES", "RSRP_OBS_RANGE_DBM"]
+           "step_info_arrays", "info_row", "row_info", "INFO_TYPES", "STEP_INFO_TYPES", "RSRP_OBS_RANGE_DBM"]
 
 #: Bounds of the observed serving RSRP [dBm] (measurements are clipped to them).
 RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
@@ -51,6 +51,14 @@ def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.n
     """(N, d) float32 observations of a `TaskState` of N robots with every cell's RSRP
     (N, C) [dBm] at them, clipped to ``space``."""
     serving = state.serving
+    if len(serving) == 1:  # one robot: the same clip on Python floats
+        s = int(serving[0])
+        values = [float(rsrp[0, s]) if name == "serving_rsrp_dbm" else
+                  float(s) if name == "serving_cell" else float(getattr(state, name)[0])
+                  for name in structure]
+        return np.array([[min(max(v, lo), hi) for v, lo, hi in
+                          zip(values, space.low.tolist(), space.high.tolist())]],
+                        dtype=np.float32)
     out = np.empty((len(serving), len(structure)))
     for name, j in structure.items():
         if name == "serving_rsrp_dbm":
@@ -90,6 +98,41 @@ def info_arrays(model, state, rsrp: np.ndarray, *, handovers: np.ndarray,
         "time_s": state.time_s.copy(),
         "pose": _columns(state.x, state.y, state.yaw),
     }
+
+
+def info_row(model, state, rsrp: np.ndarray, *, handovers: int, handover_count: int,
+             distance_m: float, reached: bool, collided: bool, out=None) -> dict:
+    """The single env's info dict of a `TaskState` of one robot, with a decision's
+    `StepOutcome` ``out`` if given: ``row_info`` of `info_arrays` (and
+    `step_info_arrays`) built directly from Python scalars, the same keys, values and
+    types without numpy's per-call cost (tested against them)."""
+    s = state.serving.item(0)
+    x, y, yaw = state.x.item(0), state.y.item(0), state.yaw.item(0)
+    row = rsrp[0].tolist()
+    sinr_db, rate = model.link_at(row, s)
+    info = {
+        "rsrp_dbm": np.array(row),
+        "serving_cell": s,
+        "serving_cell_name": model.cell_name_list[s],
+        "serving_rsrp_dbm": row[s],
+        "handover": handovers > 0,
+        "handovers": int(handovers),
+        "handover_count": int(handover_count),
+        "sinr_db": sinr_db,
+        "throughput_mbps": rate,
+        "distance_m": float(distance_m),
+        "goal_distance_m": model.goal_distance_at(x, y),
+        "collided": bool(collided),
+        "is_success": bool(reached),
+        "time_s": state.time_s.item(0),
+        "pose": (x, y, yaw),
+    }
+    if out is not None:  # the outcome's path arrays are its own (a copy would change nothing)
+        info.update(reward_delay=out.delay.item(0), reward_signal=out.signal.item(0),
+                    reward_handover=out.handover.item(0),
+                    path_serving_rsrp_dbm=out.path_serving_rsrp_dbm[0], path_dt_s=out.path_dt_s[0],
+                    path_samples=out.path_samples.item(0))
+    return info
 
 
 def _columns(*columns: np.ndarray) -> np.ndarray:

@@ -109,8 +109,21 @@ def reward_terms_batch(*, distance_before, distance_after, step_length: float, r
 
     Returns:
         ``{"delay": (N,), "signal": (N,), "handover": (N,)}`` float64 arrays. Element-wise
-        only, so each decision's terms are independent of the batch.
+        only, so each decision's terms are independent of the batch. Given one decision as
+        Python floats (``distance_before`` a float), the same numbers as Python floats.
     """
+    if type(distance_before) is float:  # one decision in Python floats: the same numbers
+        if collided:
+            delay = -params.collision_penalty
+        elif reached_goal:
+            delay = params.goal_reward
+        else:
+            delay = -(distance_after - distance_before) / step_length - params.time_penalty
+        q = (mean_rsrp_dbm - params.rsrp_floor_dbm) / (params.rsrp_ceiling_dbm
+                                                      - params.rsrp_floor_dbm)
+        q = min(max(q, 0.0), 1.0)
+        return {"delay": float(delay), "signal": params.signal_scale * (q * q - 1.0),
+                "handover": -params.handover_penalty * float(handovers)}
     delay = np.subtract(distance_after, distance_before)
     delay = -delay / step_length - params.time_penalty
     delay = np.where(collided, -params.collision_penalty,

@@ -57,6 +57,7 @@ __all__ = ["TaskModel", "TaskState", "StepOutcome", "HEADINGS_RAD", "RADIO_STRID
 
 #: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
 HEADINGS_RAD = np.arange(8) * (math.pi / 4)
+_HEADINGS = HEADINGS_RAD.tolist()
 
 #: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
 #: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
@@ -158,6 +159,7 @@ class TaskModel:
         stations = scenario.base_stations
         self.n_cells = self.radio_map.n_cells
         self.cell_names = np.array(self.radio_map.cell_names, dtype=object)
+        self.cell_name_list = list(self.radio_map.cell_names)
         self.noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
         # throughput scales with the occupied bandwidth 12 N_PRB SCS, capped at the
         # scenario's spectral efficiency (radio.link)
@@ -172,11 +174,17 @@ class TaskModel:
                                           radio.a3_offset_db)
         self._n_patches = self._a3_loud.shape[1]
         self._a3_loud_flat = self._a3_loud.reshape(-1)
+        self._a3_loud_rows = list(self._a3_loud)
         n = self.robot_params.ticks_per_decision
         self.n_samples_max = -(-n // RADIO_STRIDE)
         self._sample_ticks = np.arange((n - 1) % RADIO_STRIDE, n, RADIO_STRIDE)
         self.table = DecisionTable(self.layout, self.robot_params, self.step_length,
                                    lag_v_s, lag_omega_s, sample_ticks=self._sample_ticks)
+        # one robot (the single env): the same numbers with fewer numpy calls
+        self._sample_slice = slice(int(self._sample_ticks[0]), n, RADIO_STRIDE)
+        self._sample_times = self.table.tick_times[self._sample_ticks]
+        self._last_tick = np.array([n - 1])
+        self._stopped = np.full((1, self.n_cells), NOT_HELD)  # copied, never written
 
     # ------------------------------------------------------------------ reset
     def reset(self, x, y, yaw) -> tuple[TaskState, np.ndarray]:
@@ -201,10 +209,35 @@ class TaskModel:
         a = np.asarray(actions)
         n = len(state.x)
         if a.shape != (n,) or a.dtype.kind not in "iu" or (n and not (
-                0 <= a.min() and a.max() < 8)):
+                0 <= a.item(0) < 8 if n == 1 else 0 <= a.min() and a.max() < 8)):
             raise ValueError(f"actions must be {n} ints in [0, 7], got {actions!r}")
         x0, y0, yaw0, t0 = state.x, state.y, state.yaw, state.time_s
-        dec = self.table.lookup(x0, y0, yaw0, HEADINGS_RAD[a])
+        if n == 1:
+            # one robot (the single env): the same numbers element by element on Python
+            # floats; when it cannot collide and does not come near the goal (the common
+            # case) the steps are done here, otherwise below as for N robots
+            x0f, y0f = x0.item(0), y0.item(0)
+            dec = self.table.lookup_one(x0f, y0f, yaw0.item(0), _HEADINGS[a.item(0)],
+                                        x0, y0, yaw0)
+            gx, gy, tol = self._goal
+            if not dec.one[2]:
+                yaw_end, length = dec.yaw_length_at(self._last_tick)
+                d_before = float(np.hypot(gx - x0f, gy - y0f))
+                if d_before - length.item(0) > tol + GOAL_MARGIN_M:
+                    if want_paths:
+                        full_xy = dec.xy(None)
+                        sxy, paths = full_xy[:, :, self._sample_slice], [full_xy[0].T]
+                    else:
+                        sxy, paths = dec.sample_xy(), None
+                    x_end, y_end = sxy[0, :, -1].tolist()
+                    st = self._sample_times + t0.item(0)
+                    return self._finish_one(state, x_end, y_end, yaw_end, sxy, st[None],
+                                            self.n_samples_max, d_before,
+                                            float(np.hypot(gx - x_end, gy - y_end)), False,
+                                            False, length, paths)
+            dec.check, dec.wrap = np.array([dec.one[2]]), np.array([dec.one[3]])
+        else:
+            dec = self.table.lookup(x0, y0, yaw0, HEADINGS_RAD[a])
         last = self.table.n_ticks - 1
         n_ticks = np.empty(n, dtype=np.intp)
         n_ticks.fill(last + 1)
@@ -363,15 +396,15 @@ class TaskModel:
         """Radio, A3 rule and reward from the radio samples (N, 2, S) [m] of every robot
         at times ``st`` (N, S) [s]."""
         n, _, s_max = sxy.shape
+        if n == 1:
+            return self._finish_one(state, float(nxt[0][0]), float(nxt[1][0]), nxt[2], sxy, st,
+                                    int(n_samples[0]), float(d_before[0]), float(d_after[0]),
+                                    bool(reached[0]), bool(collided[0]), distance, paths)
         dt = st.copy()
         dt[:, 1:] -= st[:, :-1]
         dt[:, 0] -= state.time_s
-        if n == 1:  # every sample lies within the path length of the start
-            rsrp, patch = self.radio_map.rsrp_along(
-                sxy[0], (float(state.x[0]), float(state.y[0]), float(distance[0])))
-        else:
-            rsrp, patch = self.radio_map.rsrp_along(
-                np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1))
+        rsrp, patch = self.radio_map.rsrp_along(
+            np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1))
         rsrp = rsrp.reshape(self.n_cells, n, s_max)
         patch = patch.reshape(n, s_max)
         serving = state.serving
@@ -415,6 +448,57 @@ class TaskModel:
                               n_samples, paths)
         return next_state, outcome
 
+    def _finish_one(self, state, x_end: float, y_end: float, yaw_end, sxy, st, k: int,
+                    d_before: float, d_after: float, reached: bool, collided: bool, distance,
+                    paths) -> tuple[TaskState, StepOutcome]:
+        """`_finish` of one robot: its steps in the same order on the same numbers, the
+        scalars as Python floats (the radio lookup, the A3 rule and the reward are the same
+        functions; tests/envs/test_task_model.py checks N robots against N single calls).
+        ``k`` is the count of valid samples, ``yaw_end`` and ``distance`` are (1,)."""
+        s_max = sxy.shape[2]
+        dt = np.empty(st.shape)
+        np.subtract(st[:, 1:], st[:, :-1], out=dt[:, 1:])
+        dt[0, 0] = st[0, 0] - state.time_s.item(0)
+        # every sample lies within the path length of the start
+        rsrp, patch = self.radio_map.rsrp_along(
+            sxy[0], (state.x.item(0), state.y.item(0), distance.item(0)))
+        serving = state.serving.item(0)
+        path_rsrp = rsrp[serving:serving + 1]  # (1, S), a view until a handover writes it
+        handovers = 0
+        if np.count_nonzero(self._a3_loud_rows[serving].take(patch)):
+            tracker = self._tracker
+            tracker.serving = serving
+            tracker.timers_s = np.array(state.timers[0], dtype=float)
+            tracker.n_handovers = 0
+            handovers, after = tracker.update_path(rsrp[:, :k].T, dt[0, :k])
+            if handovers:
+                path_rsrp = path_rsrp.copy()
+                path_rsrp[0, :k] = rsrp[after, np.arange(k)]
+                path_rsrp[0, k:] = path_rsrp[0, k - 1]
+            new_serving, timers = np.array([tracker.serving]), tracker.timers_s[None].copy()
+        else:
+            new_serving, timers = state.serving.copy(), self._stopped.copy()
+        if k < s_max:  # the padding does not count
+            total = np.where(np.arange(s_max) < k, path_rsrp, 0.0).sum(axis=1)
+        else:  # ndarray.sum's reduction, without its Python wrapper
+            total = np.add.reduce(path_rsrp, axis=1)
+        terms = reward_terms_batch(distance_before=d_before, distance_after=d_after,
+                                   step_length=self.step_length, reached_goal=reached,
+                                   collided=collided, mean_rsrp_dbm=total.item(0) / k,
+                                   handovers=handovers, params=self.reward_params)
+        reward = combine(terms, self.reward_weights)
+        values = np.array([reward, terms["delay"], terms["signal"], terms["handover"], x_end,
+                           y_end])
+        flags = np.array([reached, collided])
+        counts = np.array([handovers, k])
+        next_state = TaskState(values[4:5], values[5:6], yaw_end, st[:, k - 1], new_serving,
+                               timers)
+        # rsrp_dbm a copy: the path arrays (views of rsrp) may be handed out and written
+        outcome = StepOutcome(values[0:1], values[1:2], values[2:3], values[3:4], flags[:1],
+                              flags[1:], counts[:1], distance, rsrp[:, k - 1][None].copy(),
+                              path_rsrp, dt, counts[1:], paths)
+        return next_state, outcome
+
     # ------------------------------------------------------------- observing
     def link(self, rsrp_dbm: np.ndarray, serving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """SINR [dB] and throughput [Mbit/s] (N,) of the serving cells (N,) given every
@@ -425,9 +509,7 @@ class TaskModel:
         r = np.asarray(rsrp_dbm, dtype=float)
         serving = np.asarray(serving)
         if len(r) == 1:  # the radio's own scalar function (the same numbers)
-            sinr_db, rate = serving_link_at_point(r[0], int(serving[0]), self.noise_dbm,
-                                                  self.bandwidth_mhz,
-                                                  self.max_spectral_efficiency)
+            sinr_db, rate = self.link_at(r[0], int(serving[0]))
             return np.array([sinr_db]), np.array([rate])
         lin = _POW(10.0, r / 10.0).astype(float)  # (N, C)
         rows = np.arange(len(r))
@@ -443,7 +525,18 @@ class TaskModel:
         rate = np.where(sinr_db < SINR_MIN_DB, 0.0, se * self.bandwidth_mhz[serving])
         return sinr_db, rate
 
+    def link_at(self, rsrp_dbm: np.ndarray, serving: int) -> tuple[float, float]:
+        """`link` of one robot, every cell's RSRP (C,) [dBm]: (SINR [dB], throughput
+        [Mbit/s]) as Python floats (`radio.link.serving_link_at_point`)."""
+        return serving_link_at_point(rsrp_dbm, serving, self.noise_dbm, self.bandwidth_mhz,
+                                     self.max_spectral_efficiency)
+
     def goal_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(N,) distance of positions (N,) to the goal centre [m]."""
         gx, gy, _ = self._goal
         return np.hypot(gx - x, gy - y)
+
+    def goal_distance_at(self, x: float, y: float) -> float:
+        """`goal_distance` of one position (the same numpy hypot), a Python float."""
+        gx, gy, _ = self._goal
+        return float(np.hypot(gx - x, gy - y))

@@ -64,7 +64,9 @@ def serving_link_at_point(rsrp_dbm: np.ndarray, serving: int, noise_dbm: np.ndar
                           ) -> tuple[float, float]:
     """`serving_link` for one point, ``rsrp_dbm`` (C,), in plain Python floats: the same
     numbers, several times cheaper for the few cells of a scenario (the env's inner loop)."""
-    lin = [10.0 ** (r / 10.0) for r in np.asarray(rsrp_dbm, dtype=float).tolist()]
+    values = (rsrp_dbm if type(rsrp_dbm) is list  # a list of floats as it is
+              else np.asarray(rsrp_dbm, dtype=float).tolist())
+    lin = [10.0 ** (r / 10.0) for r in values]
     signal = lin[serving]
     interference = max(sum(lin) - signal, 0.0)
     sinr = signal / (interference + 10.0 ** (float(noise_dbm[serving]) / 10.0))

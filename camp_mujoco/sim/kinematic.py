@@ -314,6 +314,9 @@ class DecisionTable:
         self._yaw_lo = np.zeros(bins)
         self._yaw_hi = np.zeros(bins)
         self._filled = np.zeros(bins, dtype=bool)
+        # one robot (`lookup_one`): the same numbers as Python floats
+        self._bin_scalars: dict[int, tuple[float, float, float]] = {}
+        self._yaw_len_end: dict[int, np.ndarray] = {}  # (1, 3, 2) views at the last tick
 
     def _fill(self, k: np.ndarray) -> None:
         """Compute the missing table bins among ``k`` (N,) (bin index + TABLE_HALF_BINS)."""
@@ -335,11 +338,21 @@ class DecisionTable:
             self._reach[i] = max(np.hypot(a[0], a[1]).max(),
                                  np.hypot(b[0], b[1]).max()) + self._diag
             self._filled[i] = True
+            self._bin_scalars[i] = (float(self._reach[i]), float(self._yaw_lo[i]),
+                                    float(self._yaw_hi[i]))
+            self._yaw_len_end[i] = self._yaw_len[i:i + 1, self.n_ticks - 1]
 
     def lookup(self, x0: np.ndarray, y0: np.ndarray, yaw0: np.ndarray,
                heading: np.ndarray) -> "Decisions":
         """The decisions of N robots at rest at (x0, y0, yaw0) (N,) [m, m, rad] toward
-        ``heading`` (N,) [rad]: bins, fractions and the collision pre-check."""
+        ``heading`` (N,) [rad]: bins, fractions and the collision pre-check.
+
+        One robot (the single env) takes the same arithmetic on Python floats (``%`` is
+        ``np.remainder``'s floored modulo, ``math.cos`` / ``math.sin`` round as numpy's
+        float64 loops here; tested against N robots), without numpy's per-call cost."""
+        if len(x0) == 1:
+            return self.lookup_one(x0.item(0), y0.item(0), yaw0.item(0), heading.item(0),
+                                   x0, y0, yaw0)
         e0 = np.remainder(heading - yaw0 + math.pi, _TWO_PI) - math.pi
         u = e0 / BIN_RAD
         k = np.minimum(np.floor(u), TABLE_HALF_BINS - 1)
@@ -366,6 +379,27 @@ class DecisionTable:
         w[:, 1, 4] = y0
         return Decisions(self, x0, y0, yaw0, k, f, w, check, wrap)
 
+    def lookup_one(self, x0: float, y0: float, yaw0: float, heading: float, *rows
+                   ) -> "Decisions":
+        """`lookup` of one robot from Python floats, element by element as there
+        (``rows``: its (1,) x0, y0, yaw0 arrays, kept by the result)."""
+        u = ((heading - yaw0 + math.pi) % _TWO_PI - math.pi) / BIN_RAD
+        k = min(math.floor(u), TABLE_HALF_BINS - 1)
+        f = u - k
+        k += TABLE_HALF_BINS
+        if not self._filled[k]:
+            self._fill(np.array([k]))
+        inv, pad = self._inv, self._pad
+        reach, lo, hi = self._bin_scalars[k]
+        check = reach >= self._free_dist.item(int(y0 * inv) + pad, int(x0 * inv) + pad)
+        wrap = yaw0 + lo < -math.pi or yaw0 + hi >= math.pi
+        c, s = math.cos(yaw0), math.sin(yaw0)
+        fc, fs = f * c, f * s
+        w = np.array([c, -s, fc, -fs, x0, s, c, fs, fc, y0]).reshape(1, 2, 5)
+        dec = Decisions(self, *rows, None, None, w, None, None)
+        dec.one = (k, f, check, wrap)
+        return dec
+
 
 class Decisions:
     """N looked-up decisions of a `DecisionTable`; positions on demand."""
@@ -375,23 +409,44 @@ class Decisions:
         self.x0, self.y0, self.yaw0 = x0, y0, yaw0
         self.k, self.f, self.w = k, f, w
         self.check, self.wrap = check, wrap
+        # one robot (`DecisionTable.lookup_one`): (bin, fraction, check, wrap) as Python
+        # scalars, and k, f, check, wrap None
+        self.one = None
 
     def sample_xy(self) -> np.ndarray:
         """(N, 2, S) positions (x, y) [m] of every robot at the table's sample ticks (the
         same numbers as the columns of `xy`: each is its own product)."""
+        if self.one is not None:
+            k = self.one[0]
+            return np.matmul(self.w, self.table._xy_samples[k:k + 1])
         return np.matmul(self.w, self.table._xy_samples[self.k])
 
     def xy(self, rows: np.ndarray, ticks: int | None = None) -> np.ndarray:
         """(n, 2, ticks) positions (x, y) [m] of ``rows`` at the first ``ticks`` ticks
-        (default all)."""
-        m = self.table._xy[self.k[rows]]
+        (default all). One robot: ``rows`` is ignored (its view of the bin, no gather)."""
+        if self.one is not None:
+            k = self.one[0]
+            m, w = self.table._xy[k:k + 1], self.w
+        else:
+            m, w = self.table._xy[self.k[rows]], self.w[rows]
         if ticks is not None:
             m = m[:, :, :ticks]
-        return np.matmul(self.w[rows], m)
+        return np.matmul(w, m)
 
     def yaw_length_at(self, tick: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Heading [rad] (wrapped to [-pi, pi) where the bin leaves that range, as the
         backend does) and path length [m] of every robot at tick ``tick`` (N,)."""
+        if self.one is not None:  # one robot: the same product, the wrap on floats
+            k, f, _, wrap = self.one
+            t = tick.item(0)
+            w = np.array((1.0, f, self.yaw0.item(0), 1.0, f, 0.0)).reshape(1, 2, 3)
+            table = self.table
+            m = (table._yaw_len_end[k] if t == table.n_ticks - 1
+                 else table._yaw_len[k:k + 1, t])
+            out = np.matmul(w, m)
+            if wrap:
+                out[0, 0, 0] = (out.item(0) + math.pi) % _TWO_PI - math.pi
+            return out[:, 0, 0], out[:, 1, 1]
         n = len(self.k)
         m = self.table._yaw_len[self.k, tick]  # (N, 3, 2)
         # rows (1, f, yaw0) and (1, f, 0), as the backend's matrix does it

@@ -147,3 +147,39 @@ def test_bad_actions_are_a_value_error(thesis, actions):
     state, _ = thesis.reset([20.0], [10.0], [0.0])
     with pytest.raises(ValueError, match="actions must be"):
         thesis.step(state, actions)
+
+
+@pytest.mark.parametrize("name", ["thesis", "three_cell"])
+def test_single_robot_readout_equals_the_batched_readout(name, thesis, three_cell):
+    """`readout.info_row` and the one-robot `observations` (Python floats) give the entries,
+    values and types of `row_info` over `info_arrays` / the N-robot observations."""
+    from gymnasium import spaces
+
+    from camp_mujoco.envs.readout import (info_arrays, info_row, observations, row_info,
+                                          step_info_arrays)
+
+    model = {"thesis": thesis, "three_cell": three_cell}[name]
+    structure = {"x": 0, "y": 1, "yaw": 2, "serving_rsrp_dbm": 3, "serving_cell": 4}
+    space = spaces.Box(np.array([1.0, 1.0, -3.0, -100.0, 0.0], np.float32),
+                       np.array([30.0, 20.0, 3.0, -50.0, 1.0], np.float32))
+    rng = np.random.default_rng(5)
+    states = _states(model, rng, 40)
+    nxt, out = model.step(states, rng.integers(8, size=40), want_paths=True)
+    batch_obs = observations(space, structure, nxt, out.rsrp_dbm)
+    arrays = info_arrays(model, nxt, out.rsrp_dbm, handovers=out.handovers,
+                         handover_count=out.handovers + 3, distance_m=out.distance_m,
+                         reached=out.reached, collided=out.collided)
+    arrays.update(step_info_arrays(out))
+    for i in range(40):
+        one = out._replace(**{f: getattr(out, f)[i:i + 1] for f in out._fields if f != "paths"})
+        want = row_info(arrays, i)
+        got = info_row(model, nxt.row(i), out.rsrp_dbm[i:i + 1], handovers=int(out.handovers[i]),
+                       handover_count=int(out.handovers[i]) + 3,
+                       distance_m=float(out.distance_m[i]), reached=bool(out.reached[i]),
+                       collided=bool(out.collided[i]), out=one)
+        assert list(got) == list(want)
+        for key, value in want.items():
+            assert type(got[key]) is type(value), key
+            np.testing.assert_array_equal(got[key], value, err_msg=key)
+        np.testing.assert_array_equal(
+            observations(space, structure, nxt.row(i), out.rsrp_dbm[i:i + 1]), batch_obs[i:i + 1])
