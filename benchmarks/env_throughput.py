@@ -48,10 +48,12 @@ from _machine import machine_line  # noqa: E402
 
 def warm_up(env) -> None:
     """Fill the kinematic backend's lazily built decision table (a one-off ~2.5 s per
-    process), so the timing measures steady state; MuJoCo has nothing to warm."""
+    process) and the task model's copy of it, so the timing measures steady state; MuJoCo
+    has nothing to warm."""
     backend = env.unwrapped.backend
     if hasattr(backend, "warm_up"):
         backend.warm_up(env.unwrapped.step_length)
+        env.unwrapped.model.table.warm_up()
 
 
 def time_env(env_id: str, scenario: str, decisions: int, seed: int = 0) -> float:
@@ -95,8 +97,9 @@ def time_vector(env_id: str, scenario: str, num_envs: int, decisions: int,
     envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
                         scenario=scenario)
     rng = np.random.default_rng(seed)
+    envs.model.table.warm_up()
     envs.reset(seed=seed)
-    for _ in range(10):  # warm-up (fills the decision table's bins)
+    for _ in range(10):  # warm-up
         envs.step(rng.integers(8, size=num_envs))
     steps = max(1, -(-decisions // num_envs))
     start = time.perf_counter()

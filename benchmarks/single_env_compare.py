@@ -7,7 +7,7 @@ Each round starts one process per checkout (``PYTHONPATH=ROOT``, the same interp
 the same numpy / gymnasium), first the baseline, then the candidate (default: this
 checkout). Each process times ``gym.make("camp_mujoco/CampNav-v0", scenario="thesis")``
 with uniformly random actions (seed 0), resetting at episode end, after filling the
-kinematic decision table: the best of ``--repeats`` runs of ``--decisions`` decisions [us
+kinematic decision table (the backend's and, where there is one, the task model's): the best of ``--repeats`` runs of ``--decisions`` decisions [us
 per decision]. The candidate's process, when its checkout has the native vector env, also
 times ``gym.make_vec(..., num_envs=N, vectorization_mode="vector_entry_point")`` (best of
 ``--repeats`` x 40 steps) [us per robot decision]. One thread (``OMP_NUM_THREADS=1``).
@@ -34,6 +34,9 @@ env = gym.make("camp_mujoco/CampNav-v0", scenario="thesis")
 backend = env.unwrapped.backend
 if hasattr(backend, "warm_up"):
     backend.warm_up(env.unwrapped.step_length)
+model = getattr(env.unwrapped, "model", None)  # the task model's table (branch vector)
+if model is not None:
+    model.table.warm_up()
 rng = np.random.default_rng(0)
 env.reset(seed=0)
 for _ in range(200):  # warm-up
@@ -56,6 +59,7 @@ try:
 except Exception:
     envs = None
 if envs is not None:
+    envs.model.table.warm_up()
     envs.reset(seed=0)
     for _ in range(10):
         envs.step(rng.integers(8, size=num_envs))

@@ -111,7 +111,7 @@ def info_row(model, state, rsrp: np.ndarray, *, handovers: int, handover_count: 
     row = rsrp[0].tolist()
     sinr_db, rate = model.link_at(row, s)
     info = {
-        "rsrp_dbm": np.array(row),
+        "rsrp_dbm": rsrp[0].copy(),
         "serving_cell": s,
         "serving_cell_name": model.cell_name_list[s],
         "serving_rsrp_dbm": row[s],

@@ -35,6 +35,15 @@ All arithmetic is element-wise over robots (rare branches, such as collisions, g
 arrivals and paths where the A3 rule must run, loop over their robots with the same
 per-robot code), so robot i's numbers do not depend on N or on the other robots: a batch
 of N equals N single-robot calls bit for bit.
+
+N = 1 (the single env, the training path) is not a batch of one: numpy's per-call cost
+would dominate. The same functions take a scalar branch there (`TaskModel.step`'s
+common case of a free path away from the goal, `DecisionTable.lookup_one`, the one-robot
+`_finish_one`, `reward_terms_batch` on floats, `readout.info_row`): the same operations
+in the same order on Python floats, numpy only for the table products and the radio
+lookup (the same calls as for N robots), so the numbers stay bit-identical (tested:
+tests/envs/test_task_model.py, tests/envs/test_camp_nav_vector.py). Rare cases (a
+collision, the goal within reach) run the N-robot code with N = 1.
 """
 
 from __future__ import annotations
@@ -58,6 +67,7 @@ __all__ = ["TaskModel", "TaskState", "StepOutcome", "HEADINGS_RAD", "RADIO_STRID
 #: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
 HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 _HEADINGS = HEADINGS_RAD.tolist()
+_new = tuple.__new__
 
 #: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
 #: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
@@ -184,6 +194,7 @@ class TaskModel:
         self._sample_slice = slice(int(self._sample_ticks[0]), n, RADIO_STRIDE)
         self._sample_times = self.table.tick_times[self._sample_ticks]
         self._last_tick = np.array([n - 1])
+        self._row0 = np.zeros(1, dtype=np.intp)
         self._stopped = np.full((1, self.n_cells), NOT_HELD)  # copied, never written
 
     # ------------------------------------------------------------------ reset
@@ -214,18 +225,23 @@ class TaskModel:
         x0, y0, yaw0, t0 = state.x, state.y, state.yaw, state.time_s
         if n == 1:
             # one robot (the single env): the same numbers element by element on Python
-            # floats; when it cannot collide and does not come near the goal (the common
+            # floats; when it does not collide and does not come near the goal (the common
             # case) the steps are done here, otherwise below as for N robots
             x0f, y0f = x0.item(0), y0.item(0)
             dec = self.table.lookup_one(x0f, y0f, yaw0.item(0), _HEADINGS[a.item(0)],
                                         x0, y0, yaw0)
             gx, gy, tol = self._goal
-            if not dec.one[2]:
+            full_xy, free = None, True
+            if dec.one[2]:  # the path may reach an occupied cell: the same test as below
+                _, hit, full_xy = dec.first_hits(self._row0)
+                free = not hit.item(0)
+            if free:
                 yaw_end, length = dec.yaw_length_at(self._last_tick)
                 d_before = float(np.hypot(gx - x0f, gy - y0f))
                 if d_before - length.item(0) > tol + GOAL_MARGIN_M:
                     if want_paths:
-                        full_xy = dec.xy(None)
+                        if full_xy is None:
+                            full_xy = dec.xy(None)
                         sxy, paths = full_xy[:, :, self._sample_slice], [full_xy[0].T]
                     else:
                         sxy, paths = dec.sample_xy(), None
@@ -491,12 +507,14 @@ class TaskModel:
                            y_end])
         flags = np.array([reached, collided])
         counts = np.array([handovers, k])
-        next_state = TaskState(values[4:5], values[5:6], yaw_end, st[:, k - 1], new_serving,
-                               timers)
+        # tuple.__new__: the NamedTuples without their keyword-handling constructor
+        next_state = _new(TaskState, (values[4:5], values[5:6], yaw_end, st[:, k - 1],
+                                      new_serving, timers))
         # rsrp_dbm a copy: the path arrays (views of rsrp) may be handed out and written
-        outcome = StepOutcome(values[0:1], values[1:2], values[2:3], values[3:4], flags[:1],
-                              flags[1:], counts[:1], distance, rsrp[:, k - 1][None].copy(),
-                              path_rsrp, dt, counts[1:], paths)
+        outcome = _new(StepOutcome, (values[0:1], values[1:2], values[2:3], values[3:4],
+                                     flags[:1], flags[1:], counts[:1], distance,
+                                     rsrp[:, k - 1][None].copy(), path_rsrp, dt, counts[1:],
+                                     paths))
         return next_state, outcome
 
     # ------------------------------------------------------------- observing

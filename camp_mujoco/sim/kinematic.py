@@ -175,9 +175,9 @@ class KinematicBackend(Backend):
         """Adopt a pose computed elsewhere verbatim (at rest; no collision check, no yaw
         wrap, clock unchanged): the kinematic env moves the robot with its vectorised task
         model and keeps this backend's ``pose`` in step with it."""
-        x, y, yaw = (float(c) for c in pose)
-        self._reset(x, y, yaw)
-        self._pose = (x, y, yaw)
+        x, y, yaw = pose = tuple(map(float, pose))
+        self._x, self._y, self._yaw = x, y, yaw  # `_reset`, inlined
+        self._pose = pose
 
     def warm_up(self, step_length_m: float = 1.0) -> int:
         """Compute every table bin for this step length; returns the number of bins."""
@@ -318,6 +318,12 @@ class DecisionTable:
         self._bin_scalars: dict[int, tuple[float, float, float]] = {}
         self._yaw_len_end: dict[int, np.ndarray] = {}  # (1, 3, 2) views at the last tick
 
+    def warm_up(self) -> int:
+        """Fill every table bin now (otherwise each is filled at its first use); returns
+        the number of bins."""
+        self._fill(np.arange(2 * TABLE_HALF_BINS))
+        return 2 * TABLE_HALF_BINS
+
     def _fill(self, k: np.ndarray) -> None:
         """Compute the missing table bins among ``k`` (N,) (bin index + TABLE_HALF_BINS)."""
         filled = self._filled[k]
@@ -403,6 +409,8 @@ class DecisionTable:
 
 class Decisions:
     """N looked-up decisions of a `DecisionTable`; positions on demand."""
+
+    __slots__ = ("table", "x0", "y0", "yaw0", "k", "f", "w", "check", "wrap", "one")
 
     def __init__(self, table: DecisionTable, x0, y0, yaw0, k, f, w, check, wrap):
         self.table = table
