@@ -52,13 +52,19 @@ def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.n
     (N, C) [dBm] at them, clipped to ``space``."""
     serving = state.serving
     if len(serving) == 1:  # one robot: the same clip on Python floats
-        s = int(serving[0])
-        values = [float(rsrp[0, s]) if name == "serving_rsrp_dbm" else
-                  float(s) if name == "serving_cell" else float(getattr(state, name)[0])
-                  for name in structure]
-        return np.array([[min(max(v, lo), hi) for v, lo, hi in
-                          zip(values, space.low.tolist(), space.high.tolist())]],
-                        dtype=np.float32)
+        s = serving.item(0)
+        values = []
+        for name in structure:  # in index order
+            if name == "serving_rsrp_dbm":
+                values.append(rsrp.item(0, s))
+            elif name == "serving_cell":
+                values.append(float(s))
+            else:  # x, y, yaw: fields of the state
+                values.append(getattr(state, name).item(0))
+        lo, hi = space.low.tolist(), space.high.tolist()
+        for j, v in enumerate(values):
+            values[j] = min(max(v, lo[j]), hi[j])
+        return np.array([values], dtype=np.float32)
     out = np.empty((len(serving), len(structure)))
     for name, j in structure.items():
         if name == "serving_rsrp_dbm":
