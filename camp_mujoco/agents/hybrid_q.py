@@ -32,6 +32,12 @@ per decision. The greedy policy is the same either way (one action per cell). An
 pending when the episode ends (truncation) or when the codebook merges or prunes is
 dropped without an update.
 
+Action masks (``use_action_mask``; e.g. CampNav's ``info["action_mask"]`` from local
+sensing): ``act``, ``greedy_action`` take ``mask`` (n,) of the current state and ``observe``
+takes ``next_mask`` of the next one; the agent then explores, acts greedily and bootstraps
+(max over a') over the allowed actions only. An all-zero mask means "no information" and
+allows every action. Masks change nothing else: the Q-table keeps a row entry per action.
+
 Exploration: with probability epsilon a uniform action; otherwise the greedy action, plus,
 when ``explore_bonus = c > 0`` and exploring, a count bonus: argmax_a Q[k, a] + c /
 sqrt(1 + visit_counts[k, a]) (optimism for rarely tried actions of a cell; greedy
@@ -101,6 +107,7 @@ class HybridQAgent:
     explore_bonus : float >= 0      count bonus c of exploring greedy actions (0: none)
     hold_action : bool              hold each action until the cell changes (SMDP updates)
     hold_max : int >= 1             longest hold [decisions]
+    use_action_mask : bool          the training loop passes the env's action masks
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -108,7 +115,8 @@ class HybridQAgent:
                  alpha=0.5, alpha_decay=0.999, alpha_min=0.0, epsilon=1.0, epsilon_decay=0.995,
                  epsilon_min=0.01, vq_every=1, vq_step=0.05, vq_step_decay=0.99, normalize=False,
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
-                 vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50, seed=0):
+                 vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
+                 use_action_mask=False, seed=0):
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
             raise AgentConfigError(f"observation_space must be a 1-D gymnasium Box, got {observation_space!r}")
         if not isinstance(action_space, spaces.Discrete):
@@ -158,6 +166,9 @@ class HybridQAgent:
             raise AgentConfigError(f"hold_action must be true or false, got {hold_action!r}")
         self.hold_action = bool(hold_action)
         self.hold_max = check_int("hold_max", hold_max, minimum=1)
+        if not isinstance(use_action_mask, (bool, np.bool_)):
+            raise AgentConfigError(f"use_action_mask must be true or false, got {use_action_mask!r}")
+        self.use_action_mask = bool(use_action_mask)
         if self.hold_action and self.replay_batch:
             raise AgentConfigError("hold_action does not combine with replay_batch > 0 (replayed "
                                    "single-decision updates would reintroduce self-transitions)")
@@ -210,14 +221,28 @@ class HybridQAgent:
     def _indices(self, x: np.ndarray) -> np.ndarray:
         return self.quantizer._assign_many(self._features(x))
 
-    def _td(self, k: int, a: int, r: float, k2: int, terminated: bool) -> float:
-        target = r if terminated else r + self.gamma * float(self.q_table[k2].max())
+    def _allowed(self, mask) -> np.ndarray | None:
+        """Boolean (n,) of the allowed actions, or None for "all" (no mask or all zero)."""
+        if mask is None:
+            return None
+        m = np.asarray(mask)
+        if m.shape != (self.n_actions,):
+            raise ObservationError(f"action mask must have shape ({self.n_actions},), got {m.shape}")
+        allowed = m.astype(bool)
+        return allowed if allowed.any() else None
+
+    def _best(self, k: int, allowed: np.ndarray | None) -> float:
+        row = self.q_table[k]
+        return float(row.max() if allowed is None else row[allowed].max())
+
+    def _td(self, k: int, a: int, r: float, k2: int, terminated: bool, allowed=None) -> float:
+        target = r if terminated else r + self.gamma * self._best(k2, allowed)
         td = target - self.q_table[k, a]
         self.q_table[k, a] += self.alpha * td
         self.visit_counts[k, a] += 1.0
         return float(td)
 
-    def _hold(self, x, k: int, a: int, r: float, k2: int, terminated: bool) -> float:
+    def _hold(self, x, k: int, a: int, r: float, k2: int, terminated: bool, allowed=None) -> float:
         """Accumulate a held action; one SMDP update when it ends (module docstring)."""
         opt = self._option
         if opt is None or opt[0] != k or opt[1] != a:
@@ -228,7 +253,7 @@ class HybridQAgent:
         if not (terminated or k2 != k or opt[4] >= self.hold_max):
             return 0.0
         self._option = None
-        target = opt[2] if terminated else opt[2] + opt[3] * float(self.q_table[k2].max())
+        target = opt[2] if terminated else opt[2] + opt[3] * self._best(k2, allowed)
         td = target - self.q_table[k, a]
         self.q_table[k, a] += self.alpha * td
         self.visit_counts[k, a] += 1.0
@@ -246,29 +271,39 @@ class HybridQAgent:
             raise RuntimeError(f"Q-table has {self.q_table.shape[0]} rows but quantizer K={self.quantizer.K}")
 
     # ------------------------------------------------------------------ API
-    def greedy_action(self, obs) -> int:
-        """argmax_a Q(assign(obs), a) (first maximum on ties)."""
+    def greedy_action(self, obs, mask=None) -> int:
+        """argmax_a Q(assign(obs), a) over the allowed actions (first maximum on ties)."""
         k = self._index(self._check_obs(obs))
-        return int(np.argmax(self.q_table[k])) + self.action_start
+        allowed = self._allowed(mask)
+        if allowed is None:
+            return int(np.argmax(self.q_table[k])) + self.action_start
+        return int(np.argmax(np.where(allowed, self.q_table[k], -np.inf))) + self.action_start
 
-    def act(self, obs, explore: bool = True) -> int:
+    def act(self, obs, explore: bool = True, mask=None) -> int:
         """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
         exploring greedy choices add the count bonus; a held action is returned while the state
         stays in its cell (module docstring)."""
         if explore and self._option is not None:
             if self._index(self._check_obs(obs)) == self._option[0]:
                 return self._option[1] + self.action_start
+        allowed = self._allowed(mask)
         if explore and self.rng.random() < self.epsilon:
             self._check_obs(obs)
-            return int(self.rng.integers(self.n_actions)) + self.action_start
+            if allowed is None:
+                return int(self.rng.integers(self.n_actions)) + self.action_start
+            choices = np.flatnonzero(allowed)
+            return int(choices[self.rng.integers(choices.size)]) + self.action_start
         if explore and self.explore_bonus > 0.0:
             k = self._index(self._check_obs(obs))
-            bonus = self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
-            return int(np.argmax(self.q_table[k] + bonus)) + self.action_start
-        return self.greedy_action(obs)
+            value = self.q_table[k] + self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
+            if allowed is not None:
+                value = np.where(allowed, value, -np.inf)
+            return int(np.argmax(value)) + self.action_start
+        return self.greedy_action(obs, mask)
 
-    def observe(self, obs, action, reward, next_obs, terminated) -> float:
-        """Learn from one transition (see module docstring); returns the TD error."""
+    def observe(self, obs, action, reward, next_obs, terminated, next_mask=None) -> float:
+        """Learn from one transition (see module docstring); ``next_mask``: the action mask
+        of ``next_obs`` (bootstrap over its allowed actions). Returns the TD error."""
         x = self._check_obs(obs, "obs")
         x2 = self._check_obs(next_obs, "next_obs")
         a = int(action) - self.action_start
@@ -282,10 +317,11 @@ class HybridQAgent:
             self._version += 1
         k = self._index(x)
         k2 = self._index(x2)
+        allowed = self._allowed(next_mask)
         if self.hold_action:
-            td = self._hold(x, k, a, float(reward), k2, terminated)
+            td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
         else:
-            td = self._td(k, a, float(reward), k2, terminated)
+            td = self._td(k, a, float(reward), k2, terminated, allowed)
             if self._value_aware:
                 self.quantizer.observe_td(self._features(x), k, a, td)
         if self.replay is not None:
@@ -330,7 +366,8 @@ class HybridQAgent:
             "replay_capacity": self.replay_capacity, "replay_batch": self.replay_batch,
             "vq_replay_batch": self.vq_replay_batch, "q_init": self.q_init,
             "vq_priority": self.vq_priority, "explore_bonus": self.explore_bonus,
-            "hold_action": self.hold_action, "hold_max": self.hold_max, "seed": self.seed,
+            "hold_action": self.hold_action, "hold_max": self.hold_max,
+            "use_action_mask": self.use_action_mask, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -89,7 +89,7 @@ def cmd_eval(args) -> int:
     from camp_mujoco.envs import ENV_IDS
     from camp_mujoco.experiments.config import config_from_dict
     from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
-    from camp_mujoco.experiments.training import check_agent_fits_env, load_checkpoint
+    from camp_mujoco.experiments.training import check_agent_fits_env, greedy_policy, load_checkpoint
     from camp_mujoco.io.atomic import atomic_write_text, check_output_file
 
     if args.out:  # before the evaluation, not after it
@@ -113,7 +113,7 @@ def cmd_eval(args) -> int:
         env.close()
         raise
     starts = evaluation_starts(env, n, seed)
-    metrics = evaluate(agent.greedy_action, env, starts)
+    metrics = evaluate(greedy_policy(agent, env), env, starts)
     env.close()
     summary = summarize(metrics)
     print(f"camp eval: {args.checkpoint} on {env_id} ({config.env.scenario}), {n} starts (seed {seed})")

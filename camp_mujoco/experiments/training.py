@@ -46,12 +46,12 @@ from tqdm.auto import tqdm
 import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.agents import CheckpointError, HybridQAgent
 from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
-from camp_mujoco.experiments.config import RunConfig
+from camp_mujoco.experiments.config import ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
                                                 save_trajectories, summarize)
 from camp_mujoco.io.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
-__all__ = ["train", "train_episode", "episode_seed", "make_env", "load_checkpoint",
+__all__ = ["train", "train_episode", "greedy_policy", "episode_seed", "make_env", "load_checkpoint",
            "save_checkpoint", "check_scenario", "check_training_state",
            "check_agent_fits_env", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
@@ -80,14 +80,35 @@ def make_env(config: RunConfig, env_id: str | None = None):
     return gym.make(env_id or config.env.id, **config.env.make_kwargs())
 
 
+def _mask(agent, info: dict):
+    """The env's action mask when the agent uses masks (``agent.use_action_mask``)."""
+    if not getattr(agent, "use_action_mask", False):
+        return None
+    if "action_mask" not in info:
+        raise ConfigError("agent", "agent.use_action_mask", True, "the env reports no action "
+                          "mask; make it with env.kwargs.action_mask = true")
+    return info["action_mask"]
+
+
+def greedy_policy(agent, env):
+    """The agent's greedy policy obs -> action for ``evaluate``; a masked agent reads the
+    env's current mask (``env.action_masks()``)."""
+    if not getattr(agent, "use_action_mask", False):
+        return agent.greedy_action
+    masks = env.unwrapped.action_masks
+    return lambda obs: agent.greedy_action(obs, masks())
+
+
 def train_episode(agent, env, seed: int) -> tuple[float, int]:
     """One exploring episode from ``env.reset(seed=seed)``; returns (return, decisions)."""
-    obs, _ = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed)
+    mask = _mask(agent, info)
     episode_return, decisions = 0.0, 0
     while True:
-        action = agent.act(obs, explore=True)
-        next_obs, reward, terminated, truncated, _ = env.step(action)
-        agent.observe(obs, action, reward, next_obs, terminated)  # truncation bootstraps
+        action = agent.act(obs, explore=True, mask=mask)
+        next_obs, reward, terminated, truncated, info = env.step(action)
+        mask = _mask(agent, info)
+        agent.observe(obs, action, reward, next_obs, terminated, next_mask=mask)  # truncation bootstraps
         obs = next_obs
         episode_return += float(reward)
         decisions += 1
@@ -282,7 +303,8 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
                 "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
 
     def greedy_eval(trajectories: bool = False):
-        return evaluate(agent.greedy_action, eval_env, starts, return_trajectories=trajectories)
+        return evaluate(greedy_policy(agent, eval_env), eval_env, starts,
+                        return_trajectories=trajectories)
 
     # -- the loop
     t_call = time.perf_counter()

@@ -104,7 +104,7 @@ def make_policy(*, checkpoint: str | os.PathLike | None = None, planner: str | N
     if checkpoint is not None:
         from camp_mujoco.agents import CheckpointError
         from camp_mujoco.experiments.config import config_from_dict
-        from camp_mujoco.experiments.training import check_agent_fits_env, load_checkpoint
+        from camp_mujoco.experiments.training import check_agent_fits_env, greedy_policy, load_checkpoint
 
         agent, state = load_checkpoint(checkpoint)
         config = (config_from_dict(state["config"], source=f"{checkpoint} (training_state)")
@@ -118,7 +118,7 @@ def make_policy(*, checkpoint: str | os.PathLike | None = None, planner: str | N
         except CheckpointError:
             env.close()
             raise
-        return PolicySpec(agent.greedy_action, f"checkpoint:{checkpoint}", env)
+        return PolicySpec(greedy_policy(agent, env), f"checkpoint:{checkpoint}", env)
 
     if planner not in PLANNERS:
         raise RecordingError(f"planner {planner!r}: use one of {', '.join(PLANNERS)}")
