@@ -1,25 +1,26 @@
-"""``camp run``: the main job, Q-ODA against grid Q-learning, A* and the oracle, in one command.
+"""``camp run``: the main job, value-aware Q-ODA against plain Q-ODA, grid Q-learning, A* and
+the oracle, in one command.
 
 On one scenario (default: the default one), in this order:
 
-1. four runs through the sweep machinery (`run_sweep`, a local process pool; one result
+1. five runs through the sweep machinery (`run_sweep`, a local process pool; one result
    file per run under ``<out>/runs``, so an interrupted ``camp run`` resumes and a finished
-   one is only re-reported): Q-ODA trained with the shipped ``oda`` config and grid
-   Q-learning with the shipped ``grid`` config (its bounds spanning the hall), both on the
-   kinematic env with their shipped number of episodes (or ``--episodes``), then evaluated
-   greedily; A* and the oracle evaluated directly; all four on the same fixed evaluation
-   starts (the ``oda`` config's ``training.eval_starts`` / ``eval_seed``) and scored with
-   the full reward;
-2. the learned Q-ODA greedy policy for one episode in the MuJoCo env
+   one is only re-reported): value-aware Q-ODA (the shipped ``voda`` config, the best
+   learner of ``benchmarks/results/grid_vs_oda``), the thesis's plain Q-ODA (``oda``) and
+   grid Q-learning (``grid``, its bounds spanning the hall), all on the kinematic env with
+   their shipped number of episodes (or ``--episodes``), then evaluated greedily; A* and the
+   oracle evaluated directly; all on the same fixed evaluation starts (the ``oda`` config's
+   ``training.eval_starts`` / ``eval_seed``) and scored with the full reward;
+2. the learned value-aware Q-ODA greedy policy for one episode in the MuJoCo env
    (``camp_mujoco/CampNavMujoco-v0``) from the first evaluation start, next to the same
    policy's kinematic rollout from that start: whether each reaches the goal, where each
    ends, how far apart;
 3. the report in ``--out``: ``report.md`` (the table below, the MuJoCo comparison, the
    wall time), ``report.json`` (the same numbers), ``configs/<method>.json`` (the resolved
    training configs), ``trajectories.csv`` and ``rollout.json`` (the kinematic and MuJoCo
-   Q-ODA rollouts, decision by decision) and, with matplotlib, ``trajectories.png`` (every
+   rollouts, decision by decision) and, with matplotlib, ``trajectories.png`` (every
    method from the first three evaluation starts over the RSRP map, and the MuJoCo track),
-   ``oda_codebook.png`` (ODA codevectors, Voronoi cells, greedy actions) and ``curves.png``
+   ``oda_codebook.png`` (the value-aware codevectors, Voronoi cells, greedy actions) and ``curves.png``
    (greedy learning curves).
 
 Table columns, per method, over the evaluation starts: success rate; mean full-reward
@@ -60,10 +61,13 @@ QUICK = {"episodes": 3, "eval_starts": 3, "mujoco_decisions": 5}
 #: scenario, so a policy that reaches the goal at all does so well within it.
 MUJOCO_DECISIONS = 200
 #: Report label -> config or planner name.
-METHOD_LABELS = {"Q-ODA": "oda", "grid Q-learning": "grid", "A*": "astar", "oracle": "oracle"}
+METHOD_LABELS = {"value-aware Q-ODA": "voda", "Q-ODA": "oda", "grid Q-learning": "grid",
+                 "A*": "astar", "oracle": "oracle"}
+#: The learner the main job runs in MuJoCo and draws the codebook of.
+PRIMARY = "value-aware Q-ODA"
 ROLLOUT_FIELDS = ("backend", "decision", "time_s", "x_m", "y_m", "yaw_rad", "serving_cell",
                   "serving_rsrp_dbm", "handovers", "full_reward", "goal_reached", "collided")
-_CONFIG_FILES = {"Q-ODA": "oda", "grid Q-learning": "grid"}
+_CONFIG_FILES = {"value-aware Q-ODA": "voda", "Q-ODA": "oda", "grid Q-learning": "grid"}
 
 
 def _fmt(value, digits: int = 1) -> str:
@@ -87,11 +91,14 @@ def main_job_specs(scenario: str, seed: int = 0, episodes: int | None = None,
     n_starts = shipped.eval_starts if eval_starts is None else int(eval_starts)
     evaluation = [f"training.eval_starts={n_starts}", f"training.eval_seed={shipped.eval_seed}"]
     training = list(evaluation)
+    if episodes is None:  # one budget for every learner: the primary learner's shipped one
+        episodes = load_config("voda").training.episodes
     if episodes is not None:
         every = max(1, int(episodes) // 12)
         training += [f"training.episodes={int(episodes)}", f"training.eval_every={every}",
                      f"training.checkpoint_every={every}"]
     return {
+        PRIMARY: RunSpec("voda", scenario, seed, tuple(training), PRIMARY),
         "Q-ODA": RunSpec("oda", scenario, seed, tuple(training), "Q-ODA"),
         "grid Q-learning": RunSpec("grid", scenario, seed,
                                    tuple(training + bounds_overrides("grid", scenario)),
@@ -163,7 +170,8 @@ def _rollout_rows(backend: str, start, infos: list[dict]) -> list[dict]:
 
 def _compare_rollouts(config, agent, start, shortest_m: float, mujoco_decisions: int | None,
                       mujoco: bool, progress: bool | None) -> dict:
-    """The Q-ODA greedy policy from ``start`` on the kinematic env and (optionally) MuJoCo."""
+    """The primary learner's greedy policy from ``start`` on the kinematic env and
+    (optionally) MuJoCo."""
     import gymnasium as gym
     from tqdm.auto import tqdm
 
@@ -179,7 +187,7 @@ def _compare_rollouts(config, agent, start, shortest_m: float, mujoco_decisions:
         t0 = time.perf_counter()
         env = gym.make(env_id, **config.env.make_kwargs())
         total = min(cap or MAX_EPISODE_STEPS, MAX_EPISODE_STEPS)
-        bar = tqdm(total=total, desc=f"Q-ODA on {backend}", unit="dec", leave=False,
+        bar = tqdm(total=total, desc=f"{PRIMARY} on {backend}", unit="dec", leave=False,
                    disable=(backend == "kinematic") or (None if progress is None else not progress))
 
         def policy(obs, _bar=bar):
@@ -261,8 +269,8 @@ def _figures(out: Path, scenario: str, specs: dict[str, RunSpec], agent, rollout
         if path.is_file():
             tracks[label] = load_trajectories(path)[1][:3]
     if rollout is not None and "mujoco" in rollout["backends"]:
-        tracks["Q-ODA in MuJoCo (start 1)"] = [np.asarray(rollout["backends"]["mujoco"]["trail_xy"])]
-        styles["Q-ODA in MuJoCo (start 1)"] = "--"
+        tracks[f"{PRIMARY} in MuJoCo (start 1)"] = [np.asarray(rollout["backends"]["mujoco"]["trail_xy"])]
+        styles[f"{PRIMARY} in MuJoCo (start 1)"] = "--"
     written = []
     fig, ax = plt.subplots(figsize=(7, 7 * u.layout.depth / u.layout.width + 0.4))
     image = draw_map(ax, env, plt)
@@ -273,10 +281,11 @@ def _figures(out: Path, scenario: str, specs: dict[str, RunSpec], agent, rollout
 
     written.append(codebook_figure(
         agent, env, out / "oda_codebook.png", plt,
-        f"{scenario}: Q-ODA codevectors (K = {agent.quantizer.K}), Voronoi cells, greedy actions"))
+        f"{scenario}: {PRIMARY} codevectors (K = {agent.quantizer.K}), Voronoi cells, "
+        "greedy actions"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    for label in ("Q-ODA", "grid Q-learning"):
+    for label in (PRIMARY, "Q-ODA", "grid Q-learning"):
         curve = out / "work" / specs[label].key / "curve.csv"
         if curve.is_file():
             with open(curve) as f:
@@ -333,29 +342,29 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
     # -- 1. the four runs
     budget = ("quick budget" if quick else "shipped budgets" if episodes is None
               else f"{episodes} episodes")
-    print(f"camp run: scenario '{scene.name}', Q-ODA and grid Q-learning ({budget}, seed {seed}), "
+    print(f"camp run: scenario '{scene.name}', {PRIMARY}, Q-ODA and grid Q-learning ({budget}, seed {seed}), "
           f"A* and the oracle -> {out}")
     t0 = time.perf_counter()
-    ordered = [specs[k] for k in ("Q-ODA", "oracle", "grid Q-learning", "A*")]  # longest first
+    ordered = [specs[k] for k in ("Q-ODA", "oracle", PRIMARY, "grid Q-learning", "A*")]  # longest first
     sweep = run_sweep(ordered, out, backend="process", workers=workers, progress=progress,
                       run_progress=progress)
     sweep_s = time.perf_counter() - t0
     by_key = {r["key"]: r for r in sweep["results"]}
     records = {label: by_key[spec.key] for label, spec in specs.items()}
-    starts = [tuple(p["start"]) for p in records["Q-ODA"]["per_start"]]
+    starts = [tuple(p["start"]) for p in records[PRIMARY]["per_start"]]
     for label, record in records.items():  # the same starts for every method
         if [tuple(p["start"]) for p in record["per_start"]] != starts:
-            raise SweepError(f"{label}: evaluated on other starts than Q-ODA")
+            raise SweepError(f"{label}: evaluated on other starts than {PRIMARY}")
     print(f"  {len(sweep['computed'])} runs computed, {len(sweep['skipped'])} reused "
           f"({sweep_s:.0f} s)")
 
-    # -- 2. Q-ODA in MuJoCo next to its kinematic rollout
-    oda_spec = specs["Q-ODA"]
+    # -- 2. the primary learner in MuJoCo next to its kinematic rollout
+    oda_spec = specs[PRIMARY]
     config = learner_config(oda_spec)
     agent, _ = load_checkpoint(out / "work" / oda_spec.key / "agent.npz")
     t0 = time.perf_counter()
     if mujoco:
-        print("  Q-ODA greedy policy in MuJoCo from the first evaluation start ...")
+        print(f"  {PRIMARY} greedy policy in MuJoCo from the first evaluation start ...")
     rollout = _compare_rollouts(config, agent, starts[0], shortest_length_m(scene.layout, starts[0]),
                                 mujoco_decisions, mujoco, progress)
     rollout_s = time.perf_counter() - t0
@@ -396,7 +405,7 @@ def _rollout_sentence(doc: dict) -> str:
     b = doc["rollout_backends"]
     kin = b["kinematic"]
     start = ", ".join(f"{v:.2f}" for v in doc["rollout"]["start"])
-    text = (f"Q-ODA from the first evaluation start ({start}): "
+    text = (f"{PRIMARY} from the first evaluation start ({start}): "
             f"kinematic {'reaches the goal' if kin['reached_goal'] else 'does not reach the goal'} "
             f"in {kin['metrics']['decisions']} decisions, ending at "
             f"({kin['end_pose'][0]:.2f}, {kin['end_pose'][1]:.2f}) m")
@@ -417,12 +426,13 @@ def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
     n = len(doc["eval_starts"])
     w = doc["wall_s"]
     lines = [
-        f"# camp run: Q-ODA vs grid Q-learning, A* and the oracle on '{doc['scenario']}'", "",
+        f"# camp run: {PRIMARY} vs Q-ODA, grid Q-learning, A* and the oracle on "
+        f"'{doc['scenario']}'", "",
         f"Command: `{doc['command']}`"
         + (" (quick budget: a smoke test, not a result)" if doc["quick"] else ""), "",
         f"Machine: {doc['machine']}.", "",
         f"Wall time: {w['total']:.0f} s ({w['runs']:.0f} s for the runs, {len(doc['computed'])} "
-        f"computed and {len(doc['reused'])} reused; {w['rollouts']:.0f} s for the Q-ODA "
+        f"computed and {len(doc['reused'])} reused; {w['rollouts']:.0f} s for the {PRIMARY} "
         f"rollouts; {w['figures']:.0f} s for the figures).", "",
         f"Learners trained on the kinematic env (training seed {doc['seed']}); every method "
         f"evaluated greedily on the same {n} fixed evaluation starts and scored with the full "
@@ -431,13 +441,13 @@ def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
         "path length ratio over the shortest collision-free path, successful episodes only; "
         "handovers, RSRP and time below -100 dBm are means over the starts.", "",
         *_markdown_table(rows), "",
-        "## Q-ODA in MuJoCo", "",
+        f"## {PRIMARY} in MuJoCo", "",
         _rollout_sentence(doc), "",
         "Decision-by-decision poses of both rollouts: `trajectories.csv`; metrics and the "
         "per-tick tracks: `rollout.json`.", "",
         "## Files", "",
-        "- `report.json`: the numbers above; `configs/oda.json`, `configs/grid.json`: the "
-        "resolved training configs",
+        "- `report.json`: the numbers above; `configs/voda.json`, `configs/oda.json`, "
+        "`configs/grid.json`: the resolved training configs",
         "- `runs/<key>.json`: one result record per run (per-start metrics); `work/<key>/`: "
         "checkpoints, agent, learning curve, evaluation trajectories",
     ]
@@ -456,11 +466,12 @@ _positive_int, _nonnegative_int = int_at_least(1), int_at_least(0)
 
 def add_run_parser(commands, func=None) -> argparse.ArgumentParser:
     p = commands.add_parser(
-        "run", help="the main job: train Q-ODA and grid Q-learning, compare with A* and the "
-                    "oracle, run Q-ODA in MuJoCo, write a report",
-        description="Train Q-ODA (config 'oda') and grid Q-learning (config 'grid') on the "
-                    "kinematic env, evaluate both, A* and the oracle on the same fixed starts "
-                    "with the full reward, run the learned Q-ODA policy for one episode in the "
+        "run", help="the main job: train value-aware Q-ODA, Q-ODA and grid Q-learning, compare "
+                    "with A* and the oracle, run value-aware Q-ODA in MuJoCo, write a report",
+        description="Train value-aware Q-ODA (config 'voda'), plain Q-ODA (config 'oda') and "
+                    "grid Q-learning (config 'grid') on the kinematic env, evaluate them, A* and "
+                    "the oracle on the same fixed starts with the full reward, run the learned "
+                    "value-aware Q-ODA policy for one episode in the "
                     "MuJoCo env from the first start, and write report.md (table, MuJoCo "
                     "comparison, wall time), report.json, the resolved configs, the rollouts "
                     "(trajectories.csv, rollout.json) and figures (with matplotlib) into --out. "
@@ -471,10 +482,10 @@ def add_run_parser(commands, func=None) -> argparse.ArgumentParser:
     p.add_argument("--out", default="camp_results", metavar="DIR",
                    help="output directory, created if missing (default: %(default)s)")
     p.add_argument("--episodes", type=_positive_int, default=None, metavar="N",
-                   help="training episodes of both learners (default: the shipped configs', "
-                        "600 for Q-ODA and 400 for grid)")
+                   help="training episodes of every learner (default: the voda config's "
+                        "budget, 500, for all three)")
     p.add_argument("--seed", type=_nonnegative_int, default=0, metavar="S",
-                   help="training seed of both learners; the evaluation starts stay fixed "
+                   help="training seed of the learners; the evaluation starts stay fixed "
                         "(default: %(default)s)")
     p.add_argument("--no-mujoco", dest="mujoco", action="store_false",
                    help="skip the MuJoCo rollout")

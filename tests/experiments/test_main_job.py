@@ -13,7 +13,7 @@ from camp_mujoco.agents import HybridQAgent
 from camp_mujoco.experiments.metrics import iqm
 from camp_mujoco.experiments.report import QUICK
 
-LABELS = ["Q-ODA", "grid Q-learning", "A*", "oracle"]
+LABELS = ["value-aware Q-ODA", "Q-ODA", "grid Q-learning", "A*", "oracle"]
 
 
 def _same(a, b):
@@ -40,7 +40,7 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     md = (out / "report.md").read_text()
     assert doc["scenario"] == "thesis" and doc["quick"] is True
     assert [r["method"] for r in doc["rows"]] == LABELS
-    assert len(doc["computed"]) == 4 and doc["reused"] == []
+    assert len(doc["computed"]) == 5 and doc["reused"] == []
 
     # every method on the same fixed starts
     records = {label: json.loads((out / "runs" / f"{key}.json").read_text())
@@ -74,9 +74,9 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     assert rows["oracle"]["fraction_of_oracle"] == pytest.approx(1.0)
     assert rows["A*"]["success_rate"] == 1.0 and rows["oracle"]["success_rate"] == 1.0
     assert rows["A*"]["K"] is None and rows["grid Q-learning"]["K"] == 121
-    agent = HybridQAgent.load(out / "work" / doc["runs"]["Q-ODA"] / "agent.npz")
-    assert rows["Q-ODA"]["K"] == agent.quantizer.K == records["Q-ODA"]["K"]
-    assert rows["Q-ODA"]["episodes"] == QUICK["episodes"] == agent.episodes
+    agent = HybridQAgent.load(out / "work" / doc["runs"]["value-aware Q-ODA"] / "agent.npz")
+    assert rows["value-aware Q-ODA"]["K"] == agent.quantizer.K == records["value-aware Q-ODA"]["K"]
+    assert rows["value-aware Q-ODA"]["episodes"] == QUICK["episodes"] == agent.episodes
 
     # the resolved configs
     oda = json.loads((out / "configs" / "oda.json").read_text())
@@ -85,10 +85,10 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     assert oda["training"]["episodes"] == grid["training"]["episodes"] == QUICK["episodes"]
     assert oda["env"]["scenario"] == "thesis" and oda["env"]["id"] == "camp_mujoco/CampNav-v0"
 
-    # the kinematic rollout is the Q-ODA evaluation from the first start; MuJoCo was capped
+    # the kinematic rollout is the value-aware Q-ODA evaluation from the first start; MuJoCo was capped
     backends = doc["rollout_backends"]
     kinematic = backends["kinematic"]["metrics"]
-    first = records["Q-ODA"]["per_start"][0]
+    first = records["value-aware Q-ODA"]["per_start"][0]
     for key, value in kinematic.items():
         assert _same(value, first[key]), key
     assert backends["mujoco"]["env_id"] == "camp_mujoco/CampNavMujoco-v0"
@@ -107,7 +107,7 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     end_k, end_m = backends["kinematic"]["end_pose"], backends["mujoco"]["end_pose"]
     assert compare["end_distance_m"] == pytest.approx(math.dist(end_k[:2], end_m[:2]))
     assert compare["max_deviation_m"] < 0.5  # the backends agree decision by decision
-    assert "## Q-ODA in MuJoCo" in md and f"{compare['end_distance_m']:.2f} m" in md
+    assert "## value-aware Q-ODA in MuJoCo" in md and f"{compare['end_distance_m']:.2f} m" in md
     rollout = json.loads((out / "rollout.json").read_text())
     assert rollout["backends"]["mujoco"]["end_pose"] == pytest.approx(end_m)
 
@@ -119,7 +119,7 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     again = _camp("run", "--quick", "--out", str(out), "--no-progress", "--no-mujoco",
                   "--no-figures")
     assert again.returncode == 0, again.stderr
-    assert "0 runs computed, 4 reused" in again.stdout
+    assert "0 runs computed, 5 reused" in again.stdout
     doc2 = json.loads((out / "report.json").read_text())
     assert doc2["rows"] == doc["rows"] and "mujoco" not in doc2["rollout_backends"]
     assert "MuJoCo run skipped" in (out / "report.md").read_text()
