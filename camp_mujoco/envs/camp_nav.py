@@ -10,11 +10,13 @@ import numpy as np
 from gymnasium import spaces
 
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights, combine, reward_terms
+from camp_mujoco.envs.sensing import DEFAULT_MASK_MARGIN_M, LocalSensing
 from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
 from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
+from camp_mujoco.world.lidar import LidarParams
 
 __all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES"]
 
@@ -77,6 +79,12 @@ class CampNavEnv(gym.Env):
     | next | heading (yaw) | rad | [-pi, pi] | ``observe_heading=True`` |
     | next | RSRP of the serving cell, measured at the robot | dBm | [-160, -30] | ``observe_radio=True`` |
     | next | serving cell index | - | [0, n_cells - 1] | ``observe_radio=True`` |
+    | next B | lidar ranges, beam ``i`` at ``beam_angles(lidar)[i]`` counter-clockwise from the robot's forward axis (default 32 beams, 11.25 deg apart, beam 0 straight ahead) | m | [0, ``lidar.range_max``] | ``observe_scan=True`` |
+
+    The scan is taken at rest at the end of each decision (and at reset): on the kinematic
+    env exact ray casts on the layout, on the MuJoCo env ``mj_multiRay`` from the Husky's
+    ``lidar`` site (`camp_mujoco.sim.lidar`), plus Gaussian range noise of ``lidar.noise_std``
+    drawn from the env's seeded generator, clipped to [0, ``range_max``].
 
     ## Rewards
 
@@ -103,6 +111,10 @@ class CampNavEnv(gym.Env):
     ``is_success``; ``time_s`` (simulated); ``pose`` (x, y, yaw); after a step also
     ``path_serving_rsrp_dbm`` (S,) and ``path_dt_s`` (S,): the serving RSRP measured every
     40 ms along the decision's path and the time each sample stands for.
+    ``action_mask`` (``action_mask=True``): int8 (8,), 1 for each heading whose decision
+    would not hit an obstacle the lidar sees (`camp_mujoco.envs.action_mask`); the same as
+    `action_masks()`. The mask is information: a masked heading can still be stepped and
+    still collides (`camp_mujoco.envs.safety.SafetyFilter` replaces it).
 
     ## Starting State
 
@@ -128,13 +140,18 @@ class CampNavEnv(gym.Env):
     | ``reward_params`` | RewardParams or dict | defaults | constants of the reward terms |
     | ``observe_heading`` | bool | False | append the yaw to the observation |
     | ``observe_radio`` | bool | False | append the serving RSRP and cell index |
+    | ``observe_scan`` | bool | False | append the lidar ranges |
+    | ``lidar`` | LidarParams, dict or None | 32 beams, 360 deg, 10 m, no noise | the lidar (`camp_mujoco.world.lidar.LidarParams`) |
+    | ``action_mask`` | bool | False | put ``info["action_mask"]`` in every info (`action_masks()` works either way) |
+    | ``mask_margin`` | float | 0.05 | extra clearance of the mask [m], >= 0, beyond the robot radius and the beam-gap allowance (plus 3 x the range noise std) |
     | ``robot_params`` | RobotParams or None | defaults | robot limits and tracker timing |
     | ``render_view`` | str or None | ``"map"`` | ``"map"`` (top-down OpenCV view); MuJoCo env also ``"follow"``, ``"top_down"``, ``"follow+map"`` |
     | ``render_width``, ``render_height`` | int | 640, 480 | frame size [px] |
 
     ## Version History
 
-    - v0: initial version.
+    - v0: initial version; ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin``
+      and `action_masks()` added as opt-in options (defaults unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / 3.0}  # one frame a decision
@@ -148,13 +165,20 @@ class CampNavEnv(gym.Env):
                  reward_params: RewardParams | dict | None = None,
                  observe_heading: bool = False, observe_radio: bool = False,
                  robot_params: RobotParams | None = None, render_view: str | None = None,
-                 render_width: int = 640, render_height: int = 480):
+                 render_width: int = 640, render_height: int = 480,
+                 observe_scan: bool = False, lidar: LidarParams | dict | None = None,
+                 action_mask: bool = False, mask_margin: float = DEFAULT_MASK_MARGIN_M):
         self._init_kwargs = dict(
             scenario=scenario, render_mode=render_mode, step_length=step_length,
             reward_weights=reward_weights, reward_params=reward_params,
             observe_heading=observe_heading, observe_radio=observe_radio,
             robot_params=robot_params, render_view=render_view, render_width=render_width,
-            render_height=render_height)
+            render_height=render_height, observe_scan=observe_scan, lidar=lidar,
+            action_mask=action_mask, mask_margin=mask_margin)
+        self.lidar = LidarParams.from_value(lidar)  # ValueError names a bad field
+        mask_margin = float(mask_margin)
+        if not math.isfinite(mask_margin) or mask_margin < 0:
+            raise ValueError(f"mask_margin must be a finite number >= 0 [m], got {mask_margin!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
@@ -181,11 +205,15 @@ class CampNavEnv(gym.Env):
         self.reward_params = _as_reward_params(reward_params)
         self.observe_heading = bool(observe_heading)
         self.observe_radio = bool(observe_radio)
+        self.observe_scan = bool(observe_scan)
+        self.emit_action_mask = bool(action_mask)
 
         self.backend = make_backend(self.backend_name, self.layout,
                                     base_stations=self.scenario.base_stations,
                                     radio_map=self.radio_map, params=robot_params)
         self.robot_params = self.backend.params
+        self.sensing = LocalSensing(self.backend, self.lidar, HEADINGS_RAD, step_length,
+                                    margin=mask_margin)
         self.metadata = dict(self.metadata,
                              render_fps=1.0 / self.robot_params.decision_duration_s)
 
@@ -217,6 +245,9 @@ class CampNavEnv(gym.Env):
         if self.observe_radio:
             low += [_RSRP_OBS_RANGE_DBM[0], 0.0]
             high += [_RSRP_OBS_RANGE_DBM[1], float(self.radio_map.n_cells - 1)]
+        if self.observe_scan:
+            low += [0.0] * self.lidar.beams
+            high += [self.lidar.range_max] * self.lidar.beams
         return spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
                           dtype=np.float32)
 
@@ -243,6 +274,7 @@ class CampNavEnv(gym.Env):
 
     def _begin_episode(self, start: tuple[float, float, float]) -> None:
         pose = self.backend.reset(*start)
+        self.sensing.invalidate()
         rsrp = self.radio_map.rsrp_at(np.array([pose[:2]]))[0]
         self._handover.reset(rsrp)
         self._episode = {
@@ -266,6 +298,7 @@ class CampNavEnv(gym.Env):
         d_before = math.hypot(goal.x - x0, goal.y - y0)
 
         result = self.backend.step_decision(_HEADINGS[action], self.step_length)
+        self.sensing.invalidate()
         path, times = result.positions, result.times
         distance = result.distance_m
         hit, d_hit = self._first_goal_tick(path, d_before, distance)
@@ -360,8 +393,12 @@ class CampNavEnv(gym.Env):
             serving = self._handover.serving
             obs += [float(self._episode["rsrp"][serving]), float(serving)]
         low, high = self._obs_low, self._obs_high
-        return np.array([min(max(v, lo), hi) for v, lo, hi in zip(obs, low, high)],
-                        dtype=np.float32)
+        out = np.array([min(max(v, lo), hi) for v, lo, hi in zip(obs, low, high)],
+                       dtype=np.float32)
+        if self.observe_scan:  # the ranges are within [0, range_max] already
+            out = np.concatenate([out, self.sensing.scan(self.np_random, copy=False)],
+                                 dtype=np.float32)
+        return out
 
     def _get_info(self, handovers: int, terms: dict | None) -> dict:
         episode = self._episode
@@ -388,11 +425,21 @@ class CampNavEnv(gym.Env):
             "time_s": float(episode["time_s"]),
             "pose": (float(x), float(y), float(yaw)),
         }
+        if self.emit_action_mask:
+            info["action_mask"] = self.sensing.mask(self.np_random)
         if terms is not None:
             info["reward_delay"] = terms["delay"]
             info["reward_signal"] = terms["signal"]
             info["reward_handover"] = terms["handover"]
         return info
+
+    def action_masks(self) -> np.ndarray:
+        """bool (8,) mask of the current decision (the int8 ``info["action_mask"]`` as bools,
+        the form sb3-contrib's MaskablePPO reads): True where the heading's decision would
+        not hit an obstacle the lidar sees. Computed once per decision."""
+        if self._episode is None:
+            raise RuntimeError("call reset() before action_masks()")
+        return self.sensing.mask(self.np_random).astype(bool)
 
     # --------------------------------------------------------------- render
     def render(self):

@@ -44,9 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
+from camp_mujoco.experiments.deep_rl import track_of
 from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
-from camp_mujoco.experiments.sweep import (BACKENDS, PLANNERS, RunSpec, SweepError, load_results,
-                                          run_sweep)
+from camp_mujoco.experiments.sweep import (BACKENDS, DEEP_RL_METHODS, PLANNERS, RunSpec,
+                                          SweepError, load_results, run_sweep)
 from camp_mujoco.io.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
@@ -55,6 +56,8 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
            "draw_map", "draw_tracks", "codebook_figure", "save_figure", "machine_line"]
 
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "astar", "oracle")
+#: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
+DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
 REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
 DEFAULT_OUT = "camp_results/benchmark"
@@ -80,16 +83,20 @@ def _positive(name: str, value) -> int:
 
 
 def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
-                reward_variants: bool, overrides=()) -> list[RunSpec]:
+                reward_variants: bool, overrides=(),
+                deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS) -> list[RunSpec]:
     """The runs of a benchmark: every scenario x method (x seed for learners).
 
-    ``overrides`` (``KEY=VALUE``) are applied to every learner run after the benchmark's own.
+    ``overrides`` (``KEY=VALUE``) are applied to every learner run after the benchmark's own
+    (not to the deep-RL baselines, which train ``deep_rl_steps`` decisions).
     Raises `SweepError` for an unknown method or a bad count.
     """
     scenarios, methods = list(scenarios), list(methods)
-    unknown = [m for m in methods if m not in METHODS]
+    unknown = [m for m in methods if m not in METHODS + DEEP_RL_METHODS]
     if unknown:
-        raise SweepError(f"unknown methods {unknown}; known: {', '.join(METHODS)}")
+        raise SweepError(f"unknown methods {unknown}; known: "
+                         f"{', '.join(METHODS + DEEP_RL_METHODS)}")
+    deep_rl_steps = _positive("--deep-rl-steps", deep_rl_steps)
     if not scenarios or not methods:
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
@@ -103,6 +110,12 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             if method in PLANNERS:  # the same evaluation starts as the learners
                 specs.append(RunSpec(method, scenario, 0,
                                      (f"training.eval_starts={eval_starts}",), method))
+                continue
+            if method in DEEP_RL_METHODS:  # same starts, a budget in decisions
+                specs += [RunSpec(method, scenario, seed,
+                                  (f"deep_rl.total_steps={deep_rl_steps}",
+                                   f"training.eval_starts={eval_starts}"), method)
+                          for seed in range(seeds)]
                 continue
             config = "grid" if method.startswith("grid") else method
             extra = bounds_overrides(method, scenario)
@@ -238,15 +251,18 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         "with 95 % percentile-bootstrap CIs; success rate averaged over seeds; K = final "
         "number of codevectors (table rows for grids). Planners are deterministic (one row).",
         "",
-        "| scenario | method | seeds | K | IQM full return [95 % CI] | fraction of oracle | "
-        "success | handovers | mean RSRP [dBm] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "Track: `blind` (the thesis task, no action mask) or `masked` (the learner acts on "
+        "the headings the lidar mask allows; same dynamics and reward).", "",
+        "| scenario | method | track | seeds | K | IQM full return [95 % CI] | "
+        "fraction of oracle | success | handovers | mean RSRP [dBm] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         k = "-" if math.isnan(row["K"]) else f"{row['K']:.0f}"
         frac = "-" if math.isnan(row["fraction_of_oracle"]) else f"{row['fraction_of_oracle']:.2f}"
         lines.append(
-            f"| {row['scenario']} | {row['method']} | {row['seeds']} | {k} | "
+            f"| {row['scenario']} | {row['method']} | {track_of(row['method'])} | "
+            f"{row['seeds']} | {k} | "
             f"{row['iqm_full_return']:.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] | "
             f"{frac} | {row['success_rate']:.2f} | {row['mean_handovers']:.2f} | "
             f"{row['mean_rsrp_dbm']:.1f} |")
@@ -454,7 +470,8 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
                   backend: str = "process", workers: int | None = None,
                   out: str | os.PathLike = DEFAULT_OUT, figures: bool = True,
                   command: str = "camp benchmark", progress: bool | None = None,
-                  report_only: bool = False) -> dict:
+                  report_only: bool = False,
+                  deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS) -> dict:
     """Build the specs, run the sweep (resuming), aggregate, write tables and figures.
 
     Everything is validated before any run starts or any file is written. Returns
@@ -465,7 +482,7 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
     for scenario in scenarios:
         load_scenario(scenario)  # ScenarioError names an unknown or malformed one
     specs = build_specs(scenarios, methods, seeds, episodes, eval_starts, reward_variants,
-                        overrides)
+                        overrides, deep_rl_steps)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {out}: exists and is not a directory")
@@ -517,7 +534,12 @@ def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--methods", type=_csv_list, default=list(METHODS), metavar="M1,M2,...",
                    help=f"comma-separated methods from {','.join(METHODS)} (default: all); "
                         "grid_K<n> is grid Q-learning with n cells, astar and oracle are the "
-                        "map-aware planners")
+                        "map-aware planners; also selectable: the deep-RL baselines "
+                        f"{','.join(DEEP_RL_METHODS)} (pip install 'camp-mujoco[sb3]'; dqn "
+                        "and ppo on the blind track, maskable_ppo on the masked track)")
+    p.add_argument("--deep-rl-steps", type=_positive_int, default=DEFAULT_DEEP_RL_STEPS,
+                   metavar="N", help="training decisions of each deep-RL run (default: "
+                                     "%(default)s)")
     p.add_argument("--seeds", type=_positive_int, default=10, metavar="N",
                    help="training seeds per learner, 0..N-1 (>= 10 for claims; default: "
                         "%(default)s)")
@@ -566,6 +588,8 @@ def _command_line(args) -> str:
     parts = ["--scenarios", ",".join(args.scenarios), "--methods",
              ",".join(args.methods), "--seeds", str(args.seeds), "--episodes", str(args.episodes),
              "--eval-starts", str(args.eval_starts)]
+    if any(m in DEEP_RL_METHODS for m in args.methods):
+        parts += ["--deep-rl-steps", str(args.deep_rl_steps)]
     if args.reward_variants:
         parts.append("--reward-variants")
     for item in args.overrides:
@@ -583,7 +607,8 @@ def cmd_benchmark(args) -> int:
                            reward_variants=args.reward_variants, overrides=args.overrides,
                            backend=args.backend, workers=args.workers, out=out,
                            figures=args.figures, command=_command_line(args),
-                           progress=args.progress, report_only=args.report_only)
+                           progress=args.progress, report_only=args.report_only,
+                           deep_rl_steps=args.deep_rl_steps)
     print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
     if result["missing"]:
         print(f"{len(result['missing'])} runs of this selection are not stored yet (not in the tables)")

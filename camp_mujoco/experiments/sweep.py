@@ -9,8 +9,9 @@ config file, and skips every spec whose result file exists (editing a config the
 gives new runs, not stale results).
 
 Methods: a shipped or user training config (``"grid"``, ``"svq"``, ``"som"``, ``"oda"`` or
-a TOML path; the agent is trained, then evaluated greedily), or a map-aware planner
-(``"astar"``, ``"oracle"``; evaluated directly). Every method is evaluated on the same
+a TOML path; the agent is trained, then evaluated greedily), a map-aware planner
+(``"astar"``, ``"oracle"``; evaluated directly), or a deep-RL baseline (``"dqn"``,
+``"ppo"``, ``"maskable_ppo"``; `camp_mujoco.experiments.deep_rl`, optional extra ``sb3``). Every method is evaluated on the same
 starts (``training.eval_starts`` / ``training.eval_seed`` of the spec's config; for
 planners `PLANNER_EVAL`) and scored with the full reward.
 
@@ -42,11 +43,13 @@ from pathlib import Path
 
 from camp_mujoco.io.atomic import atomic_write_text
 
-__all__ = ["PLANNERS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
+__all__ = ["PLANNERS", "DEEP_RL_METHODS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
            "learner_config", "planner_policy", "run_one", "run_sweep", "load_results",
            "result_path"]
 
 PLANNERS = ("astar", "oracle")
+#: Deep-RL baselines (`camp_mujoco.experiments.deep_rl`; needs the ``sb3`` extra).
+DEEP_RL_METHODS = ("dqn", "ppo", "maskable_ppo")
 #: Evaluation starts of planner runs, matching the shipped training configs.
 PLANNER_EVAL = {"eval_starts": 10, "eval_seed": 12345}
 BACKENDS = ("serial", "process", "ray")
@@ -82,7 +85,7 @@ class RunSpec:
         a learner, of its config file's content (`config_digest`), so that a retuned config
         gives new runs instead of reusing results stored with the old one."""
         payload = asdict(self)
-        if self.method not in PLANNERS:
+        if self.method not in PLANNERS + DEEP_RL_METHODS:
             from camp_mujoco.experiments.config import ConfigError, config_digest
 
             try:
@@ -131,7 +134,11 @@ def run_one(spec: RunSpec, work_dir: str | os.PathLike, progress: bool | None = 
 
     start = time.perf_counter()
     record = {"key": spec.key, **asdict(spec), "overrides": list(spec.overrides)}
-    if spec.method in PLANNERS:
+    if spec.method in DEEP_RL_METHODS:
+        from camp_mujoco.experiments.deep_rl import run_deep_rl
+
+        record.update(run_deep_rl(spec, work_dir))
+    elif spec.method in PLANNERS:
         kwargs, evaluation = _planner_options(spec)
         env = gym.make("camp_mujoco/CampNav-v0", scenario=spec.scenario, **kwargs)
         policy = planner_policy(spec.method, env)
@@ -197,7 +204,8 @@ def learner_config(spec: RunSpec):
 def _known_methods() -> str:
     from camp_mujoco.experiments.config import list_configs
 
-    return (f"a planner ({', '.join(PLANNERS)}), a shipped config ({', '.join(list_configs())}) "
+    return (f"a planner ({', '.join(PLANNERS)}), a deep-RL baseline "
+            f"({', '.join(DEEP_RL_METHODS)}), a shipped config ({', '.join(list_configs())}) "
             "or a path to a config .toml file")
 
 
@@ -224,6 +232,11 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
             seen_scenarios.add(spec.scenario)
         if spec.method in PLANNERS:
             _planner_options(spec)
+            continue
+        if spec.method in DEEP_RL_METHODS:
+            from camp_mujoco.experiments.deep_rl import deep_rl_options
+
+            deep_rl_options(spec.method, spec.overrides)  # DeepRLError names a bad override
             continue
         is_path = spec.method.endswith(".toml") or os.sep in spec.method
         if not is_path and spec.method not in configs:

@@ -7,7 +7,8 @@
   pose is not finite or a disc of ``layout.robot_radius`` there is in collision;
 - ``backend.step_decision(heading_rad, step_length_m) -> DecisionResult``: one decision;
 - ``backend.pose`` (x, y, yaw), ``backend.time`` [s since reset], ``backend.params``,
-  ``backend.close()`` (also a context manager);
+  ``backend.close()`` (releases the renderers; the backend stays usable; also a context
+  manager);
 - MuJoCo only: ``backend.render(camera="follow"|"top_down"|"overview", width=640,
   height=480)`` -> (H, W, 3) uint8 RGB (cached `mujoco.Renderer`, closed by ``close()``),
   ``backend.save_png(path, camera)``, ``backend.odometry_pose``, ``backend.warnings()``,

@@ -109,8 +109,6 @@ class Backend(ABC):
 
     def step_decision(self, heading_rad: float, step_length_m: float) -> DecisionResult:
         """Run one decision: turn toward ``heading_rad`` and drive ``step_length_m``."""
-        if self._closed:
-            raise RuntimeError(f"{type(self).__name__} is closed")
         if self._pose is None:
             raise RuntimeError(f"{type(self).__name__}: call reset(x, y, yaw) first")
         heading, step = validate_decision(heading_rad, step_length_m)
@@ -119,7 +117,9 @@ class Backend(ABC):
         return res
 
     def close(self) -> None:
-        """Release resources (idempotent)."""
+        """Release resources (renderers; idempotent). The simulation holds nothing else, so
+        a closed backend can still be reset and stepped (Gymnasium's and Stable-Baselines3's
+        env checkers use an env after ``close()``)."""
         self._closed = True
 
     def __enter__(self):

@@ -235,8 +235,6 @@ class MujocoBackend(Backend):
     def render(self, camera: str = "follow", width: int = 640, height: int = 480) -> np.ndarray:
         """Off-screen RGB image (height, width, 3) uint8 from a named camera
         (``follow``, ``top_down`` on the robot, ``overview`` of the hall)."""
-        if self._closed:
-            raise RuntimeError("MujocoBackend is closed")
         if camera not in CAMERAS:
             raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
         key = (int(height), int(width))

@@ -7,6 +7,11 @@ written to disk), a floor plane covering the hall and textured with the radio he
 colour), the four outer walls and every interior wall / shelf as static boxes, and a marker
 (mast + antenna) per base station. The XML is built with ``xml.etree.ElementTree``, so
 names from scenario files are escaped; geoms of obstacles are named ``<kind>_<i>[_name]``.
+
+Geom groups: group 0 holds exactly the walls and shelves (the ``obstacles`` body), which is
+what the lidar's rays see (`camp_mujoco.sim.lidar`); the floor and the base-station markers
+are in group 1, the robot's visual geoms in group 2 and its collision geoms in group 3. All of
+0-2 are rendered.
 """
 
 from __future__ import annotations
@@ -107,7 +112,7 @@ def build_scene(layout: Layout, base_stations: Sequence = (), radio_map=None, *,
     # Planes collide as infinite planes; size only sets the drawn (and textured) extent.
     ET.SubElement(wb, "geom", name="floor", type="plane", pos=_fmt(W / 2, D / 2, 0),
                   size=_fmt(W / 2, D / 2, 0.05), material="radio_floor", condim="3",
-                  friction="1 0.005 0.0001")
+                  friction="1 0.005 0.0001", group="1")
     # All walls and shelves live in one static body, so a single contact sensor
     # (``obstacle_contact``) reports whether any robot geom touches any of them.
     obst = ET.SubElement(wb, "body", name="obstacles")
@@ -132,10 +137,10 @@ def build_scene(layout: Layout, base_stations: Sequence = (), radio_map=None, *,
         body = ET.SubElement(wb, "body", name=f"base_station_{i}_{bs.name}",
                              pos=_fmt(float(bs.x), float(bs.y), 0))
         ET.SubElement(body, "geom", type="cylinder", size=_fmt(0.05, hgt / 2),
-                      pos=_fmt(0, 0, hgt / 2), contype="0", conaffinity="0",
+                      pos=_fmt(0, 0, hgt / 2), contype="0", conaffinity="0", group="1",
                       material="base_station")
         ET.SubElement(body, "geom", type="sphere", size="0.25", pos=_fmt(0, 0, hgt),
-                      contype="0", conaffinity="0", rgba="1 0.2 0.1 1")
+                      contype="0", conaffinity="0", group="1", rgba="1 0.2 0.1 1")
         ET.SubElement(body, "site", name=f"base_station_{i}_{bs.name}_antenna",
                       pos=_fmt(0, 0, hgt), size="0.05")
     fovy = 50.0

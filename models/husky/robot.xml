@@ -62,7 +62,12 @@
             material="husky_yellow"/>
       <geom name="right_fender" class="visual" size="0.42 0.04 0.012" pos="0 -0.3 0.18"
             material="husky_yellow"/>
+      <geom name="lidar_housing" class="visual" type="cylinder" size="0.05 0.044"
+            pos="0 0 0.256" material="husky_black"/>
       <site name="imu" pos="0 0 0.1" size="0.02" group="4"/>
+      <!-- Planar lidar: optical centre 0.26 m above the axle plane (0.425 m above the floor
+           at rest); x forward. Rays are cast from this site (camp_mujoco.sim.lidar). -->
+      <site name="lidar" pos="0 0 0.26" size="0.02" group="4"/>
       <camera name="follow" mode="trackcom" pos="-3.2 0 2.2" xyaxes="0 -1 0 0.57 0 0.82"
               fovy="60"/>
       <camera name="top_down" mode="trackcom" pos="0 0 9" xyaxes="1 0 0 0 1 0" fovy="60"/>

@@ -33,7 +33,7 @@ def test_build_specs_covers_scenarios_methods_seeds():
     variants = {s.label for s in specs if s.label.startswith("oda_")}
     assert variants == {"oda_motion", "oda_motion_signal"}
     with pytest.raises(SweepError, match="unknown methods"):
-        build_specs(["thesis"], ["oda", "dqn"], 1, 1, 1, False)
+        build_specs(["thesis"], ["oda", "sac"], 1, 1, 1, False)  # dqn is a method now
     with pytest.raises(SweepError, match="--seeds"):
         build_specs(["thesis"], ["oda"], 0, 1, 1, False)
     assert PLANNER_EVAL["eval_starts"] == 10  # the CLI default matches the planners'
@@ -73,7 +73,7 @@ def test_aggregate_by_hand(tmp_path):
     assert len(table) == 5 and table[0]["mean_full_return"] == "10"
     md = (tmp_path / "results.md").read_text()
     assert "`camp benchmark --test`" in md
-    assert "| thesis | oda | 4 | 115 | 25.0 [" in md and "| 0.50 | 0.75 |" in md
+    assert "| thesis | oda | blind | 4 | 115 | 25.0 [" in md and "| 0.50 | 0.75 |" in md
 
 
 def test_figures_are_skipped_without_matplotlib(tmp_path, monkeypatch, capsys):
@@ -127,4 +127,4 @@ def test_report_only_tabulates_stored_runs_and_computes_none(tmp_path):
                            out=tmp_path, figures=False, report_only=True)
     assert result["computed"] == [] and result["missing"] == [specs[1].key]
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [f"{specs[0].key}.json"]
-    assert "| thesis | grid_K49 | 1 | 49 | 12.5 [12.5, 12.5] |" in (tmp_path / "results.md").read_text()
+    assert "| thesis | grid_K49 | blind | 1 | 49 | 12.5 [12.5, 12.5] |" in (tmp_path / "results.md").read_text()

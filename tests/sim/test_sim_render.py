@@ -73,8 +73,11 @@ def test_render_cameras(layout, camera):
         assert np.abs(im2.astype(int) - im).sum() > 0
         assert len(b._renderers) == 1
     assert b._renderers == {}
-    with pytest.raises(RuntimeError):
-        b.render(camera)
+    # close() released the renderer only (as Gymnasium's MuJoCo envs do; SB3's env checker
+    # steps an env after closing it): rendering again opens a new one, closed again
+    assert b.render(camera).shape == (480, 640, 3)
+    b.close()
+    assert b._renderers == {}
 
 
 def test_render_rejects_unknown_camera(layout):
