@@ -292,7 +292,13 @@ def _env_class(env_id: str):
 
     if env_id not in ENV_IDS:
         return None
-    return gymnasium.spec(env_id).entry_point
+    entry = gymnasium.spec(env_id).entry_point
+    if isinstance(entry, str):  # "module:Class": the class, so that its signature is read
+        import importlib
+
+        module, _, name = entry.partition(":")
+        entry = getattr(importlib.import_module(module), name)
+    return entry
 
 
 def _observation_dim(kwargs: dict) -> int:
@@ -301,6 +307,10 @@ def _observation_dim(kwargs: dict) -> int:
         dim += 1
     if kwargs.get("observe_radio"):
         dim += 2
+    if kwargs.get("observe_scan"):
+        from camp_mujoco.world.lidar import LidarParams
+
+        dim += LidarParams.from_value(kwargs.get("lidar")).beams
     return dim
 
 
@@ -342,7 +352,7 @@ def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ..
             hint = f" (set it as env.{key})" if key in _ENV_RESERVED - {"render_mode"} else ""
             raise ConfigError(s(f"env.kwargs.{key}"), f"env.kwargs.{key}", value,
                               f"unknown environment argument{hint}; valid: {valid_env}")
-    for key in ("observe_heading", "observe_radio"):
+    for key in ("observe_heading", "observe_radio", "observe_scan", "action_mask"):
         if key in kwargs and not isinstance(kwargs[key], bool):
             raise ConfigError(s(f"env.kwargs.{key}"), f"env.kwargs.{key}", kwargs[key], "must be true or false")
     env_cfg = EnvConfig(id=env["id"], scenario=env["scenario"], reward_weights=rw,

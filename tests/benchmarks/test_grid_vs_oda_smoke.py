@@ -32,6 +32,6 @@ def test_tiny_benchmark_writes_tables_and_figures_and_resumes(tmp_path):
 
 
 def test_unknown_method_is_a_usage_error(tmp_path):
-    run = subprocess.run([sys.executable, str(SCRIPT), "--methods", "dqn", "--out",
+    run = subprocess.run([sys.executable, str(SCRIPT), "--methods", "sac", "--out",
                           str(tmp_path)], capture_output=True, text=True)
     assert run.returncode == 2 and "unknown methods" in run.stderr

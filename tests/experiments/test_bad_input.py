@@ -34,7 +34,7 @@ def _no_results(out):
 
 
 @pytest.mark.parametrize("args, names", [
-    (["--methods", "dqn"], ["unknown methods", "dqn"]),
+    (["--methods", "sac"], ["unknown methods", "sac"]),  # dqn is a method now
     (["--scenarios", "atlantis"], ["atlantis", "no such shipped scenario"]),
     (["--set", "agent.alpah=0.5"], ["agent.alpah", "unknown agent argument"]),
     (["--set", "training.episodes=-1"], ["training.episodes", "-1"]),

@@ -70,7 +70,8 @@ def test_learner_records_and_trajectories(tmp_path):
 
 
 @pytest.mark.parametrize("spec, match", [
-    (RunSpec("dqn", "open_hall"), "unknown method 'dqn'"),
+    (RunSpec("sac", "open_hall"), "unknown method 'sac'"),  # dqn is a method now
+    (RunSpec("dqn", "open_hall", overrides=("deep_rl.steps=1",)), "deep_rl.steps"),
     (RunSpec("grid", "atlantis"), "atlantis"),
     (RunSpec("grid", "open_hall", overrides=("agent.alpah=0.5",)), "agent.alpah"),
     (RunSpec("grid", "open_hall", seed=-1), "seed -1"),
