@@ -34,12 +34,13 @@ A mask is information only: the dynamics are unchanged, a masked heading can sti
 stepped and still collides. When every heading is blocked (e.g. a start right against a
 rack) the mask is all zeros; callers decide what to do (`SafetyFilter` keeps the action).
 
-**Guarantee and its assumptions.** With exact ranges, the masks of the shipped scenarios
-allow no decision that collides on the kinematic backend (tested with a masked random
-policy over 10^4 decisions per scenario), provided the beams are dense enough that no
-obstacle fits between two beams within reach: obstacle side >= ``reach * 2 pi / beams``,
-with reach = step length + robot radius + margin (1.7 m: 0.33 m at 32 beams; the thinnest
-shipped rack is 1.2 m).
+**What is measured, and what is assumed.** With exact ranges, a uniformly random policy
+over the allowed headings made no collision on the kinematic backend in 10^4 decisions on
+each shipped scenario (a test; `benchmarks/results/action_mask.md`), and none in MuJoCo
+over the shorter runs there. That is evidence, not a proof: the margin is a bound for box
+corners between beams, and the mask cannot see an obstacle that fits between two beams
+within reach, so it assumes obstacle sides >= ``reach * fov / beams`` (reach ~1.8 m:
+0.35 m at 32 beams; the thinnest shipped rack is 1.2 m).
 """
 
 from __future__ import annotations

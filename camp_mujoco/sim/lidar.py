@@ -47,7 +47,7 @@ class KinematicLidar(Lidar):
     The layout's hall walls and its boxes taller than the mount height are compiled once
     into a static MuJoCo model of boxes alone (no robot, nothing moves), and each scan is
     one ``mj_multiRay`` from (x, y, height) along the horizontal beam directions: the same
-    geometry as `cast_rays` (agreement ~1e-14 m, tested), ~4x cheaper for one pose
+    geometry as `cast_rays` (agreement ~1e-14 m, tested), ~6x cheaper for one pose
     (``benchmarks/results/lidar_throughput.md``). `cast_rays` stays the vectorised
     reference for many poses at once."""
 
