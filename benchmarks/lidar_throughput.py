@@ -13,7 +13,8 @@ In one run, alternating ``--repeats`` times (the machine is shared; medians are 
 - the MuJoCo lidar (``mj_multiRay`` from the Husky's ``lidar`` site) at the same poses:
   scans/s, and the exact vectorised reference `cast_rays` for one pose at a time.
 
-The kinematic decision table is filled before timing. The 1-minute load average before
+The kinematic decision tables (the backend's and the task model's, which the env steps
+with) are filled before timing. The 1-minute load average before
 and after goes into the result file.
 """
 
@@ -45,6 +46,7 @@ def env_rate(scenario: str, decisions: int, seed: int = 0, **kwargs) -> tuple[fl
     """Decisions/s of CampNav-v0 under a random policy, and the poses it visited."""
     env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario, **kwargs)
     env.unwrapped.backend.warm_up(env.unwrapped.step_length)
+    env.unwrapped.model.table.warm_up()  # the task model's table, which the env steps with
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     actions = rng.integers(8, size=decisions)

@@ -9,25 +9,25 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights, combine, reward_terms
+from camp_mujoco.envs.readout import (info_row, observation_space, observation_structure,
+                                      observations)
+from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
 from camp_mujoco.envs.sensing import DEFAULT_MASK_MARGIN_M, LocalSensing
-from camp_mujoco.radio.handover import A3HandoverTracker, a3_quiet_patches
-from camp_mujoco.radio.link import noise_per_re_dbm, serving_link_at_point
+from camp_mujoco.envs.task_model import HEADINGS_RAD, RADIO_STRIDE, TaskModel
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
 from camp_mujoco.world.lidar import LidarParams
 
-__all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES"]
+__all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES", "RADIO_STRIDE",
+           "RENDER_TIME_LAPSE", "make_camp_nav", "make_camp_nav_mujoco", "as_action"]
 
-#: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
-HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
-_HEADINGS = tuple(HEADINGS_RAD.tolist())
 
-#: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
-#: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
-RADIO_STRIDE = 2
+#: Recorded videos (``RecordVideo``, one frame per decision) play this many times faster
+#: than simulated time: ``render_fps = RENDER_TIME_LAPSE / decision_duration_s`` (4 fps for
+#: 3 s decisions, so a 100-decision episode is a 25 s video).
+RENDER_TIME_LAPSE = 12.0
 
 #: Documented agreement of the two backends: the same 10 decisions from the same start end
 #: within this distance [m] and heading [rad] of each other (measured: about 0.13 m and
@@ -35,11 +35,34 @@ RADIO_STRIDE = 2
 BACKEND_POSITION_TOLERANCE_M = 0.3
 BACKEND_HEADING_TOLERANCE_RAD = math.radians(3.0)
 
-#: Rounding allowance [m] of the goal pre-check (`CampNavEnv._first_goal_tick`).
-_GOAL_MARGIN_M = 1e-9
-
 _RESET_OPTIONS = {"start"}
-_RSRP_OBS_RANGE_DBM = (-160.0, -30.0)
+
+# the (1,) action array of each action for the task model (read-only, shared)
+_ACTION_ARRAYS = [np.array([a]) for a in range(len(HEADINGS_RAD))]
+for _a in _ACTION_ARRAYS:
+    _a.setflags(write=False)
+
+
+def as_action(action) -> int:
+    """``action`` as an int in [0, 7]: a Python or numpy integer, a 0-d integer array or an
+    integral float; anything else (a bool, a shape-(1,) array, a string) is a ValueError."""
+    if type(action) is int and 0 <= action < 8:  # the common case first
+        return action
+    value = None
+    if isinstance(action, (bool, np.bool_)):
+        value = None
+    elif isinstance(action, (int, np.integer)):
+        value = int(action)
+    elif isinstance(action, (float, np.floating)) and math.isfinite(action) \
+            and float(action).is_integer():
+        value = int(action)
+    elif isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
+        value = int(action)
+    if value is None or not 0 <= value < 8:
+        raise ValueError(f"action must be an int in [0, 7], got {action!r}"
+                         + (f" (an array of shape {action.shape})"
+                            if isinstance(action, np.ndarray) else ""))
+    return value
 
 
 class CampNavEnv(gym.Env):
@@ -63,10 +86,19 @@ class CampNavEnv(gym.Env):
     tabulated over the heading change, collisions on the inflated occupancy grid); the
     subclass `CampNavMujocoEnv` runs MuJoCo physics.
 
+    The decision itself (motion, goal test, radio, A3 rule, reward) is
+    `camp_mujoco.envs.task_model.TaskModel.step` for one robot: the same function as the
+    native vector env (`camp_mujoco.envs.camp_nav_vector.CampNavVectorEnv`, reachable with
+    ``gym.make_vec("camp_mujoco/CampNav-v0", num_envs=N,
+    vectorization_mode="vector_entry_point")``) and the oracle's lookahead; the MuJoCo env
+    takes the motion from physics and the rest from the same model.
+
     ## Action Space
 
     ``Discrete(8)``: heading ``a * 45 deg`` counter-clockwise from east
-    (0 E, 1 NE, 2 N, 3 NW, 4 W, 5 SW, 6 S, 7 SE).
+    (0 E, 1 NE, 2 N, 3 NW, 4 W, 5 SW, 6 S, 7 SE). Accepted: a Python or numpy integer, a
+    0-d integer array, an integral float; anything else (a bool, a shape-(1,) array, a
+    string, an integer outside 0..7) is a ``ValueError`` naming the action.
 
     ## Observation Space
 
@@ -110,7 +142,12 @@ class CampNavEnv(gym.Env):
     ``distance_m`` (travelled this episode); ``goal_distance_m``; ``collided``;
     ``is_success``; ``time_s`` (simulated); ``pose`` (x, y, yaw); after a step also
     ``path_serving_rsrp_dbm`` (S,) and ``path_dt_s`` (S,): the serving RSRP measured every
-    40 ms along the decision's path and the time each sample stands for.
+    40 ms along the decision's path and the time each sample stands for, both of the fixed
+    length S = ceil(150 / 2) = 75 (so gymnasium's vector envs can stack them), and
+    ``path_samples``, the number of valid samples: a decision cut short at the goal or by
+    a collision has fewer, and the rest is padding that repeats the last sample with a
+    time of 0 s (so time-weighted means, minima and time-below statistics over the whole
+    arrays equal those over the valid samples).
     ``action_mask`` (``action_mask=True``): int8 (8,), 1 for each heading whose decision
     would not hit an obstacle the lidar sees (`camp_mujoco.envs.action_mask`); the same as
     `action_masks()`. The mask is information: a masked heading can still be stepped and
@@ -129,12 +166,25 @@ class CampNavEnv(gym.Env):
     decision) or touches a shelf or wall (the robot stops there; it never passes through).
     Truncated by the registry's ``max_episode_steps`` (1000 decisions, as in the thesis).
 
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns the frame of ``render_view``.
+    ``metadata["render_fps"]`` is a time-lapse: ``RENDER_TIME_LAPSE`` (12) decisions' worth
+    of simulated time per second of video, 4 fps for 3 s decisions, so ``RecordVideo`` (one
+    frame per decision) writes watchable videos (a 100-decision episode plays in 25 s).
+    ``gym.make(..., render_mode="human")`` shows the frames in a pygame window through
+    gymnasium's ``HumanRendering`` when pygame is installed, and raises
+    ``DependencyNotInstalled`` at make time otherwise (the registry's entry point,
+    `make_camp_nav`, declares both modes; the class itself renders ``"rgb_array"`` only).
+    ``close()`` releases the renderers (the map canvas, MuJoCo's off-screen contexts) and
+    leaves the env usable: the next ``reset()`` or ``render()`` rebuilds what it needs.
+
     ## Arguments
 
     | parameter | type | default | meaning |
     |---|---|---|---|
     | ``scenario`` | str or Path | ``"default"`` | shipped scenario name or TOML path |
-    | ``render_mode`` | str or None | None | ``"rgb_array"`` or None |
+    | ``render_mode`` | str or None | None | ``"rgb_array"`` or None (``"human"`` through ``gym.make``) |
     | ``step_length`` | float | 1.0 | target distance of one decision [m], > 0 |
     | ``reward_weights`` | RewardWeights, (3,) or dict | (1, 1, 1) | (alpha, beta, gamma) of eq. 4.2 |
     | ``reward_params`` | RewardParams or dict | defaults | constants of the reward terms |
@@ -150,11 +200,16 @@ class CampNavEnv(gym.Env):
 
     ## Version History
 
-    - v0: initial version; ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin``
-      and `action_masks()` added as opt-in options (defaults unchanged).
+    - v0: initial version. Revised without a version bump (dynamics, rewards and
+      observations unchanged: the recorded reference trajectories still match to 1e-12):
+      the per-path info arrays are padded to a fixed length with ``path_samples``,
+      ``render_fps`` is the 12x time-lapse (was 1/3), ``close()`` is not final, ``"human"``
+      fails at make time without pygame, bad actions are a ``ValueError``;
+      ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin`` and `action_masks()`
+      added as opt-in options (defaults unchanged).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0 / 3.0}  # one frame a decision
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_TIME_LAPSE / 3.0}
     backend_name = "kinematic"
     render_views: tuple[str, ...] = ("map",)
     default_render_view = "map"
@@ -208,50 +263,58 @@ class CampNavEnv(gym.Env):
         self.observe_scan = bool(observe_scan)
         self.emit_action_mask = bool(action_mask)
 
-        self.backend = make_backend(self.backend_name, self.layout,
-                                    base_stations=self.scenario.base_stations,
-                                    radio_map=self.radio_map, params=robot_params)
+        self._robot_params_arg = robot_params
+        self.sensing = None
+        self.backend = self._make_backend()
         self.robot_params = self.backend.params
+        # the lidar scan and action mask of the current decision (on `backend`, rebound
+        # when a closed MuJoCo backend is rebuilt)
         self.sensing = LocalSensing(self.backend, self.lidar, HEADINGS_RAD, step_length,
                                     margin=mask_margin)
         self.metadata = dict(self.metadata,
-                             render_fps=1.0 / self.robot_params.decision_duration_s)
-
-        stations = self.scenario.base_stations
-        radio = self.scenario.radio_config
-        self._noise_dbm = noise_per_re_dbm(stations, radio.noise_figure_db)
-        self._bandwidth_mhz = np.array([s.bandwidth_mhz for s in stations], dtype=float)
-        self._handover = A3HandoverTracker(radio.hysteresis_db, radio.a3_offset_db,
-                                           radio.time_to_trigger_s, len(stations))
-        # (C, ny * nx): bilinear patches where, with that cell serving, the A3 entering
-        # condition may hold (the complement of a3_quiet_patches)
-        self._a3_loud = ~a3_quiet_patches(self.radio_map.rsrp_dbm, radio.hysteresis_db,
-                                          radio.a3_offset_db)
+                             render_fps=RENDER_TIME_LAPSE / self.robot_params.decision_duration_s)
+        self.model = TaskModel(self.scenario, step_length=self.step_length,
+                               reward_weights=self.reward_weights,
+                               reward_params=self.reward_params, robot_params=self.robot_params)
         self.action_space = spaces.Discrete(len(HEADINGS_RAD))
-        self.observation_space = self._make_observation_space()
-        self._obs_low = self.observation_space.low.tolist()
-        self._obs_high = self.observation_space.high.tolist()
+        self.observation_structure = observation_structure(
+            self.observe_heading, self.observe_radio,
+            self.lidar.beams if self.observe_scan else 0)
+        self.observation_space = observation_space(self.layout, self.radio_map.n_cells,
+                                                   self.observation_structure,
+                                                   scan_range_max=self.lidar.range_max)
 
         self._canvas = None
         self._episode: dict | None = None
+        self._state = None  # TaskState of one robot
+        self._rsrp = None  # (1, C) RSRP of every cell at the robot [dBm]
 
-    # --------------------------------------------------------------- spaces
-    def _make_observation_space(self) -> spaces.Box:
-        low = [0.0, 0.0]
-        high = [self.layout.width, self.layout.depth]
-        if self.observe_heading:
-            low.append(-math.pi)
-            high.append(math.pi)
-        if self.observe_radio:
-            low += [_RSRP_OBS_RANGE_DBM[0], 0.0]
-            high += [_RSRP_OBS_RANGE_DBM[1], float(self.radio_map.n_cells - 1)]
-        if self.observe_scan:
-            low += [0.0] * self.lidar.beams
-            high += [self.lidar.range_max] * self.lidar.beams
-        return spaces.Box(np.array(low, np.float32), np.array(high, np.float32),
-                          dtype=np.float32)
+    def _make_backend(self):
+        backend = make_backend(self.backend_name, self.layout,
+                               base_stations=self.scenario.base_stations,
+                               radio_map=self.radio_map, params=self._robot_params_arg)
+        if self.sensing is not None:  # a rebuilt backend: the lidar moves to it
+            self.sensing.bind(backend)
+        return backend
 
     # ------------------------------------------------------------------ API
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The robot's pose (x [m], y [m], yaw [rad]) at rest."""
+        return self.backend.pose
+
+    @property
+    def task_state(self):
+        """The robot's `TaskState` (N = 1): pose, time, A3 serving cell and timers (a copy)."""
+        if self._state is None:
+            raise RuntimeError("call reset() first")
+        return self._state.row(0)
+
+    @property
+    def serving_cell(self) -> int:
+        """The A3 serving cell now."""
+        return int(self._state.serving[0])
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = {} if options is None else dict(options)
@@ -270,167 +333,74 @@ class CampNavEnv(gym.Env):
             x, y = self.layout.sample_free(self.np_random, 1)[0]
             start = (float(x), float(y), float(self.np_random.uniform(-math.pi, math.pi)))
         self._begin_episode(start)
-        return self._get_obs(), self._get_info(handovers=0, terms=None)
+        return self._get_obs(), self._get_info()
 
     def _begin_episode(self, start: tuple[float, float, float]) -> None:
+        if self.backend is None:  # closed: the MuJoCo backend is rebuilt
+            self.backend = self._make_backend()
         pose = self.backend.reset(*start)
         self.sensing.invalidate()
-        rsrp = self.radio_map.rsrp_at(np.array([pose[:2]]))[0]
-        self._handover.reset(rsrp)
+        self._state, self._rsrp = self.model.reset([pose[0]], [pose[1]], [pose[2]])
         self._episode = {
             "start": tuple(pose), "actions": [], "time_s": 0.0, "distance_m": 0.0,
-            "rsrp": rsrp, "trail": [np.array([pose[:2]])], "return": 0.0,
-            "reached": False, "collided": False,
+            "rsrp": self._rsrp[0], "trail": [np.array([pose[:2]])], "return": 0.0,
+            "reached": False, "collided": False, "handover_count": 0,
         }
 
     def step(self, action):
         episode = self._episode
         if episode is None:
             raise RuntimeError("call reset() before step()")
-        if isinstance(action, (bool, np.bool_)) or not 0 <= action < 8 or action != int(action):
-            raise ValueError(f"action must be an int in [0, 7], got {action!r}")
+        action = as_action(action)
         if episode["reached"] or episode["collided"]:
             raise RuntimeError("the episode has terminated; call reset()")
-        action = int(action)
         episode["actions"].append(action)
-        goal = self.layout.goal
-        x0, y0, _ = self.backend.pose
-        d_before = math.hypot(goal.x - x0, goal.y - y0)
-
-        result = self.backend.step_decision(_HEADINGS[action], self.step_length)
-        self.sensing.invalidate()
-        path, times = result.positions, result.times
-        distance = result.distance_m
-        hit, d_hit = self._first_goal_tick(path, d_before, distance)
-        reached = hit is not None
-        collided = result.collided and not reached
-        if reached:  # the episode ends at the first tick inside the goal
-            path, times = path[: hit + 1], times[: hit + 1]
-            steps = np.diff(np.vstack([[x0, y0], path]), axis=0)
-            distance = float(np.hypot(steps[:, 0], steps[:, 1]).sum())
-            d_after = d_hit
-        else:
-            d_after = math.hypot(goal.x - result.pose[0], goal.y - result.pose[1])
-
-        handovers, path_rsrp, path_dt, rsrp = self._radio_along(path, times,
-                                                                (x0, y0, distance))
-        mean_rsrp = float(path_rsrp.sum()) / len(path_rsrp)
-        terms = reward_terms(distance_before=d_before, distance_after=d_after,
-                             step_length=self.step_length, reached_goal=reached,
-                             collided=collided, mean_rsrp_dbm=mean_rsrp, handovers=handovers,
-                             params=self.reward_params)
-        reward = combine(terms, self.reward_weights)
-
-        episode["distance_m"] += distance
-        episode["time_s"] = float(times[-1])
-        episode["rsrp"] = rsrp
-        episode["trail"].append(path)
+        self._state, out = self._decide(action)
+        self.sensing.invalidate()  # the backend is at the decision's end pose
+        self._rsrp = out.rsrp_dbm
+        reward = out.reward.item(0)
+        reached, collided = out.reached.item(0), out.collided.item(0)
+        episode["distance_m"] += out.distance_m.item(0)
+        episode["time_s"] = self._state.time_s.item(0)
+        episode["rsrp"] = out.rsrp_dbm[0]
+        episode["trail"].append(out.paths[0])
         episode["return"] += reward
         episode["reached"], episode["collided"] = reached, collided
+        episode["handover_count"] += out.handovers.item(0)
         obs = self._get_obs()
-        info = self._get_info(handovers=handovers, terms=terms)
-        info["path_serving_rsrp_dbm"] = path_rsrp
-        info["path_dt_s"] = path_dt
+        info = self._get_info(out=out)
         return obs, reward, reached or collided, False, info
 
-    def _first_goal_tick(self, path: np.ndarray, d_before: float, length: float
-                         ) -> tuple[int | None, float]:
-        """Index of the first tick of ``path`` (T, 2) [m] within the goal tolerance and its
-        distance to the goal [m], or (None, nan).
-
-        ``d_before`` is the start's distance to the goal and ``length`` the decision's path
-        length [m]: no tick is farther than ``length`` from the start, so when
-        ``d_before - length`` clears the tolerance (the common case) no tick is checked."""
-        goal = self.layout.goal
-        if d_before - length > goal.tolerance + _GOAL_MARGIN_M:
-            return None, math.nan
-        to_goal = np.hypot(path[:, 0] - goal.x, path[:, 1] - goal.y)
-        hits = np.flatnonzero(to_goal <= goal.tolerance)
-        if not hits.size:
-            return None, math.nan
-        return int(hits[0]), float(to_goal[hits[0]])
-
-    def _radio_along(self, path: np.ndarray, times: np.ndarray,
-                     within: tuple[float, float, float]
-                     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-        """Measure the radio every `RADIO_STRIDE` control ticks along ``path`` (T, 2) at
-        ``times`` (T,) [s] (always including the last tick) and run the A3 rule on it.
-        ``within`` = (x, y, r) [m]: every tick is within r of (x, y).
-
-        Returns (handovers, serving RSRP at each sample (S,) [dBm], the time each sample
-        stands for (S,) [s], RSRP of every cell (C,) at the end [dBm])."""
-        first = (len(path) - 1) % RADIO_STRIDE
-        sample_times = times[first::RADIO_STRIDE]
-        dt = sample_times.copy()
-        dt[1:] -= sample_times[:-1]
-        dt[0] -= self._episode["time_s"]
-        samples = path.T[:, first::RADIO_STRIDE]  # (2, S)
-        if len(dt) > 1:
-            rsrp_t, patch = self.radio_map.rsrp_along(samples, within)  # (C, S), (S,)
-            serving = self._handover.serving
-            if not np.count_nonzero(self._a3_loud[serving].take(patch)):
-                # no neighbour can meet the A3 entering condition on this path: every
-                # timer resets, nothing else happens (exactly what update_path would do)
-                self._handover.skip_quiet()
-                return 0, rsrp_t[serving], dt, rsrp_t[:, -1]
-            rsrp = rsrp_t.T
-        else:
-            rsrp = self.radio_map.rsrp_at(samples.T)  # one sample: the scalar lookup
-        handovers, serving = self._handover.update_path(rsrp, dt)
-        if handovers:
-            path_rsrp = rsrp[np.arange(len(dt)), serving]
-        else:
-            path_rsrp = rsrp[:, serving[0]]
-        return handovers, path_rsrp, dt, rsrp[-1]
+    def _decide(self, action: int):
+        """One decision through the task model: the kinematic env lets the model move the
+        robot (its tabulated closed loop); the MuJoCo env overrides this with physics."""
+        state, out = self.model.step(self._state, _ACTION_ARRAYS[action], want_paths=True)
+        self.backend.place((state.x.item(0), state.y.item(0), state.yaw.item(0)))
+        return state, out
 
     # --------------------------------------------------------- obs and info
     def _get_obs(self) -> np.ndarray:
-        x, y, yaw = self.backend.pose
-        obs = [x, y]
-        if self.observe_heading:
-            obs.append(yaw)
-        if self.observe_radio:
-            serving = self._handover.serving
-            obs += [float(self._episode["rsrp"][serving]), float(serving)]
-        low, high = self._obs_low, self._obs_high
-        out = np.array([min(max(v, lo), hi) for v, lo, hi in zip(obs, low, high)],
-                       dtype=np.float32)
-        if self.observe_scan:  # the ranges are within [0, range_max] already
-            out = np.concatenate([out, self.sensing.scan(self.np_random, copy=False)],
-                                 dtype=np.float32)
-        return out
+        """The observation (`readout.observations` of the one robot; the lidar ranges of
+        `sensing` with ``observe_scan``)."""
+        scan = self.sensing.scan(self.np_random, copy=False)[None] if self.observe_scan else None
+        return observations(self.observation_space, self.observation_structure,
+                            self._state, self._rsrp, scan)[0]
 
-    def _get_info(self, handovers: int, terms: dict | None) -> dict:
+    def _get_info(self, handovers: int = 0, terms: dict | None = None, *, out=None) -> dict:
+        """The info dict now: after a step pass its `StepOutcome` as ``out``; without one
+        (a reset, or a look at the current state) ``handovers`` is reported as this
+        decision's count and ``terms``, if given, as the reward terms."""
         episode = self._episode
-        serving = self._handover.serving
-        rsrp = episode["rsrp"]
-        sinr_db, rate = serving_link_at_point(rsrp, serving, self._noise_dbm,
-                                              self._bandwidth_mhz)
-        x, y, yaw = self.backend.pose
-        goal = self.layout.goal
-        info = {
-            "rsrp_dbm": rsrp.copy(),
-            "serving_cell": int(serving),
-            "serving_cell_name": self.radio_map.cell_names[serving],
-            "serving_rsrp_dbm": float(rsrp[serving]),
-            "handover": handovers > 0,
-            "handovers": int(handovers),
-            "handover_count": int(self._handover.n_handovers),
-            "sinr_db": sinr_db,
-            "throughput_mbps": rate,
-            "distance_m": float(episode["distance_m"]),
-            "goal_distance_m": float(math.hypot(goal.x - x, goal.y - y)),
-            "collided": bool(episode["collided"]),
-            "is_success": bool(episode["reached"]),
-            "time_s": float(episode["time_s"]),
-            "pose": (float(x), float(y), float(yaw)),
-        }
+        info = info_row(self.model, self._state, self._rsrp,
+                        handovers=out.handovers.item(0) if out is not None else int(handovers),
+                        handover_count=episode["handover_count"],
+                        distance_m=episode["distance_m"], reached=episode["reached"],
+                        collided=episode["collided"], out=out)
+        if out is None and terms is not None:
+            info.update(reward_delay=float(terms["delay"]), reward_signal=float(terms["signal"]),
+                        reward_handover=float(terms["handover"]))
         if self.emit_action_mask:
             info["action_mask"] = self.sensing.mask(self.np_random)
-        if terms is not None:
-            info["reward_delay"] = terms["delay"]
-            info["reward_signal"] = terms["signal"]
-            info["reward_handover"] = terms["handover"]
         return info
 
     def action_masks(self) -> np.ndarray:
@@ -450,11 +420,20 @@ class CampNavEnv(gym.Env):
             raise RuntimeError("call reset() before render()")
         from camp_mujoco.envs.rendering import render_frame
 
+        if self.backend is None:
+            self.backend = self._make_backend()
+            self.backend.reset(*self._episode["start"])
+            for action in self._episode["actions"]:  # replay to the current state
+                self.backend.step_decision(HEADINGS_RAD[action], self.step_length)
         return render_frame(self)
 
     def close(self):
-        if getattr(self, "backend", None) is not None:
+        """Release the renderers (the map canvas; MuJoCo's off-screen contexts). The env
+        stays usable: the next reset (or render) rebuilds what it needs."""
+        self._canvas = None
+        if self.backend_name != "kinematic" and getattr(self, "backend", None) is not None:
             self.backend.close()
+            self.backend = None
         super().close()
 
     # --------------------------------------------------------------- pickle
@@ -498,6 +477,38 @@ class CampNavMujocoEnv(CampNavEnv):
     backend_name = "mujoco"
     render_views = ("follow", "top_down", "map", "follow+map")
     default_render_view = "follow"
+
+    def _decide(self, action: int):
+        """Physics moves the robot; the task model does the goal test, radio and reward."""
+        result = self.backend.step_decision(float(HEADINGS_RAD[action]), self.step_length)
+        return self.model.step_paths(self._state, [result.positions], [result.times],
+                                     [result.collided], [result.distance_m], [result.pose])
+
+
+def _creator(cls):
+    def make(render_mode: str | None = None, **kwargs):
+        if render_mode != "human":
+            return cls(render_mode=render_mode, **kwargs)
+        try:
+            import pygame  # noqa: F401
+        except ImportError:
+            raise gym.error.DependencyNotInstalled(
+                "render_mode='human' shows the frames in a pygame window and needs pygame "
+                "(pip install pygame); use render_mode='rgb_array' for frames as arrays") from None
+        from gymnasium.wrappers import HumanRendering
+
+        return HumanRendering(cls(render_mode="rgb_array", **kwargs))
+
+    make.metadata = dict(cls.metadata, render_modes=["rgb_array", "human"])
+    make.env_class = cls  # the class whose keyword arguments the creator takes
+    make.__doc__ = (f"Registry entry point of `{cls.__name__}`: ``render_mode='human'`` is "
+                    "gymnasium's HumanRendering over ``'rgb_array'`` when pygame is installed, "
+                    "otherwise DependencyNotInstalled at make time.")
+    return make
+
+
+make_camp_nav = _creator(CampNavEnv)
+make_camp_nav_mujoco = _creator(CampNavMujocoEnv)
 
 
 def _as_weights(value) -> RewardWeights:

@@ -47,6 +47,13 @@ class LocalSensing:
         self._scan: np.ndarray | None = None
         self._mask: np.ndarray | None = None
 
+    def bind(self, backend) -> None:
+        """Move the lidar to ``backend``, a rebuilt backend of the same scene (the env
+        rebuilds a closed MuJoCo backend and replays the episode to the same pose, so the
+        cached scan and mask stay valid)."""
+        self.backend = backend
+        self._lidar = None
+
     def invalidate(self) -> None:
         """The robot moved: forget the cached scan and mask."""
         self._scan = None

@@ -143,9 +143,11 @@ class RunConfig:
         }
 
     def run_name(self) -> str:
-        """``<env>__<quantizer>__seed<seed>`` (CleanRL-style run name)."""
+        """``<env>__<scenario>__<quantizer>__seed<seed>`` (CleanRL-style run name), a single
+        safe path component: a scenario given as a path contributes its file stem."""
         env = self.env.id.split("/")[-1]
-        return f"{env}__{self.env.scenario}__{self.quantizer.name}__seed{self.training.seed}"
+        return (f"{env}__{_path_label(self.env.scenario)}__{_path_label(self.quantizer.name)}"
+                f"__seed{self.training.seed}")
 
     def make_agent(self, observation_space, action_space):
         """A fresh HybridQAgent (and its quantizer) for this configuration."""
@@ -154,6 +156,12 @@ class RunConfig:
         quantizer = make_quantizer(self.quantizer.name, **self.quantizer.params)
         return HybridQAgent(observation_space, action_space, quantizer,
                             seed=self.training.seed, **self.agent)
+
+
+def _path_label(text: str) -> str:
+    from camp_mujoco.scenario import scenario_label
+
+    return scenario_label(text)
 
 
 # ---------------------------------------------------------------------------- loading
@@ -298,7 +306,8 @@ def _env_class(env_id: str):
 
         module, _, name = entry.partition(":")
         entry = getattr(importlib.import_module(module), name)
-    return entry
+    # the registry's creator (`camp_nav.make_camp_nav`) takes the class's arguments
+    return getattr(entry, "env_class", entry)
 
 
 def _observation_dim(kwargs: dict) -> int:
@@ -410,7 +419,9 @@ def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ..
     import numpy as np
     from gymnasium import spaces
 
-    box = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float32)
+    # a bounded probe box: quantizers that size themselves from the state box (voda's
+    # novelty_radius="auto") are checked again against the env's own box when training starts
+    box = spaces.Box(0.0, 1.0, shape=(obs_dim,), dtype=np.float32)
     try:
         HybridQAgent(box, spaces.Discrete(8), quantizer, seed=training.seed, **agent)
     except (AgentConfigError, TypeError, ValueError) as exc:

@@ -8,7 +8,8 @@ the robot's decision model and the exact env dynamics. It has two parts.
     (grid cell of the robot, heading index it is settled on, serving cell)
 
 and whose actions are the 8 headings, for the env's own reward (eq. 4.1-4.2, same weights,
-same constants), undiscounted, like the evaluation. A transition translates the tabulated
+same constants, the terms of `envs.reward.reward_terms_batch`), undiscounted, like the
+evaluation. A transition translates the tabulated
 decision path of (heading, action) (`DecisionModel`) to the cell centre, checks it against
 the inflated occupancy grid (grown by half a cell diagonal, so a path free from the centre
 is free from anywhere in the cell), measures the radio at the env's own samples (every
@@ -23,8 +24,9 @@ as the worst case over the paths from the cell's centre and its four corners.
 
 **2. The policy** (`OraclePolicy`) acts on the real env. At every decision it simulates the
 next two decisions exactly (all 8 x 8), from the env's true state (pose, yaw, serving cell
-and A3 timers), with `EnvReplica` (the env's own backend, goal test, radio sampling, A3
-tracker and reward: the same numbers as ``env.step`` on the kinematic env), and adds the
+and A3 timers), with `EnvReplica` (the env's own task model, `envs.task_model`, 8 and then
+64 decisions per vectorised call: the same numbers as ``env.step`` on the kinematic env),
+and adds the
 value function at the landing pose, re-based from the cell centre to the pose
 (`OracleSolution.value_from_pose`). On the kinematic env it also plans before acting
 (*fortified*): at its first decision it simulates its own closed-loop rollout and the A*
@@ -91,7 +93,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from camp_mujoco.envs.reward import RewardParams, RewardWeights
+from camp_mujoco.envs.reward import RewardParams, RewardWeights, combine, reward_terms_batch
 from camp_mujoco.planners.decision_model import DecisionModel
 
 __all__ = ["OracleSolution", "OraclePolicy", "oracle_mdp", "solve_oracle", "a3_along_paths"]
@@ -173,7 +175,7 @@ def a3_along_paths(rsrp: np.ndarray, serving: int, live: np.ndarray, dt: np.ndar
     cum = np.cumsum(dt)
     cum0 = np.concatenate([[0.0], cum])
     steady = s_len < 2 or np.ptp(dt) <= 1e-12
-    need = int(np.searchsorted(cum, time_to_trigger_s - _EPS)) + 1  # samples from a reset
+    need = int(np.searchsorted(cum - cum[:1], time_to_trigger_s - _EPS)) + 1  # samples from a reset
     after = np.full((n, s_len), serving, dtype=np.int64)
     handovers = np.zeros(n, dtype=np.int64)
     if n_cells < 2 or n == 0 or (steady and need > s_len):
@@ -213,7 +215,8 @@ def a3_along_paths(rsrp: np.ndarray, serving: int, live: np.ndarray, dt: np.ndar
                 fire[:, :, need:] = (run[:, :, need:] - run[:, :, :-need]) == need
         else:
             last_off = np.maximum.accumulate(np.where(entering, -1, k), axis=2)
-            fire = entering & (cum0[k + 1] - cum0[last_off + 1] >= time_to_trigger_s - _EPS)
+            held_s = cum0[k + 1] - cum0[np.minimum(last_off + 2, k + 1)]  # since first held
+            fire = entering & (held_s >= time_to_trigger_s - _EPS)
         fire_any = fire.any(axis=0)  # (m, S)
         fired = fire_any.any(axis=1)
         if not fired.any():
@@ -289,8 +292,7 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
     thr = hys + off
     ttt = radio_config.time_to_trigger_s
     # the kept sample at which a condition holding from the first sample fires
-    j_fire = int(np.searchsorted(np.cumsum(dt_kept), ttt - _EPS))
-    span = params.rsrp_ceiling_dbm - params.rsrp_floor_dbm
+    j_fire = int(np.searchsorted(np.cumsum(dt_kept) - dt_kept[0], ttt - _EPS))
     half = 0.5 * res
     starts = [(0.0, 0.0)]
     if robust:
@@ -403,11 +405,7 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
             # Progress is measured between the cell centres the MDP moves between, so it
             # telescopes exactly on the discrete MDP (a short move that stays in its cell
             # earns nothing): every cycle has negative return and value iteration converges.
-            d_after = d_before[ey * nx + ex]
-            r_delay = np.where(
-                collided, -params.collision_penalty,
-                np.where(reached, params.goal_reward,
-                         -(d_after - d_before) / model.step_length - params.time_penalty))
+            d_after = d_before[ey * nx + ex]  # the reward terms: `reward_terms_batch` below
             p_next = model.end_yaw_index[p, a]
             landing = (ey * nx + ex) * 8 + p_next
             cut = end < n_samples - 1  # cut short: always the exact computation
@@ -497,11 +495,12 @@ def _transitions(layout, radio_map, radio_config, model: DecisionModel, weights:
                             serving_end[sub[worse]] = last[worse]
                 count = np.minimum(np.searchsorted(keep, end, side="right"), n_kept)
                 count = np.maximum(count, 1).astype(float)
-                q_norm = np.clip((rsrp_sum / count - params.rsrp_floor_dbm) / span, 0.0, 1.0)
-                r_signal = params.signal_scale * (q_norm ** 2 - 1.0)
-                r_handover = -params.handover_penalty * handovers
-                reward[:, p, s, a] = (weights.delay * r_delay + weights.signal * r_signal
-                                      + weights.handover * r_handover)
+                terms = reward_terms_batch(distance_before=d_before, distance_after=d_after,
+                                           step_length=model.step_length,
+                                           reached_goal=reached, collided=collided,
+                                           mean_rsrp_dbm=rsrp_sum / count,
+                                           handovers=handovers, params=params)
+                reward[:, p, s, a] = combine(terms, weights)
                 terminal[:, p, s, a] = reached | collided
                 nxt[:, p, s, a] = landing * n_cells + serving_end
     return reward, nxt, terminal
@@ -632,18 +631,25 @@ class OraclePolicy:
 
     def q_values(self, state, depth: int | None = None) -> np.ndarray:
         """(8,) exact reward of each action from a `SimState` plus the best continuation:
-        ``depth - 1`` more exact decisions, then the value at the landing pose."""
+        ``depth - 1`` more exact decisions, then the value at the landing pose. Each level
+        of the tree is one vectorised call of the task model (8, then 64 decisions)."""
         depth = self.depth if depth is None else depth
-        q = np.empty(8)
-        for action in range(8):
-            reward, nxt, done = self.replica.step(state, action)
-            if done:
-                q[action] = reward
-            elif depth > 1:
-                q[action] = reward + self.q_values(nxt, depth - 1).max()
+        return self._q_level([state], depth)[0]
+
+    def _q_level(self, states: list, depth: int) -> np.ndarray:
+        """(len(states), 8) lookahead values of every action from each state."""
+        n = len(states)
+        rewards, nxt, done = self.replica.step_many([s for s in states for _ in range(8)],
+                                                    list(range(8)) * n)
+        q = np.array(rewards, dtype=float)
+        live = np.flatnonzero(~done)
+        if live.size:
+            if depth > 1:
+                tail = self._q_level([nxt[i] for i in live.tolist()], depth - 1).max(axis=1)
             else:
-                q[action] = reward + self._tail(nxt)
-        return q
+                tail = np.array([self._tail(nxt[i]) for i in live.tolist()])
+            q[live] = q[live] + tail
+        return q.reshape(n, 8)
 
     def action_from(self, state) -> int:
         """The lookahead action from a `SimState` (the first best one on ties)."""

@@ -253,3 +253,84 @@ def test_safety_filter_replaces_a_blocked_heading(env_id):
     with pytest.raises(ValueError, match="action must be an int"):
         env.step(9)
     env.close()
+
+
+# ------------------------------------------------- the task-model env (after the refactor)
+def test_scan_after_each_step_is_taken_at_the_decision_end_pose():
+    """The kinematic env moves the robot with the task model and places its backend at the
+    end pose (`KinematicBackend.place`): every scan is the exact cast from that pose."""
+    env = gym.make(KINEMATIC, observe_scan=True, observe_heading=True, action_mask=True)
+    u = env.unwrapped
+    obs, info = env.reset(seed=2)
+    for a in (0, 2, 2, 5, 7, 1, 3):
+        obs, _, terminated, _, info = env.step(a)
+        pose = info["pose"]
+        assert u.backend.pose == pose == (u.task_state.x.item(0), u.task_state.y.item(0),
+                                          u.task_state.yaw.item(0))
+        np.testing.assert_allclose(obs[3:], cast_rays(u.layout, pose, u.lidar), atol=1e-5)
+        mask = u.sensing.masker.mask(pose, cast_rays(u.layout, pose, u.lidar))
+        np.testing.assert_array_equal(info["action_mask"], mask)
+        if terminated:
+            obs, info = env.reset()
+
+
+def test_scan_observation_structure_is_last():
+    env = gym.make(KINEMATIC, observe_scan=True, observe_radio=True, lidar={"beams": 4})
+    structure = env.unwrapped.observation_structure
+    assert list(structure) == ["x", "y", "serving_rsrp_dbm", "serving_cell", "scan_0",
+                               "scan_1", "scan_2", "scan_3"]
+    assert list(structure.values()) == list(range(8))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (8,) and env.observation_space.contains(obs)
+
+
+def test_default_observation_is_unchanged_by_the_sensing_options():
+    """A lidar or a mask in info does not change the observation or any later draw."""
+    plain = gym.make(KINEMATIC, observe_heading=True)
+    masked = gym.make(KINEMATIC, observe_heading=True, action_mask=True,
+                      lidar={"beams": 16})
+    a, b = plain.reset(seed=4)[0], masked.reset(seed=4)[0]
+    np.testing.assert_array_equal(a, b)
+    for action in (1, 1, 2, 0):
+        ra, rb = plain.step(action), masked.step(action)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        assert ra[1] == rb[1] and ra[2] == rb[2]
+    assert masked.observation_space == plain.observation_space
+
+
+@pytest.mark.parametrize("kwargs", [{"observe_scan": True}, {"action_mask": True},
+                                    {"lidar": {"beams": 8}}, {"mask_margin": 0.1}])
+def test_vector_env_refuses_sensing_with_a_clear_error(kwargs):
+    with pytest.raises(ValueError, match="no local sensing.*vectorization_mode='sync'"):
+        gym.make_vec(KINEMATIC, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def test_sync_vector_env_of_single_envs_has_sensing():
+    envs = gym.make_vec(KINEMATIC, num_envs=2, vectorization_mode="sync", observe_scan=True,
+                        action_mask=True, lidar={"beams": 8})
+    obs, info = envs.reset(seed=0)
+    assert obs.shape == (2, 2 + 8) and info["action_mask"].shape == (2, 8)
+    envs.close()
+
+
+def test_mujoco_env_rebinds_the_lidar_after_close():
+    """close() drops the MuJoCo backend; render and reset rebuild it and the lidar follows."""
+    env = gym.make(MUJOCO, render_mode="rgb_array", observe_scan=True, action_mask=True)
+    u = env.unwrapped
+    obs, info = env.reset(options={"start": FACING_RACK})
+    obs, _, _, _, info = env.step(6)
+    mask = u.action_masks()
+    env.close()
+    assert u.backend is None
+    env.render()  # the backend is rebuilt and replayed to the same pose
+    assert u.sensing.backend is u.backend
+    np.testing.assert_array_equal(u.action_masks(), mask)
+    obs2, _, _, _, info2 = env.step(6)
+    np.testing.assert_allclose(obs2[2:], make_lidar(u.backend, u.lidar).scan(), atol=1e-9)
+    env.close()
+    obs3, info3 = env.reset(options={"start": FACING_RACK})
+    assert u.sensing.backend is u.backend
+    np.testing.assert_allclose(obs3[2:], cast_rays(u.layout, u.backend.pose, u.lidar),
+                               atol=1e-5)
+    assert info3["action_mask"][2] == 0
+    env.close()

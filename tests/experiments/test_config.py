@@ -96,3 +96,18 @@ def test_minimal_config_takes_defaults_and_round_trips():
     cfg = config_from_dict({})
     again = config_from_dict(cfg.to_dict())
     assert again.to_dict() == cfg.to_dict()
+
+
+@pytest.mark.parametrize("env_id", ["camp_mujoco/CampNav-v0", "camp_mujoco/CampNavMujoco-v0"])
+def test_env_kwargs_are_checked_against_the_env_class(tmp_path, env_id):
+    """The registry's entry point is a creator (`make_camp_nav`); the keys are those of the
+    class it makes: the sensing options and the observation flags are accepted."""
+    path = _write(tmp_path, f"[env]\nid = '{env_id}'\n[env.kwargs]\nobserve_heading = true\n"
+                            "observe_scan = true\naction_mask = true\nmask_margin = 0.1\n"
+                            "[env.kwargs.lidar]\nbeams = 8\n")
+    cfg = load_config(path)
+    assert cfg.env.kwargs["observe_scan"] is True
+    assert cfg.quantizer.params["dim"] == 2 + 1 + 8
+    with pytest.raises(ConfigError, match="observe_scan"):
+        load_config(_write(tmp_path, f"[env]\nid = '{env_id}'\n[env.kwargs]\n"
+                                     "observe_scan = 1\n", "bad.toml"))
