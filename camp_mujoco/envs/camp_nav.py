@@ -12,10 +12,12 @@ from gymnasium import spaces
 from camp_mujoco.envs.readout import (info_row, observation_space, observation_structure,
                                       observations)
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
+from camp_mujoco.envs.sensing import DEFAULT_MASK_MARGIN_M, LocalSensing
 from camp_mujoco.envs.task_model import HEADINGS_RAD, RADIO_STRIDE, TaskModel
 from camp_mujoco.robot.params import RobotParams
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
+from camp_mujoco.world.lidar import LidarParams
 
 __all__ = ["CampNavEnv", "CampNavMujocoEnv", "HEADINGS_RAD", "HEADING_NAMES", "RADIO_STRIDE",
            "RENDER_TIME_LAPSE", "make_camp_nav", "make_camp_nav_mujoco", "as_action"]
@@ -109,6 +111,12 @@ class CampNavEnv(gym.Env):
     | next | heading (yaw) | rad | [-pi, pi] | ``observe_heading=True`` |
     | next | RSRP of the serving cell, measured at the robot | dBm | [-160, -30] | ``observe_radio=True`` |
     | next | serving cell index | - | [0, n_cells - 1] | ``observe_radio=True`` |
+    | next B | lidar ranges, beam ``i`` at ``beam_angles(lidar)[i]`` counter-clockwise from the robot's forward axis (default 32 beams, 11.25 deg apart, beam 0 straight ahead) | m | [0, ``lidar.range_max``] | ``observe_scan=True`` |
+
+    The scan is taken at rest at the end of each decision (and at reset): on the kinematic
+    env exact ray casts on the layout, on the MuJoCo env ``mj_multiRay`` from the Husky's
+    ``lidar`` site (`camp_mujoco.sim.lidar`), plus Gaussian range noise of ``lidar.noise_std``
+    drawn from the env's seeded generator, clipped to [0, ``range_max``].
 
     ## Rewards
 
@@ -140,6 +148,10 @@ class CampNavEnv(gym.Env):
     a collision has fewer, and the rest is padding that repeats the last sample with a
     time of 0 s (so time-weighted means, minima and time-below statistics over the whole
     arrays equal those over the valid samples).
+    ``action_mask`` (``action_mask=True``): int8 (8,), 1 for each heading whose decision
+    would not hit an obstacle the lidar sees (`camp_mujoco.envs.action_mask`); the same as
+    `action_masks()`. The mask is information: a masked heading can still be stepped and
+    still collides (`camp_mujoco.envs.safety.SafetyFilter` replaces it).
 
     ## Starting State
 
@@ -178,6 +190,10 @@ class CampNavEnv(gym.Env):
     | ``reward_params`` | RewardParams or dict | defaults | constants of the reward terms |
     | ``observe_heading`` | bool | False | append the yaw to the observation |
     | ``observe_radio`` | bool | False | append the serving RSRP and cell index |
+    | ``observe_scan`` | bool | False | append the lidar ranges |
+    | ``lidar`` | LidarParams, dict or None | 32 beams, 360 deg, 10 m, no noise | the lidar (`camp_mujoco.world.lidar.LidarParams`) |
+    | ``action_mask`` | bool | False | put ``info["action_mask"]`` in every info (`action_masks()` works either way) |
+    | ``mask_margin`` | float | 0.05 | extra clearance of the mask [m], >= 0, beyond the robot radius and the beam-gap allowance (plus 3 x the range noise std) |
     | ``robot_params`` | RobotParams or None | defaults | robot limits and tracker timing |
     | ``render_view`` | str or None | ``"map"`` | ``"map"`` (top-down OpenCV view); MuJoCo env also ``"follow"``, ``"top_down"``, ``"follow+map"`` |
     | ``render_width``, ``render_height`` | int | 640, 480 | frame size [px] |
@@ -188,7 +204,9 @@ class CampNavEnv(gym.Env):
       observations unchanged: the recorded reference trajectories still match to 1e-12):
       the per-path info arrays are padded to a fixed length with ``path_samples``,
       ``render_fps`` is the 12x time-lapse (was 1/3), ``close()`` is not final, ``"human"``
-      fails at make time without pygame, bad actions are a ``ValueError``.
+      fails at make time without pygame, bad actions are a ``ValueError``;
+      ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin`` and `action_masks()`
+      added as opt-in options (defaults unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_TIME_LAPSE / 3.0}
@@ -202,13 +220,20 @@ class CampNavEnv(gym.Env):
                  reward_params: RewardParams | dict | None = None,
                  observe_heading: bool = False, observe_radio: bool = False,
                  robot_params: RobotParams | None = None, render_view: str | None = None,
-                 render_width: int = 640, render_height: int = 480):
+                 render_width: int = 640, render_height: int = 480,
+                 observe_scan: bool = False, lidar: LidarParams | dict | None = None,
+                 action_mask: bool = False, mask_margin: float = DEFAULT_MASK_MARGIN_M):
         self._init_kwargs = dict(
             scenario=scenario, render_mode=render_mode, step_length=step_length,
             reward_weights=reward_weights, reward_params=reward_params,
             observe_heading=observe_heading, observe_radio=observe_radio,
             robot_params=robot_params, render_view=render_view, render_width=render_width,
-            render_height=render_height)
+            render_height=render_height, observe_scan=observe_scan, lidar=lidar,
+            action_mask=action_mask, mask_margin=mask_margin)
+        self.lidar = LidarParams.from_value(lidar)  # ValueError names a bad field
+        mask_margin = float(mask_margin)
+        if not math.isfinite(mask_margin) or mask_margin < 0:
+            raise ValueError(f"mask_margin must be a finite number >= 0 [m], got {mask_margin!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or "
                              f"None, got {render_mode!r}")
@@ -235,20 +260,29 @@ class CampNavEnv(gym.Env):
         self.reward_params = _as_reward_params(reward_params)
         self.observe_heading = bool(observe_heading)
         self.observe_radio = bool(observe_radio)
+        self.observe_scan = bool(observe_scan)
+        self.emit_action_mask = bool(action_mask)
 
         self._robot_params_arg = robot_params
+        self.sensing = None
         self.backend = self._make_backend()
         self.robot_params = self.backend.params
+        # the lidar scan and action mask of the current decision (on `backend`, rebound
+        # when a closed MuJoCo backend is rebuilt)
+        self.sensing = LocalSensing(self.backend, self.lidar, HEADINGS_RAD, step_length,
+                                    margin=mask_margin)
         self.metadata = dict(self.metadata,
                              render_fps=RENDER_TIME_LAPSE / self.robot_params.decision_duration_s)
         self.model = TaskModel(self.scenario, step_length=self.step_length,
                                reward_weights=self.reward_weights,
                                reward_params=self.reward_params, robot_params=self.robot_params)
         self.action_space = spaces.Discrete(len(HEADINGS_RAD))
-        self.observation_structure = observation_structure(self.observe_heading,
-                                                           self.observe_radio)
+        self.observation_structure = observation_structure(
+            self.observe_heading, self.observe_radio,
+            self.lidar.beams if self.observe_scan else 0)
         self.observation_space = observation_space(self.layout, self.radio_map.n_cells,
-                                                   self.observation_structure)
+                                                   self.observation_structure,
+                                                   scan_range_max=self.lidar.range_max)
 
         self._canvas = None
         self._episode: dict | None = None
@@ -256,9 +290,12 @@ class CampNavEnv(gym.Env):
         self._rsrp = None  # (1, C) RSRP of every cell at the robot [dBm]
 
     def _make_backend(self):
-        return make_backend(self.backend_name, self.layout,
-                            base_stations=self.scenario.base_stations,
-                            radio_map=self.radio_map, params=self._robot_params_arg)
+        backend = make_backend(self.backend_name, self.layout,
+                               base_stations=self.scenario.base_stations,
+                               radio_map=self.radio_map, params=self._robot_params_arg)
+        if self.sensing is not None:  # a rebuilt backend: the lidar moves to it
+            self.sensing.bind(backend)
+        return backend
 
     # ------------------------------------------------------------------ API
     @property
@@ -302,6 +339,7 @@ class CampNavEnv(gym.Env):
         if self.backend is None:  # closed: the MuJoCo backend is rebuilt
             self.backend = self._make_backend()
         pose = self.backend.reset(*start)
+        self.sensing.invalidate()
         self._state, self._rsrp = self.model.reset([pose[0]], [pose[1]], [pose[2]])
         self._episode = {
             "start": tuple(pose), "actions": [], "time_s": 0.0, "distance_m": 0.0,
@@ -318,6 +356,7 @@ class CampNavEnv(gym.Env):
             raise RuntimeError("the episode has terminated; call reset()")
         episode["actions"].append(action)
         self._state, out = self._decide(action)
+        self.sensing.invalidate()  # the backend is at the decision's end pose
         self._rsrp = out.rsrp_dbm
         reward = out.reward.item(0)
         reached, collided = out.reached.item(0), out.collided.item(0)
@@ -341,9 +380,11 @@ class CampNavEnv(gym.Env):
 
     # --------------------------------------------------------- obs and info
     def _get_obs(self) -> np.ndarray:
-        """The observation (`readout.observations` of the one robot)."""
+        """The observation (`readout.observations` of the one robot; the lidar ranges of
+        `sensing` with ``observe_scan``)."""
+        scan = self.sensing.scan(self.np_random, copy=False)[None] if self.observe_scan else None
         return observations(self.observation_space, self.observation_structure,
-                            self._state, self._rsrp)[0]
+                            self._state, self._rsrp, scan)[0]
 
     def _get_info(self, handovers: int = 0, terms: dict | None = None, *, out=None) -> dict:
         """The info dict now: after a step pass its `StepOutcome` as ``out``; without one
@@ -358,7 +399,17 @@ class CampNavEnv(gym.Env):
         if out is None and terms is not None:
             info.update(reward_delay=float(terms["delay"]), reward_signal=float(terms["signal"]),
                         reward_handover=float(terms["handover"]))
+        if self.emit_action_mask:
+            info["action_mask"] = self.sensing.mask(self.np_random)
         return info
+
+    def action_masks(self) -> np.ndarray:
+        """bool (8,) mask of the current decision (the int8 ``info["action_mask"]`` as bools,
+        the form sb3-contrib's MaskablePPO reads): True where the heading's decision would
+        not hit an obstacle the lidar sees. Computed once per decision."""
+        if self._episode is None:
+            raise RuntimeError("call reset() before action_masks()")
+        return self.sensing.mask(self.np_random).astype(bool)
 
     # --------------------------------------------------------------- render
     def render(self):
@@ -449,6 +500,7 @@ def _creator(cls):
         return HumanRendering(cls(render_mode="rgb_array", **kwargs))
 
     make.metadata = dict(cls.metadata, render_modes=["rgb_array", "human"])
+    make.env_class = cls  # the class whose keyword arguments the creator takes
     make.__doc__ = (f"Registry entry point of `{cls.__name__}`: ``render_mode='human'`` is "
                     "gymnasium's HumanRendering over ``'rgb_array'`` when pygame is installed, "
                     "otherwise DependencyNotInstalled at make time.")

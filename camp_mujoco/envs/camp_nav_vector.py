@@ -88,6 +88,7 @@ class CampNavVectorEnv(VectorEnv):
     | ``max_episode_steps`` | int or None | 1000 | truncation (None: never) |
     | ``step_length``, ``reward_weights``, ``reward_params``, ``observe_heading``, ``observe_radio``, ``robot_params`` | | | as `CampNavEnv` |
     | ``render_mode`` | None | None | rendering is not supported (use the single env) |
+    | ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin`` | | off | local sensing is not supported: any of them set is a ``ValueError`` (use ``vectorization_mode="sync"`` over the single env) |
 
     ## Version History
 
@@ -101,7 +102,19 @@ class CampNavVectorEnv(VectorEnv):
                  reward_weights: RewardWeights | tuple | dict = FULL_REWARD,
                  reward_params: RewardParams | dict | None = None,
                  observe_heading: bool = False, observe_radio: bool = False,
-                 robot_params: RobotParams | None = None, render_mode: str | None = None):
+                 robot_params: RobotParams | None = None, render_mode: str | None = None,
+                 observe_scan: bool = False, lidar=None, action_mask: bool = False,
+                 mask_margin: float | None = None):
+        sensing = {name: value for name, value, unset in (
+            ("observe_scan", observe_scan, not observe_scan),
+            ("action_mask", action_mask, not action_mask), ("lidar", lidar, lidar is None),
+            ("mask_margin", mask_margin, mask_margin is None)) if not unset}
+        if sensing:
+            raise ValueError(
+                f"CampNavVectorEnv has no local sensing (got {sensing}): the lidar scan and "
+                "action mask are per-robot ray casts of the single env; use "
+                "gym.make_vec(..., vectorization_mode='sync') (or 'async'), which steps N "
+                "single CampNav envs that take these arguments")
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
                 or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")

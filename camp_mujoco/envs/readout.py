@@ -27,30 +27,49 @@ STEP_INFO_TYPES = {"reward_delay": float, "reward_signal": float, "reward_handov
                    "path_samples": int}
 
 
-def observation_structure(observe_heading: bool, observe_radio: bool) -> dict[str, int]:
+def observation_structure(observe_heading: bool, observe_radio: bool,
+                          scan_beams: int = 0) -> dict[str, int]:
     """Name -> index of each observation entry (``x``, ``y``, then ``yaw`` with
-    ``observe_heading``, ``serving_rsrp_dbm`` and ``serving_cell`` with ``observe_radio``)."""
+    ``observe_heading``, ``serving_rsrp_dbm`` and ``serving_cell`` with ``observe_radio``,
+    then ``scan_0`` .. ``scan_<B-1>``, the lidar ranges, with ``scan_beams`` = B > 0; the
+    scan entries are always last)."""
     names = ["x", "y"]
     if observe_heading:
         names.append("yaw")
     if observe_radio:
         names += ["serving_rsrp_dbm", "serving_cell"]
+    names += [f"scan_{i}" for i in range(scan_beams)]
     return {name: i for i, name in enumerate(names)}
 
 
-def observation_space(layout, n_cells: int, structure: dict[str, int]) -> spaces.Box:
-    """The single-robot ``Box`` (float32) of ``structure`` in hall ``layout``."""
+def observation_space(layout, n_cells: int, structure: dict[str, int],
+                      scan_range_max: float | None = None) -> spaces.Box:
+    """The single-robot ``Box`` (float32) of ``structure`` in hall ``layout``; lidar ranges
+    (``scan_<i>``) are bounded by [0, ``scan_range_max``] [m]."""
     bounds = {"x": (0.0, layout.width), "y": (0.0, layout.depth), "yaw": (-math.pi, math.pi),
               "serving_rsrp_dbm": RSRP_OBS_RANGE_DBM, "serving_cell": (0.0, n_cells - 1.0)}
-    low, high = zip(*(bounds[name] for name in structure))
+    scan = sum(1 for name in structure if name not in bounds)  # the scan entries
+    if scan and scan_range_max is None:
+        raise ValueError("observation_space: the structure has lidar ranges; pass "
+                         "scan_range_max")
+    low, high = zip(*(bounds.get(name, (0.0, scan_range_max)) for name in structure))
     return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
 
 
-def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.ndarray
-                 ) -> np.ndarray:
+_STATE_FIELDS = frozenset(("x", "y", "yaw"))
+
+
+def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.ndarray,
+                 scan: np.ndarray | None = None) -> np.ndarray:
     """(N, d) float32 observations of a `TaskState` of N robots with every cell's RSRP
-    (N, C) [dBm] at them, clipped to ``space``."""
+    (N, C) [dBm] at them, clipped to ``space``; ``scan`` (N, B) [m] are the lidar ranges
+    when ``structure`` has them (its last B entries)."""
     serving = state.serving
+    n_scan = len(structure) - structure.get("scan_0", len(structure))  # scan entries are last
+    if n_scan and (scan is None or np.shape(scan) != (len(serving), n_scan)):
+        raise ValueError(f"observations: the structure has {n_scan} lidar ranges per robot; "
+                         f"pass scan of shape ({len(serving)}, {n_scan}), got "
+                         f"{None if scan is None else np.shape(scan)}")
     if len(serving) == 1:  # one robot: the same clip on Python floats
         s = serving.item(0)
         values = []
@@ -59,20 +78,31 @@ def observations(space: spaces.Box, structure: dict[str, int], state, rsrp: np.n
                 values.append(rsrp.item(0, s))
             elif name == "serving_cell":
                 values.append(float(s))
-            else:  # x, y, yaw: fields of the state
+            elif name in _STATE_FIELDS:  # x, y, yaw: fields of the state
                 values.append(getattr(state, name).item(0))
+            else:  # the lidar ranges, the last entries (clipped below, in numpy)
+                break
         lo, hi = space.low.tolist(), space.high.tolist()
         for j, v in enumerate(values):
             values[j] = min(max(v, lo[j]), hi[j])
-        return np.array([values], dtype=np.float32)
+        if not n_scan:
+            return np.array([values], dtype=np.float32)
+        b = len(values)
+        out = np.empty((1, b + n_scan), dtype=np.float32)
+        out[0, :b] = values
+        out[0, b:] = np.minimum(np.maximum(scan[0], space.low[b:]), space.high[b:])
+        return out
     out = np.empty((len(serving), len(structure)))
     for name, j in structure.items():
         if name == "serving_rsrp_dbm":
             out[:, j] = rsrp[np.arange(len(serving)), serving]
         elif name == "serving_cell":
             out[:, j] = serving
-        else:  # x, y, yaw: fields of the state
+        elif name in _STATE_FIELDS:  # x, y, yaw: fields of the state
             out[:, j] = getattr(state, name)
+        else:  # the lidar ranges, the last entries
+            out[:, j:] = scan
+            break
     np.maximum(out, space.low, out=out)  # np.clip's numbers, without its overhead
     np.minimum(out, space.high, out=out)
     return out.astype(np.float32)

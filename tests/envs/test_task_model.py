@@ -183,3 +183,34 @@ def test_single_robot_readout_equals_the_batched_readout(name, thesis, three_cel
             np.testing.assert_array_equal(got[key], value, err_msg=key)
         np.testing.assert_array_equal(
             observations(space, structure, nxt.row(i), out.rsrp_dbm[i:i + 1]), batch_obs[i:i + 1])
+
+
+def test_readout_of_lidar_ranges_one_robot_equals_batched(thesis):
+    """The scan entries (`observation_structure(..., scan_beams)`, last) are clipped to
+    [0, range_max] and the one-robot path equals the N-robot one; a structure with scan
+    entries needs the scan."""
+    from camp_mujoco.envs.readout import observation_space, observation_structure, observations
+
+    structure = observation_structure(True, True, scan_beams=6)
+    assert list(structure)[-6:] == [f"scan_{i}" for i in range(6)]
+    space = observation_space(thesis.layout, thesis.radio_map.n_cells, structure,
+                              scan_range_max=4.0)
+    assert space.low[-6:].tolist() == [0.0] * 6 and space.high[-6:].tolist() == [4.0] * 6
+    rng = np.random.default_rng(7)
+    states = _states(thesis, rng, 12)
+    nxt, out = thesis.step(states, rng.integers(8, size=12))
+    scan = rng.uniform(-1.0, 5.0, size=(12, 6))
+    batch = observations(space, structure, nxt, out.rsrp_dbm, scan)
+    np.testing.assert_array_equal(batch[:, -6:], np.clip(scan, 0.0, 4.0).astype(np.float32))
+    np.testing.assert_array_equal(batch[:, :5], observations(
+        observation_space(thesis.layout, thesis.radio_map.n_cells,
+                          observation_structure(True, True)),
+        observation_structure(True, True), nxt, out.rsrp_dbm))
+    for i in range(12):
+        np.testing.assert_array_equal(
+            observations(space, structure, nxt.row(i), out.rsrp_dbm[i:i + 1], scan[i:i + 1]),
+            batch[i:i + 1])
+    with pytest.raises(ValueError, match="lidar ranges"):
+        observations(space, structure, nxt, out.rsrp_dbm)
+    with pytest.raises(ValueError, match="scan_range_max"):
+        observation_space(thesis.layout, thesis.radio_map.n_cells, structure)

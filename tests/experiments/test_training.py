@@ -196,3 +196,19 @@ def test_resume_removes_temporaries_of_a_killed_checkpoint_write(tmp_path):
     final = train(load_config("grid", TINY[:4]), tmp_path, progress=False)
     assert final["episodes"] == 6
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_masked_learner_trains_on_the_lidar_mask(tmp_path):
+    """``agent.use_action_mask`` with ``env.kwargs.action_mask``: the training loop passes
+    the env's lidar masks (info) and the greedy evaluation reads ``action_masks()``; a
+    near-untrained masked agent does not collide. Without the env's mask it is a
+    ConfigError naming the key to set."""
+    from camp_mujoco.experiments.config import ConfigError
+
+    masked = TINY[:4] + ["agent.use_action_mask=true"]
+    final = train(load_config("grid", masked + ["env.kwargs.action_mask=true"]),
+                  tmp_path / "masked", progress=False)
+    assert final["summary"]["collision_rate"] == 0.0
+    assert not any(s["collision"] for s in final["per_start"])
+    with pytest.raises(ConfigError, match="env.kwargs.action_mask = true"):
+        train(load_config("grid", masked), tmp_path / "unmasked", progress=False)
