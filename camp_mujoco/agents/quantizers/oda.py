@@ -155,20 +155,28 @@ class ODAQuantizer(Quantizer):
             parents = np.sort(order)
             scale = self.perturb * np.sqrt(self.T) * self.divergence.scale(self.dim)
             noise = self.rng.uniform(-1.0, 1.0, size=(n_new, self.dim)) * scale
-            k0 = self.K
-            self.rho[parents] *= 0.5
-            child_mu = self.mu[parents] + noise
-            if self.divergence_name == "i_divergence":
-                child_mu = np.maximum(child_mu, self.divergence.floor)
-            self.mu = np.vstack([self.mu, child_mu])
-            self.rho = np.concatenate([self.rho, self.rho[parents]])
-            self.sigma = self.mu * self.rho[:, None]
-            events = [Split(int(p), k0 + i) for i, p in enumerate(parents)]
+            events = self._duplicate(parents, noise)
+        self._start_level()
+        return events
+
+    def _duplicate(self, parents: np.ndarray, displacement: np.ndarray) -> list[Event]:
+        """Append a copy of each codevector in ``parents`` (sorted), displaced by the rows of
+        ``displacement``; rho is halved between parent and copy."""
+        k0 = self.K
+        self.rho[parents] *= 0.5
+        child_mu = self.mu[parents] + displacement
+        if self.divergence_name == "i_divergence":
+            child_mu = np.maximum(child_mu, self.divergence.floor)
+        self.mu = np.vstack([self.mu, child_mu])
+        self.rho = np.concatenate([self.rho, self.rho[parents]])
+        self.sigma = self.mu * self.rho[:, None]
+        return [Split(int(p), k0 + i) for i, p in enumerate(parents)]
+
+    def _start_level(self) -> None:
         self.perturbed = True
         self.n_level = 0
         self.bb = self.bb_init
         self.conv_hits = 0
-        return events
 
     def _sa_batch(self, x: np.ndarray, beta: float) -> np.ndarray:
         mu_old = self.mu

@@ -273,17 +273,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         events: list[Event] = []
         if parents.size:
             scale = self.perturb * np.sqrt(self.T) * self.divergence.scale(self.dim)
-            k0 = self.K
-            self.rho[parents] *= 0.5
-            child_mu = self.mu[parents] + scale * self.directions[best[parents]]
-            self.mu = np.vstack([self.mu, child_mu])
-            self.rho = np.concatenate([self.rho, self.rho[parents]])
-            self.sigma = self.mu * self.rho[:, None]
-            events = [Split(int(p), k0 + i) for i, p in enumerate(parents)]
-        self.perturbed = True
-        self.n_level = 0
-        self.bb = self.bb_init
-        self.conv_hits = 0
+            events = self._duplicate(parents, scale * self.directions[best[parents]])
+        self._start_level()
         self._follow(events)
         self._reset_pace()
         return events
