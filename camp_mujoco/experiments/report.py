@@ -315,6 +315,7 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
     from camp_mujoco.experiments.evaluation import shortest_length_m
     from camp_mujoco.experiments.sweep import check_specs, learner_config, run_sweep
     from camp_mujoco.experiments.training import load_checkpoint
+    from camp_mujoco.experiments.config import load_config
     from camp_mujoco.io.atomic import atomic_write_text
     from camp_mujoco.scenario import DEFAULT_SCENARIO, load_scenario
 
@@ -340,8 +341,9 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
         raise SweepError(f"--out {out}: exists and is not a directory")
 
     # -- 1. the four runs
-    budget = ("quick budget" if quick else "shipped budgets" if episodes is None
-              else f"{episodes} episodes")
+    budget = ("quick budget" if quick else
+              f"{episodes if episodes is not None else load_config('voda').training.episodes} "
+              "episodes each")
     print(f"camp run: scenario '{scene.name}', {PRIMARY}, Q-ODA and grid Q-learning ({budget}, seed {seed}), "
           f"A* and the oracle -> {out}")
     t0 = time.perf_counter()
