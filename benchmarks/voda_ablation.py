@@ -35,7 +35,7 @@ VARIANTS = {
                                 ["quantizer.params.split_test=true"]),
     "value_refinement": ("+ value refinement after annealing (refine_every = 500)",
                          ["quantizer.params.refine_every=500"]),
-    "prioritised_feed": ("+ |TD|-prioritised quantizer feed (vq_priority = 1)",
+    "prioritised_feed": ("+ abs(TD)-prioritised quantizer feed (vq_priority = 1)",
                          ["agent.vq_priority=1.0"]),
     "paced_annealing": ("+ paced annealing (pace, max_level_steps = 20000)",
                         ["quantizer.params.pace=true", "quantizer.params.max_level_steps=20000"]),
