@@ -12,26 +12,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine_line  # noqa: E402
-
-
-def render_fps(backend, camera: str, frames: int, bursts: int) -> tuple[float, float]:
-    """(median, best) frames per second over ``bursts`` bursts of ``frames`` renders."""
-    backend.render(camera, 640, 480)
-    fps = []
-    for _ in range(bursts):
-        t0 = time.perf_counter()
-        for _ in range(frames):
-            backend.render(camera, 640, 480)
-        fps.append(frames / (time.perf_counter() - t0))
-    return statistics.median(fps), max(fps)
+from physics_throughput import render_fps  # noqa: E402  (one implementation of the burst timing)
 
 
 def measure(scenario: str, frames: int, bursts: int) -> list[dict]:

@@ -81,6 +81,13 @@ def _finite(value):
 
 
 # ---------------------------------------------------------------------------- specs
+def default_episodes() -> int:
+    """The main job's budget for every learner: the primary learner's shipped one."""
+    from camp_mujoco.experiments.config import load_config
+
+    return load_config(METHOD_LABELS[PRIMARY]).training.episodes
+
+
 def main_job_specs(scenario: str, seed: int = 0, episodes: int | None = None,
                    eval_starts: int | None = None) -> dict[str, RunSpec]:
     """The four runs of the main job, by report label (see the module docstring)."""
@@ -91,8 +98,8 @@ def main_job_specs(scenario: str, seed: int = 0, episodes: int | None = None,
     n_starts = shipped.eval_starts if eval_starts is None else int(eval_starts)
     evaluation = [f"training.eval_starts={n_starts}", f"training.eval_seed={shipped.eval_seed}"]
     training = list(evaluation)
-    if episodes is None:  # one budget for every learner: the primary learner's shipped one
-        episodes = load_config("voda").training.episodes
+    if episodes is None:
+        episodes = default_episodes()
     if episodes is not None:
         every = max(1, int(episodes) // 12)
         training += [f"training.episodes={int(episodes)}", f"training.eval_every={every}",
@@ -315,7 +322,6 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
     from camp_mujoco.experiments.evaluation import shortest_length_m
     from camp_mujoco.experiments.sweep import check_specs, learner_config, run_sweep
     from camp_mujoco.experiments.training import load_checkpoint
-    from camp_mujoco.experiments.config import load_config
     from camp_mujoco.io.atomic import atomic_write_text
     from camp_mujoco.scenario import DEFAULT_SCENARIO, load_scenario
 
@@ -342,8 +348,7 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
 
     # -- 1. the four runs
     budget = ("quick budget" if quick else
-              f"{episodes if episodes is not None else load_config('voda').training.episodes} "
-              "episodes each")
+              f"{episodes if episodes is not None else default_episodes()} episodes each")
     print(f"camp run: scenario '{scene.name}', {PRIMARY}, Q-ODA and grid Q-learning ({budget}, seed {seed}), "
           f"A* and the oracle -> {out}")
     t0 = time.perf_counter()

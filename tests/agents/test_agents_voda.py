@@ -225,3 +225,18 @@ def test_masks_restrict_exploration_greedy_and_bootstrap():
     from camp_mujoco.agents import ObservationError
     with pytest.raises(ObservationError, match="mask"):
         agent.greedy_action([0.5], np.ones(2))
+
+
+def test_a_pending_novel_state_survives_a_checkpoint():
+    q = ValueAwareODAQuantizer(2, K_max=4, novelty_radius=1.0, init_codevector=[0.0, 0.0],
+                               split_test=False, pace=False)
+    q.bind(2)
+    q.observe_td(np.array([5.0, 5.0]), 0, 0, 1.0)  # far: waits for the next update
+    copy = ValueAwareODAQuantizer(2, K_max=4, novelty_radius=1.0, init_codevector=[0.0, 0.0],
+                                  split_test=False, pace=False)
+    copy.bind(2)
+    copy.set_state(q.get_state())
+    assert copy.update(np.array([0.1, 0.0])) == q.update(np.array([0.1, 0.0]))
+    np.testing.assert_array_equal(copy.mu, q.mu)
+    assert q.K == 2 or q.K == 3  # the grown codevector is there in both
+    assert any(np.allclose(m, [5.0, 5.0]) for m in q.mu)

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import AgentConfigError, check_in_unit_interval, check_int, check_nonnegative, check_positive
+from ..errors import AgentConfigError, check_in_unit_interval, check_int, check_nonnegative
 from .base import Event, Grow, Merge, Prune, Split
 from .oda import ODAQuantizer
 
@@ -130,7 +130,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             self.anneal_K_max = check_int("anneal_K_max", anneal_K_max, minimum=1)
             if self.anneal_K_max > self.K_max:
                 raise AgentConfigError(f"anneal_K_max must be <= K_max={self.K_max}, got {anneal_K_max!r}")
-        self._novel: list[np.ndarray] = []
+        self._novel: np.ndarray | None = None  # a state waiting for its own codevector
         if self.track_step > 0 and self.refine_every:
             raise AgentConfigError("track_step > 0 and refine_every > 0 exclude each other "
                                    "(refinement splits a frozen codebook)")
@@ -180,10 +180,10 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             raise AgentConfigError("voda: bind(n_actions, ...) must be called before observe_td")
         self.n_td += 1
         self._since_refine += 1
-        if self._radius and not self._novel:
+        if self._radius and self._novel is None:
             d2 = float(((x - self.mu[k]) ** 2).sum())
             if d2 > self._radius ** 2:
-                self._novel.append(np.array(x, dtype=float))
+                self._novel = np.array(x, dtype=float)
         if self.split_test or self.refine_every:
             lam = self._decay
             self._n[k] *= lam
@@ -299,8 +299,9 @@ class ValueAwareODAQuantizer(ODAQuantizer):
 
     def update(self, x, step_size=None) -> list[Event]:
         events = super().update(x, step_size)
-        if self._novel and self.K < self.K_max and self.initialized:
-            events.extend(self._grow(self._novel.pop()))
+        if self._novel is not None and self.K < self.K_max and self.initialized:
+            events.extend(self._grow(self._novel))
+            self._novel = None
         if self.done and self.refine_every and self._since_refine >= self.refine_every:
             self._since_refine = 0
             events.extend(self._refine())
@@ -360,7 +361,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     def get_state(self):
         state = super().get_state()
         state.update({"td_n": self._n.copy(), "td_s": self._s.copy(), "td_ss": self._ss.copy(),
-                      "td_p": self._p.copy()})
+                      "td_p": self._p.copy(),
+                      "novel": np.zeros((0, self.dim)) if self._novel is None else self._novel[None, :]})
         for name in self._VODA_SCALARS:
             state[name.lstrip("_")] = np.array(getattr(self, name))
         return state
@@ -376,3 +378,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                 or ss.shape != (self.K, self.n_actions) or p.shape != (self.K, J, 3)):
             raise AgentConfigError("voda state: TD statistics do not match K, the actions or the directions")
         self._n, self._s, self._ss, self._p = n.copy(), s.copy(), ss.copy(), p.copy()
+        novel = np.asarray(state.get("novel", np.zeros((0, self.dim))), dtype=float)
+        if novel.ndim != 2 or novel.shape[0] > 1 or novel.shape[1] != self.dim:
+            raise AgentConfigError(f"voda state: novel has shape {novel.shape}, expected (0 or 1, {self.dim})")
+        self._novel = novel[0].copy() if len(novel) else None
