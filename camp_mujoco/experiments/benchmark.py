@@ -56,8 +56,16 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
            "run_benchmark", "add_benchmark_parser", "cmd_benchmark", "main", "pyplot_or_none",
            "draw_map", "draw_tracks", "codebook_figure", "save_figure", "machine_line"]
 
+#: Learners on the masked track: ``masked_<method>`` is ``<method>`` acting, bootstrapping
+#: and exploring over the headings the env's lidar mask allows (``agent.use_action_mask``;
+#: the dynamics and the reward are unchanged, a masked heading would still collide).
+MASKED_LEARNERS = ("grid_K121", "oda", "voda")
+MASKED_PREFIX = "masked_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "astar", "oracle",
-           "oda_K49", "oda_K121", "voda_K49", "voda_K121")
+           "oda_K49", "oda_K121", "voda_K49", "voda_K121",
+           *(MASKED_PREFIX + m for m in MASKED_LEARNERS))
+#: Overrides that put a learner on the masked track.
+MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
@@ -123,14 +131,17 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                                    f"training.eval_starts={eval_starts}"), method)
                           for seed in range(seeds)]
                 continue
-            config = "grid" if method.startswith("grid") else method
-            extra = bounds_overrides(method, scenario)
-            if method in GRID_BINS:
-                b = GRID_BINS[method]
+            learner = method.removeprefix(MASKED_PREFIX)
+            config = "grid" if learner.startswith("grid") else learner
+            extra = bounds_overrides(learner, scenario)
+            if learner in GRID_BINS:
+                b = GRID_BINS[learner]
                 extra.append(f"quantizer.params.bins=[{b}, {b}]")
-            if method in MATCHED_BUDGETS:
-                config, k_max = MATCHED_BUDGETS[method]
+            if learner in MATCHED_BUDGETS:
+                config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")
+            if learner != method:
+                extra += MASK_OVERRIDES
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method))
@@ -195,8 +206,9 @@ def aggregate(records: list[dict]) -> list[dict]:
 
 def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     """Per scenario and online VQ learner (`VQ_LEARNERS`: oda, voda and their matched-budget
-    runs) with grid rows: the learner against the grid budget whose K is nearest to its mean
-    final K (``"nearest K"``) and, for a matched-budget run ``X_K<n>``, against ``grid_K<n>``
+    runs; their ``masked_`` runs against the masked grids) with grid rows: the learner
+    against the grid budget of its track whose K is nearest to its mean final K
+    (``"nearest K"``) and, for a matched-budget run ``X_K<n>``, against ``grid_K<n>``
     (``"same K_max"``). Returns rows with the IQM difference of the per-seed mean full
     returns (learner - grid) and its 95 % bootstrap CI (seeds resampled independently), and
     both success rates."""
@@ -207,9 +219,11 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     table = {(r["scenario"], r["method"]): r for r in rows}
     out = []
     for scenario in sorted({r["scenario"] for r in rows}):
-        grids = [r for (sc, m), r in table.items() if sc == scenario and m.startswith("grid")
-                 and not math.isnan(r["K"])]
-        for learner in VQ_LEARNERS:
+        for learner in (*VQ_LEARNERS, *(MASKED_PREFIX + m for m in MASKED_LEARNERS
+                                         if m in VQ_LEARNERS)):
+            prefix = MASKED_PREFIX if learner.startswith(MASKED_PREFIX) else ""
+            grids = [r for (sc, m), r in table.items() if sc == scenario
+                     and m.startswith(prefix + "grid") and not math.isnan(r["K"])]
             oda = table.get((scenario, learner))
             if oda is None or not grids or math.isnan(oda["K"]):
                 continue

@@ -111,6 +111,27 @@ def test_oda_is_compared_with_the_grid_nearest_in_k(tmp_path):
     assert oda_vs_equal_k_grid([r for r in records if r["label"] != "oda"], rows[:0]) == []
 
 
+def test_masked_learners_are_their_learner_with_the_mask_on():
+    specs = build_specs(["thesis"], ["grid_K121", "masked_grid_K121", "masked_voda"], seeds=1,
+                        episodes=8, eval_starts=2, reward_variants=False)
+    by_label = {s.label: s for s in specs}
+    blind, masked = by_label["grid_K121"], by_label["masked_grid_K121"]
+    assert masked.method == blind.method == "grid" and masked.key != blind.key
+    assert set(masked.overrides) - set(blind.overrides) == {
+        "env.kwargs.action_mask=true", "agent.use_action_mask=true"}
+    assert by_label["masked_voda"].method == "voda"
+    assert benchmark.track_of("masked_voda") == "masked"
+
+
+def test_masked_learners_are_compared_with_the_masked_grid(tmp_path):
+    records = [_record("masked_voda", s, m, k=130) for s, m in enumerate([10.0, 20.0, 30.0])]
+    records += [_record("masked_grid_K121", s, 0.0, k=121) for s in range(3)]
+    records += [_record("grid_K121", s, 100.0, k=121) for s in range(3)]
+    (row,) = oda_vs_equal_k_grid(records, aggregate(records))
+    assert (row["learner"], row["grid"]) == ("masked_voda", "masked_grid_K121")
+    assert row["difference"] == pytest.approx(20.0)
+
+
 def test_report_only_tabulates_stored_runs_and_computes_none(tmp_path):
     import json
 
