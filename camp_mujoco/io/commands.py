@@ -34,19 +34,45 @@ def _add_policy_args(p: argparse.ArgumentParser) -> None:
                    help="no progress bar")
 
 
+def _positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
 def add_video_parser(commands) -> argparse.ArgumentParser:
     p = commands.add_parser(
-        "video", help="write a video of a rollout (follow camera | map, HUD)",
+        "video", help="write a video of a rollout (MuJoCo camera | map, HUD)",
         description="Roll out an agent or planner in the MuJoCo env and write a video: the "
-                    "follow camera and the top-down map side by side with a HUD (time, RSRP, "
-                    "serving cell, handovers, reward). The frame rate follows simulated time: "
-                    "--frames-per-decision frames per 3 s decision. .webm is VP9 (default); "
-                    ".mp4 is H.264 and needs the 'video' extra (PyAV).")
+                    "follow (or top-down) camera and the map side by side with a HUD (time, "
+                    "RSRP, serving cell, handovers, reward). Frames are rendered inside every "
+                    "decision from the live physics, --fps per simulated second, and play "
+                    "at --speed times simulated time. .webm is VP9 (default), .mp4 is H.264; "
+                    "with the 'video' extra (PyAV) both use fast encoder settings, without it "
+                    ".webm falls back to OpenCV's slow VP9.")
     _add_policy_args(p)
     p.add_argument("-o", "--output", default="rollout.webm", metavar="FILE",
                    help="FILE.webm or FILE.mp4 (default: %(default)s)")
-    p.add_argument("--frames-per-decision", type=int_at_least(1), default=6, metavar="F",
-                   help="frames per decision; fps = F / 3 s (default: %(default)s)")
+    p.add_argument("--fps", type=_positive_float, default=None, metavar="F",
+                   help="frames per simulated second, 50/k for the 50 Hz control ticks "
+                        "(50, 25, 16.67, 12.5, 10, ...; default: 10)")
+    p.add_argument("--speed", type=_positive_float, default=1.0, metavar="X",
+                   help="playback speed-up: the video plays at F x X frames/s (1: real time, "
+                        "4: a 4x time-lapse; default: %(default)s)")
+    p.add_argument("--frames-per-decision", type=int_at_least(1), default=None, metavar="N",
+                   help="deprecated alias of --fps N/3 (frames per 3 s decision)")
+    p.add_argument("--camera", choices=("follow", "top_down"), default="follow",
+                   help="MuJoCo camera of the left panel (default: %(default)s)")
+    p.add_argument("--encoder", choices=("auto", "pyav", "opencv"), default="auto",
+                   help="auto: PyAV if installed, else OpenCV (.webm only) (default: "
+                        "%(default)s)")
     p.add_argument("--size", default="1280x480", metavar="WxH",
                    help="frame size in pixels (default: %(default)s)")
     p.add_argument("--still", default=None, metavar="FILE.png",
@@ -87,24 +113,41 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def cmd_video(args) -> int:
-    from camp_mujoco.io.rollout import check_output, make_policy
-    from camp_mujoco.io.video import VIDEO_SUFFIXES, _check_pyav, write_video
+    import sys
+    import warnings
 
-    # check the output before loading a checkpoint or solving a planner
-    _check_pyav(check_output(args.output, VIDEO_SUFFIXES, "video"))
+    from camp_mujoco.io.rollout import RecordingError, check_output, make_policy
+    from camp_mujoco.io.video import VIDEO_SUFFIXES, resolve_encoder, write_video
+
+    # check the output and the options before loading a checkpoint or solving a planner
+    resolve_encoder(check_output(args.output, VIDEO_SUFFIXES, "video"), args.encoder)
     size = _size(args.size)
+    if args.frames_per_decision is not None:
+        if args.fps is not None:
+            raise RecordingError("give --fps or the deprecated --frames-per-decision, not both")
+        print("camp video: --frames-per-decision is deprecated; use --fps (frames per "
+              "simulated second)", file=sys.stderr)
     spec = make_policy(checkpoint=args.checkpoint, planner=args.planner,
                        scenario=args.scenario, backend="mujoco")
     try:
-        out = write_video(args.output, spec.env, spec.policy, seed=args.seed, start=args.start,
-                          max_decisions=args.max_decisions,
-                          frames_per_decision=args.frames_per_decision, size=size,
-                          progress=args.progress, still=args.still)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # said once above
+            out = write_video(args.output, spec.env, spec.policy, seed=args.seed,
+                              start=args.start, max_decisions=args.max_decisions,
+                              fps=args.fps, speed=args.speed,
+                              frames_per_decision=args.frames_per_decision, size=size,
+                              camera=args.camera, encoder=args.encoder,
+                              progress=args.progress, still=args.still)
     finally:
         spec.env.close()
-    print(f"wrote {out['path']}: {out['frames']} frames {out['size'][0]}x{out['size'][1]} at "
-          f"{out['fps']:.3g} fps ({out['decisions']} decisions, {out['sim_time_s']:.1f} s "
-          f"simulated), {out['bytes'] / 1e6:.2f} MB in {out['seconds']:.1f} s")
+    print(f"wrote {out['path']}: {out['frames']} frames {out['size'][0]}x{out['size'][1]}, "
+          f"{out['fps']:.4g} per simulated second played at {out['playback_fps']:.4g} fps "
+          f"({out['speed']:g}x), {out['encoder']} ({out['decisions']} decisions, "
+          f"{out['sim_time_s']:.1f} s simulated), {out['bytes'] / 1e6:.2f} MB in "
+          f"{out['seconds']:.1f} s")
+    if out["encoder"].startswith("opencv"):
+        print("  note: OpenCV's VP9 uses libvpx's slow default settings; pip install "
+              "'camp-mujoco[video]' (PyAV) for real-time VP9 and H.264", file=sys.stderr)
     return 0
 
 

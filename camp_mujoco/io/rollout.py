@@ -9,7 +9,8 @@ Per-tick poses: the env keeps the decision's positions at every control tick
 (``_episode["trail"]``) but not the headings. `RolloutStep.yaws` reconstructs them: exact at
 the decision's start and end (the env's ``info["pose"]``), the direction of motion where the
 robot moves (the tracker only drives forward), and linear interpolation (shortest arc)
-across the turn-in-place phases.
+across the turn-in-place phases (`camp_mujoco.envs.rendering.reconstruct_yaws`, re-exported
+here).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from camp_mujoco.envs.rendering import reconstruct_yaws
+
 __all__ = ["RecordingError", "RolloutStep", "PolicySpec", "make_policy", "iter_rollout",
            "check_output", "reconstruct_yaws", "PLANNERS", "BACKEND_ENV_IDS"]
 
@@ -29,8 +32,6 @@ __all__ = ["RecordingError", "RolloutStep", "PolicySpec", "make_policy", "iter_r
 PLANNERS = ("astar", "oracle")
 #: Env id per ``--backend``.
 BACKEND_ENV_IDS = {"mujoco": "camp_mujoco/CampNavMujoco-v0", "kinematic": "camp_mujoco/CampNav-v0"}
-
-_MOVING_M_PER_TICK = 1e-3  # below this per-tick displacement the robot counts as turning
 
 
 class RecordingError(ValueError):
@@ -167,26 +168,6 @@ class RolloutStep:
     @property
     def time_s(self) -> float:
         return float(self.info["time_s"])
-
-
-def _wrap(a):
-    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
-
-
-def reconstruct_yaws(positions: np.ndarray, start_xy, yaw0: float, yaw1: float) -> np.ndarray:
-    """Headings (T,) at the ticks of a decision from its positions (T, 2): exact ``yaw0``
-    before and ``yaw1`` at the last tick, the direction of motion where the robot moves,
-    shortest-arc interpolation in between."""
-    positions = np.asarray(positions, float).reshape(-1, 2)
-    n = len(positions)
-    prev = np.vstack([np.asarray(start_xy, float).reshape(1, 2), positions[:-1]])
-    d = positions - prev
-    moving = np.hypot(d[:, 0], d[:, 1]) > _MOVING_M_PER_TICK
-    moving[-1] = False
-    idx = np.concatenate(([-1.0], np.flatnonzero(moving).astype(float), [n - 1.0]))
-    vals = np.concatenate(([yaw0], np.arctan2(d[moving, 1], d[moving, 0]), [yaw1]))
-    vals = np.unwrap(vals)
-    return _wrap(np.interp(np.arange(n, dtype=float), idx, vals))
 
 
 def iter_rollout(env, policy: Callable, *, seed: int | None = None, start=None,

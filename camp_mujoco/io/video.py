@@ -1,23 +1,34 @@
-"""Videos of a rollout: the MuJoCo follow camera and the top-down map side by side, with a HUD.
+"""Videos of a rollout: a MuJoCo camera and the top-down map side by side, with a HUD.
 
-Timing: a decision lasts ``decision_duration_s`` (3 s) of simulated time and is shown as
-``frames_per_decision`` frames, so ``fps = frames_per_decision / decision_duration_s`` and
-the video plays in simulated time (plus one frame for the start). The map panel is
-animated along the decision's per-tick positions (headings reconstructed, see
-`camp_mujoco.io.rollout`); the camera panel can only show MuJoCo's current state, so it
-is rendered at each decision's end and shown until the next one ends (it updates once per
-decision, on the decision's last frame). HUD per frame: simulated time and serving RSRP
-along the path (the env's 40 ms samples); serving cell, handovers, last reward and return
-update at decision ends.
+Timing: frames are taken at a fixed rate in simulated time, ``fps`` frames per simulated
+second (default 10, every 5th 50 Hz control tick; ``fps`` must be ``50 / k``), inside every
+3 s decision: the MuJoCo backend calls a hook at those ticks
+(`camp_mujoco.sim.base.Backend.set_tick_hook`) and the camera is rendered there, from the
+live physics state, while the map panel draws the robot at the same tick's pose. Frame
+``n`` shows simulated time ``n / fps``, so an episode of ``T`` simulated seconds is
+``floor(T * fps)`` frames. The video plays them at ``fps * speed`` frames per second:
+``speed`` 1 is real time, 4 a 4x time-lapse. HUD per frame: simulated time and serving RSRP
+(the env's 40 ms samples along the path); decision, serving cell, handovers, last reward
+and return update on each decision's last frame. Rendering does not change the trajectory
+(the same poses, bit for bit, with and without video; tested).
 
-Formats, by extension: ``.webm`` (VP9, OpenCV; plays in browsers; the default) and ``.mp4``
-(H.264 through PyAV, the optional extra ``camp-mujoco[video]``).
+Encoders (``encoder=``): ``"pyav"`` (the optional extra ``camp-mujoco[video]``): ``.webm``
+is VP9 with libvpx's real-time settings (``deadline=realtime``, ``cpu-used=8``,
+``row-mt=1``, constant quality ``crf=32``), ``.mp4`` is H.264 (libx264 ``preset=veryfast``,
+``crf=23``, yuv420p, ``+faststart``), both play in browsers. ``"opencv"``: ``.webm`` VP9
+from the headless OpenCV wheel, no extra needed but libvpx's default (slow) settings,
+which OpenCV does not expose (opencv/opencv#24570); it cannot write H.264. ``"auto"``
+(default): PyAV when it is installed, else OpenCV for ``.webm``. Measured speeds:
+``benchmarks/results/video_encode.md``.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
+import warnings
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +36,30 @@ import numpy as np
 from camp_mujoco.io.atomic import atomic_path
 from camp_mujoco.io.rollout import RecordingError, check_output, iter_rollout
 
-__all__ = ["write_video", "VIDEO_SUFFIXES", "VideoFrames"]
+__all__ = ["write_video", "write_frames", "open_video_writer", "resolve_encoder",
+           "check_video_size", "VIDEO_SUFFIXES", "ENCODERS", "VIDEO_CAMERAS", "DEFAULT_FPS",
+           "MAX_PLAYBACK_FPS", "VideoFrames"]
 
 VIDEO_SUFFIXES = (".webm", ".mp4")
+ENCODERS = ("auto", "pyav", "opencv")
+VIDEO_CAMERAS = ("follow", "top_down")  #: the MuJoCo camera of the left panel
+DEFAULT_FPS = 10.0  #: frames per simulated second
+MAX_PLAYBACK_FPS = 240.0  #: frames per second of playback (fps x speed), at most
+_TIME_EPS_S = 1e-6
 _PYAV_HINT = ("H.264 .mp4 needs PyAV: pip install 'camp-mujoco[video]' (or pip install av); "
               "or write .webm (VP9) instead")
 
+#: PyAV codec and options per suffix: real-time VP9 and fast H.264, both browser-playable.
+PYAV_CODECS = {
+    ".webm": ("webm", "libvpx-vp9", {"deadline": "realtime", "cpu-used": "8", "row-mt": "1",
+                                     "crf": "32", "b": "0"}),
+    ".mp4": ("mp4", "libx264", {"preset": "veryfast", "crf": "23"}),
+}
+
 
 class _OpenCVWriter:
+    name = "opencv:vp9"
+
     def __init__(self, path: Path, fps: float, size: tuple[int, int]):
         import cv2
 
@@ -49,17 +76,22 @@ class _OpenCVWriter:
 
 
 class _PyAVWriter:
-    def __init__(self, path: Path, fps: float, size: tuple[int, int]):
-        from fractions import Fraction
-
+    def __init__(self, path: Path, fps: float, size: tuple[int, int], suffix: str):
         import av
 
+        fmt, codec, options = PYAV_CODECS[suffix]
+        self.name = f"pyav:{codec}"
         self._av = av
-        self._container = av.open(str(path), mode="w", format="mp4")
-        self._stream = self._container.add_stream("libx264",
-                                                  rate=Fraction(fps).limit_denominator(1000))
-        self._stream.width, self._stream.height = size
-        self._stream.pix_fmt = "yuv420p"
+        self._container = av.open(str(path), mode="w", format=fmt,
+                                  options={"movflags": "+faststart"} if fmt == "mp4" else {})
+        try:
+            self._stream = self._container.add_stream(
+                codec, rate=Fraction(fps).limit_denominator(1000), options=dict(options))
+            self._stream.width, self._stream.height = size
+            self._stream.pix_fmt = "yuv420p"
+        except Exception:
+            self._container.close()
+            raise
 
     def write(self, rgb: np.ndarray) -> None:
         frame = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
@@ -67,13 +99,15 @@ class _PyAVWriter:
             self._container.mux(packet)
 
     def close(self) -> None:
-        for packet in self._stream.encode():
-            self._container.mux(packet)
-        self._container.close()
+        try:
+            for packet in self._stream.encode():
+                self._container.mux(packet)
+        finally:
+            self._container.close()
 
 
-#: Largest frame [px]: the follow camera fills half the width, and MuJoCo renders it in
-#: the scene's off-screen buffer of 1280 x 960 (``sim/scene.py``).
+#: Largest frame [px]: the camera fills half the width, and MuJoCo renders it in the
+#: scene's off-screen buffer of 1280 x 960 (``sim/scene.py``).
 MAX_VIDEO_SIZE = (2560, 960)
 
 
@@ -86,30 +120,118 @@ def check_video_size(width: int, height: int) -> None:
                              f"{max_w // 2} x {max_h} off-screen buffer)")
 
 
-def _open_writer(path: Path, fps: float, size: tuple[int, int]):
-    if path.suffix.lower() == ".mp4":
-        return _PyAVWriter(path, fps, size)
-    return _OpenCVWriter(path, fps, size)
+def _has_pyav() -> bool:
+    try:
+        import av  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_encoder(path: str | os.PathLike, encoder: str = "auto") -> str:
+    """``"pyav"`` or ``"opencv"``: the encoder that writes ``path`` (its suffix) for
+    ``encoder`` (one of `ENCODERS`). Raises `RecordingError` for an unknown encoder, a
+    missing PyAV where it is needed (``.mp4``, or ``encoder="pyav"``) and OpenCV asked for
+    ``.mp4`` (it has no H.264)."""
+    suffix = Path(path).suffix.lower()
+    if encoder not in ENCODERS:
+        raise RecordingError(f"encoder {encoder!r}: use one of {', '.join(ENCODERS)}")
+    if encoder == "opencv":
+        if suffix == ".mp4":
+            raise RecordingError(f"{path}: OpenCV cannot write H.264 .mp4 (its wheel has no "
+                                 "x264); use encoder 'pyav' or write .webm")
+        return "opencv"
+    if _has_pyav():
+        return "pyav"
+    if encoder == "pyav" or suffix == ".mp4":
+        raise RecordingError(f"{path}: {_PYAV_HINT}")
+    return "opencv"
 
 
 def _check_pyav(path: Path) -> None:
-    if path.suffix.lower() == ".mp4":
+    """Raise `RecordingError` if ``path`` is an ``.mp4`` and PyAV is missing."""
+    resolve_encoder(path, "auto")
+
+
+def open_video_writer(path: str | os.PathLike, fps: float, size: tuple[int, int],
+                      encoder: str = "auto"):
+    """A writer of RGB uint8 frames (``size`` = (width, height) [px], even) to ``path``
+    (``.webm`` or ``.mp4``) playing at ``fps`` frames per second: ``write(rgb)``,
+    ``close()``, ``name`` (e.g. ``"pyav:libvpx-vp9"``). Not atomic: callers write to an
+    `atomic_path`. Raises `RecordingError` as `resolve_encoder`."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise RecordingError(f"{path}: unknown video extension {path.suffix or '(none)'!r}; "
+                             f"use one of {', '.join(VIDEO_SUFFIXES)}")
+    if resolve_encoder(path, encoder) == "pyav":
+        return _PyAVWriter(path, fps, size, suffix)
+    return _OpenCVWriter(path, fps, size)
+
+
+def _check_rate(name: str, value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or value <= 0:
+        raise RecordingError(f"{name} must be a finite number > 0 ({what}), got {value!r}")
+    return float(value)
+
+
+def _check_playback(fps: float) -> None:
+    if not 0 < fps <= MAX_PLAYBACK_FPS:
+        raise RecordingError(f"playback rate fps x speed = {fps:g} frames/s: must be in "
+                             f"(0, {MAX_PLAYBACK_FPS:g}]")
+
+
+def write_frames(path: str | os.PathLike, frames, fps: float, *, encoder: str = "auto") -> dict:
+    """Write RGB uint8 ``frames`` (an iterable of (H, W, 3) arrays of one even size, e.g.
+    the lists of `camp_mujoco.envs.rendering.ContinuousFrames`) to ``path`` (``.webm`` /
+    ``.mp4``, atomically) playing at ``fps`` frames per second. Returns ``path``,
+    ``frames``, ``size``, ``encoder``, ``bytes``. Raises `RecordingError` on bad input; no
+    partial file is left."""
+    path = check_output(path, VIDEO_SUFFIXES, "video")
+    resolve_encoder(path, encoder)
+    fps = _check_rate("fps", fps, "frames per second of playback")
+    _check_playback(fps)
+    n, size, writer = 0, None, None
+    with atomic_path(path) as tmp:
         try:
-            import av  # noqa: F401
-        except ImportError:
-            raise RecordingError(f"{path}: {_PYAV_HINT}") from None
+            for frame in frames:
+                frame = np.asarray(frame)
+                if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+                    raise RecordingError(f"frame {n}: expected (H, W, 3) uint8 RGB, got "
+                                         f"{frame.shape} {frame.dtype}")
+                if writer is None:
+                    size = (frame.shape[1], frame.shape[0])
+                    check_video_size(*size)
+                    writer = open_video_writer(tmp, fps, size, encoder)
+                elif (frame.shape[1], frame.shape[0]) != size:
+                    raise RecordingError(f"frame {n}: size {frame.shape[1]}x{frame.shape[0]} "
+                                         f"differs from the first frame's {size[0]}x{size[1]}")
+                writer.write(frame)
+                n += 1
+            if writer is None:
+                raise RecordingError(f"{path}: no frames to write")
+        finally:
+            if writer is not None:
+                writer.close()
+    return {"path": str(path), "frames": n, "size": size, "encoder": writer.name,
+            "bytes": path.stat().st_size}
 
 
 class VideoFrames:
-    """Builds the side-by-side frames of one rollout (camera | map, HUD on the map)."""
+    """Builds the side-by-side frames of one rollout: a MuJoCo camera image | the map with
+    the trail, the robot and the HUD."""
 
-    def __init__(self, env, width: int, height: int):
+    def __init__(self, env, width: int, height: int, camera: str = "follow"):
         from camp_mujoco.viz.map_view import MapCanvas
 
         u = self.env = env.unwrapped
         if getattr(u, "backend_name", None) != "mujoco":
             raise RecordingError("video needs the MuJoCo env (the camera panel); "
                                  "use backend 'mujoco'")
+        if camera not in VIDEO_CAMERAS:
+            raise RecordingError(f"camera {camera!r}: use one of {', '.join(VIDEO_CAMERAS)}")
+        self.camera = camera
         self.width, self.height = width, height
         self.camera_w = width // 2
         self.map_w = width - self.camera_w
@@ -118,13 +240,12 @@ class VideoFrames:
         self.canvas = MapCanvas(layout, u.radio_map, u.scenario.base_stations,
                                 px_per_m=max(px_per_m, 4.0))
         self.trail: list[np.ndarray] = []
-        self.camera = None
 
-    def render_camera(self) -> None:
-        frame = self.env.backend.render("follow", width=self.camera_w, height=self.height)
-        self.camera = np.ascontiguousarray(frame)
-
-    def frame(self, trail_tail: np.ndarray, pose, hud: list[str]) -> np.ndarray:
+    def frame(self, camera_image: np.ndarray, trail_tail: np.ndarray, pose,
+              hud: list[str]) -> np.ndarray:
+        """(height, width, 3) RGB: ``camera_image`` (height, width // 2, 3) beside the map
+        with the finished decisions' trail + ``trail_tail`` (n, 2) [m], the robot at
+        ``pose`` (x [m], y [m], yaw [rad]) and the ``hud`` lines."""
         from camp_mujoco.envs.rendering import draw_hud, fit
 
         image = self.canvas.base.copy()
@@ -132,7 +253,7 @@ class VideoFrames:
         self.canvas.draw_path(image, path, (255, 255, 255), 2)
         self.canvas.draw_robot(image, float(pose[0]), float(pose[1]), float(pose[2]), (0, 0, 0))
         panel = draw_hud(fit(image, self.map_w, self.height), hud)
-        return np.concatenate([self.camera, panel], axis=1)
+        return np.concatenate([np.ascontiguousarray(camera_image), panel], axis=1)
 
 
 def _hud(t: float, rsrp: float, state: dict) -> list[str]:
@@ -143,94 +264,117 @@ def _hud(t: float, rsrp: float, state: dict) -> list[str]:
 
 
 def write_video(path: str | os.PathLike, env, policy, *, seed: int | None = None, start=None,
-                max_decisions: int | None = None, frames_per_decision: int = 6,
-                size: tuple[int, int] = (1280, 480), progress: bool | None = None,
+                max_decisions: int | None = None, fps: float | None = None,
+                speed: float = 1.0, frames_per_decision: int | None = None,
+                size: tuple[int, int] = (1280, 480), camera: str = "follow",
+                encoder: str = "auto", progress: bool | None = None,
                 still: str | os.PathLike | None = None) -> dict:
     """Roll ``policy`` out in the MuJoCo ``env`` and write the video to ``path`` (atomically).
 
     Args:
-        path: ``.webm`` (VP9, OpenCV) or ``.mp4`` (H.264, needs the ``video`` extra: PyAV).
+        path: ``.webm`` (VP9) or ``.mp4`` (H.264, needs the ``video`` extra: PyAV).
         env: a ``camp_mujoco/CampNavMujoco-v0`` env.
         policy: ``obs -> action``.
         seed, start, max_decisions: as `iter_rollout`.
-        frames_per_decision: frames per 3 s decision (fps = this / decision duration).
+        fps: frames per simulated second, ``control_rate_hz / k`` (default `DEFAULT_FPS`,
+            10: every 5th 50 Hz tick).
+        speed: playback speed-up > 0: the video plays at ``fps * speed`` frames per second
+            (1: real time; at most `MAX_PLAYBACK_FPS` frames per second).
+        frames_per_decision: deprecated, use ``fps``: ``fps = frames_per_decision /
+            decision_duration_s``; not together with ``fps``.
         size: (width, height) of the whole frame [px]; even numbers.
+        camera: the left panel's MuJoCo camera, ``"follow"`` or ``"top_down"``.
+        encoder: ``"auto"``, ``"pyav"`` or ``"opencv"`` (see the module docstring).
         progress: tqdm bar (None: only on a terminal).
         still: optionally also write the last frame as a PNG here.
 
-    Returns ``frames``, ``fps``, ``size``, ``decisions``, ``bytes``, ``seconds``,
-    ``sim_time_s``. Raises `RecordingError` (bad path, extension, missing PyAV, bad size)
-    before rolling out; on any error no partial file is left.
+    Returns ``path``, ``frames``, ``fps`` (simulated), ``speed``, ``playback_fps``, ``size``,
+    ``camera``, ``encoder`` (e.g. ``"pyav:libvpx-vp9"``), ``decisions``, ``bytes``,
+    ``seconds`` (wall time), ``sim_time_s``. Raises `RecordingError` (bad path, extension,
+    encoder, missing PyAV, fps, speed, size, camera) before rolling out; on any error no
+    partial file is left.
     """
     import cv2
     from tqdm import tqdm
 
+    from camp_mujoco.envs.rendering import TickSampler, rsrp_at, ticks_per_frame
+
     path = check_output(path, VIDEO_SUFFIXES, "video")
-    _check_pyav(path)
+    encoder_kind = resolve_encoder(path, encoder)
     if still is not None:
         still = check_output(still, (".png",), "still image")
-    if isinstance(frames_per_decision, bool) or not isinstance(frames_per_decision, int) \
-            or frames_per_decision < 1:
-        raise RecordingError(f"frames_per_decision must be an int >= 1, got {frames_per_decision!r}")
     width, height = (int(v) for v in size)
     check_video_size(width, height)
-    began = time.perf_counter()
-    frames_out = VideoFrames(env, width, height)
+    frames_out = VideoFrames(env, width, height, camera=camera)
     u = frames_out.env
-    duration = float(u.robot_params.decision_duration_s)
-    fps = frames_per_decision / duration
+    params = u.robot_params
+    if frames_per_decision is not None:
+        if fps is not None:
+            raise RecordingError("give fps or the deprecated frames_per_decision, not both")
+        if isinstance(frames_per_decision, bool) or not isinstance(frames_per_decision, int) \
+                or frames_per_decision < 1:
+            raise RecordingError(f"frames_per_decision must be an int >= 1, got "
+                                 f"{frames_per_decision!r}")
+        warnings.warn("frames_per_decision is deprecated; use fps (frames per simulated "
+                      "second)", DeprecationWarning, stacklevel=2)
+        fps = frames_per_decision / float(params.decision_duration_s)
+    fps = _check_rate("fps", DEFAULT_FPS if fps is None else fps,
+                      "frames per simulated second")
+    speed = _check_rate("speed", speed, "playback speed-up")
+    try:
+        every = ticks_per_frame(fps, params.control_rate_hz)
+    except ValueError as e:
+        raise RecordingError(str(e)) from None
+    playback = fps * speed
+    _check_playback(playback)
+
+    began = time.perf_counter()
+    sampler = TickSampler([(camera, frames_out.camera_w, height)])
     steps = iter_rollout(env, policy, seed=seed, start=start, max_decisions=max_decisions)
-    n_frames, decisions, last = 0, 0, None
+    n_frames, decisions, last, name = 0, 0, None, encoder_kind
     with atomic_path(path) as tmp:
-        writer = _open_writer(tmp, fps, (width, height))
+        writer = open_video_writer(tmp, playback, (width, height), encoder_kind)
+        name = writer.name
         try:
-            first = next(steps)
+            first = next(steps)  # the env is reset: hook its (possibly rebuilt) backend
+            sampler.attach(u.backend, every)
             info = first.info
             state = {"decision": 0, "cell": info["serving_cell_name"],
                      "handovers": info["handover_count"], "reward": 0.0, "return": 0.0}
-            frames_out.render_camera()
-            last = frames_out.frame(first.positions, first.pose,
-                                    _hud(first.time_s, info["serving_rsrp_dbm"], state))
-            writer.write(last)
-            n_frames = 1
             frames_out.trail.append(first.positions)
+            tick0 = u.backend.ticks
             bar = tqdm(total=max_decisions, unit="decision", desc=f"video {path.name}",
                        disable=None if progress is None else not progress, leave=False)
             for step in steps:
                 decisions += 1
                 info = step.info
-                n = len(step.times)
-                dt = np.asarray(info["path_dt_s"], float)
-                sample_t = step.time_s - dt.sum() + np.cumsum(dt)  # end of each sample
-                sample_rsrp = np.asarray(info["path_serving_rsrp_dbm"], float)
-                for j in range(1, frames_per_decision + 1):
-                    k = max(0, min(n - 1, int(round(j * n / frames_per_decision)) - 1))
-                    t = float(step.times[k])
-                    if j == frames_per_decision:  # the decision's end: camera and state
-                        frames_out.render_camera()
+                # frames after the env's end of the decision (the goal cut it) are dropped
+                ticks = [s for s in sampler.take() if s.time_s <= step.time_s + _TIME_EPS_S]
+                rsrp = rsrp_at([s.time_s for s in ticks], info)
+                for i, (s, r) in enumerate(zip(ticks, rsrp)):
+                    k = s.tick - tick0 - 1
+                    if i == len(ticks) - 1:  # the decision's last frame: its end state
                         state = {"decision": step.index, "cell": info["serving_cell_name"],
                                  "handovers": info["handover_count"], "reward": step.reward,
                                  "return": step.return_}
-                        rsrp, pose = info["serving_rsrp_dbm"], step.pose
-                    else:
-                        i = min(int(np.searchsorted(sample_t, t - 1e-9)), len(sample_rsrp) - 1)
-                        rsrp = float(sample_rsrp[i])
-                        pose = (*step.positions[k], step.yaws[k])
-                    last = frames_out.frame(step.positions[:k + 1], pose,
-                                            _hud(t, rsrp, dict(state, decision=step.index)))
+                    hud = _hud(s.time_s, float(r), dict(state, decision=step.index))
+                    last = frames_out.frame(s.images[0], step.positions[:k + 1], s.pose, hud)
                     writer.write(last)
                     n_frames += 1
                 frames_out.trail.append(step.positions)
+                tick0 = u.backend.ticks
                 bar.update(1)
             bar.close()
         finally:
+            sampler.detach()
             writer.close()
     if still is not None and last is not None:
         from camp_mujoco.io.atomic import atomic_write_bytes
 
         ok, png = cv2.imencode(".png", cv2.cvtColor(last, cv2.COLOR_RGB2BGR))
         atomic_write_bytes(still, png.tobytes())
-    return {"path": str(path), "frames": n_frames, "fps": fps, "size": (width, height),
-            "decisions": decisions, "bytes": path.stat().st_size,
+    return {"path": str(path), "frames": n_frames, "fps": fps, "speed": speed,
+            "playback_fps": playback, "size": (width, height), "camera": camera,
+            "encoder": name, "decisions": decisions, "bytes": path.stat().st_size,
             "seconds": time.perf_counter() - began,
             "sim_time_s": float(u._episode["time_s"])}

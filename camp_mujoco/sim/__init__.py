@@ -6,7 +6,11 @@
 - ``backend.reset(x, y, yaw)``: place the robot at rest; raises `RobotConfigError` if the
   pose is not finite or a disc of ``layout.robot_radius`` there is in collision;
 - ``backend.step_decision(heading_rad, step_length_m) -> DecisionResult``: one decision;
-- ``backend.pose`` (x, y, yaw), ``backend.time`` [s since reset], ``backend.params``,
+- ``backend.set_tick_hook(hook, every)``: ``hook(tick, time_s, pose)`` at every
+  ``every``-th control tick inside decisions (MuJoCo: while the physics state is live, so
+  a recorder can render there; the results are the same with or without it);
+- ``backend.pose`` (x, y, yaw), ``backend.time`` [s since reset], ``backend.ticks``
+  (control ticks since reset), ``backend.params``,
   ``backend.close()`` (releases the renderers; the backend stays usable; also a context
   manager);
 - MuJoCo only: ``backend.render(camera="follow"|"top_down"|"overview", width=640,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,9 +13,13 @@ from camp_mujoco.robot.params import RobotConfigError, RobotParams
 from camp_mujoco.robot.tracker import HeadingTracker, validate_decision
 from camp_mujoco.world.layout import Layout
 
-__all__ = ["Backend", "DecisionResult", "Pose"]
+__all__ = ["Backend", "DecisionResult", "Pose", "TickHook"]
 
 Pose = tuple[float, float, float]  #: (x [m], y [m], yaw [rad], yaw wrapped to [-pi, pi))
+
+#: ``hook(tick, time_s, pose)``: called by a backend during a decision, see
+#: `Backend.set_tick_hook`. ``tick`` counts control ticks since the last `Backend.reset`.
+TickHook = Callable[[int, float, Pose], None]
 
 
 @dataclass(frozen=True)
@@ -86,8 +91,11 @@ class Backend(ABC):
         self.seed = seed  # the backends are deterministic; kept for API symmetry
         self.tracker = HeadingTracker(self.params)
         self.time = 0.0
+        self.ticks = 0  #: control ticks since the last `reset` (``time`` = ``ticks`` x dt)
         self._pose: Pose | None = None
         self._closed = False
+        self._tick_hook: TickHook | None = None
+        self._tick_every = 1
 
     # ----------------------------------------------------------------- API
     @property
@@ -103,6 +111,7 @@ class Backend(ABC):
         x, y, yaw = self._check_pose(x, y, yaw)
         self.tracker.reset()
         self.time = 0.0
+        self.ticks = 0
         self._reset(x, y, yaw)
         self._pose = (x, y, yaw)
         return self._pose
@@ -115,6 +124,26 @@ class Backend(ABC):
         res = self._run_decision(heading, step)
         self._pose = res.pose
         return res
+
+    def set_tick_hook(self, hook: TickHook | None, every: int = 1) -> None:
+        """Call ``hook(tick, time_s, pose)`` inside every following decision, at the end of
+        each control tick whose count since `reset` is a multiple of ``every`` (an int >= 1;
+        ``every`` ticks = ``every / params.control_rate_hz`` seconds of simulated time), so
+        a recorder samples the motion at a fixed simulated-time rate across decisions,
+        including decisions cut short by a collision. ``time_s`` [s since reset] and
+        ``pose`` (x [m], y [m], yaw [rad]) are that tick's entries of the decision's
+        `DecisionResult` (``times``, ``positions``, ``yaws``), bit for bit.
+
+        MuJoCo calls the hook while ``data`` holds that tick's physics state, so
+        ``render()`` inside it shows the live state; the kinematic backend calls it after
+        the decision is computed, tick by tick, with the tabulated poses. The hook must not
+        change the simulation; the backend's own results do not depend on whether a hook
+        is set (tested bit for bit). ``hook=None`` removes it."""
+        if hook is not None and not callable(hook):
+            raise TypeError(f"hook must be callable or None, got {type(hook)!r}")
+        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+            raise ValueError(f"every must be an int >= 1 [control ticks], got {every!r}")
+        self._tick_hook, self._tick_every = hook, every
 
     def close(self) -> None:
         """Release resources (renderers; idempotent). The simulation holds nothing else, so

@@ -257,10 +257,21 @@ class KinematicBackend(Backend):
             yaws -= math.pi
         x, y, yaw = float(out[0, -1]), float(out[1, -1]), float(yaws[-1])
         self._x, self._y, self._yaw = x, y, yaw
+        if self._tick_hook is not None:
+            self._call_tick_hook(out, yaws)
         self.time += duration
+        self.ticks += out.shape[1]
         return DecisionResult._make(
             (x, y, yaw), out[:2].T, yaws, out[8], out[3], out[4], duration,
             float(out[7, -1]), collided, None, out[5], out[6])
+
+    def _call_tick_hook(self, out: np.ndarray, yaws: np.ndarray) -> None:
+        """`Backend.set_tick_hook`: the decision's tabulated per-tick poses, after the fact
+        (a kinematic decision is one table lookup, so there is no state in between)."""
+        hook, every, tick0 = self._tick_hook, self._tick_every, self.ticks
+        for i in range((-tick0 - 1) % every, out.shape[1], every):
+            hook(tick0 + i + 1, float(out[8, i]),
+                 (float(out[0, i]), float(out[1, i]), float(yaws[i])))
 
 
 class DecisionTable:

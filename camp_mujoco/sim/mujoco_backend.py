@@ -149,6 +149,8 @@ class MujocoBackend(Backend):
         qpos, qvel, sens, ctrl = d.qpos, d.qvel, d.sensordata, d.ctrl
         out = np.empty((n, 7))
         log = self.ctrl_log
+        hook, every = self._tick_hook, self._tick_every
+        tick0, t0 = self.ticks, self.time
         dist = 0.0
         collided = False
         k = 0
@@ -177,6 +179,10 @@ class MujocoBackend(Backend):
             vx, vy = qvel[av], qvel[av + 1]
             out[k] = (qpos[a], qpos[a + 1], yaw, c * vx + s * vy, qvel[av + 5],
                       cmd.v_ref, cmd.omega_ref)
+            if hook is not None and (tick0 + k + 1) % every == 0:
+                # the same floats as the result's times / positions / yaws below
+                hook(tick0 + k + 1, t0 + dt * (k + 1), (float(out[k, 0]), float(out[k, 1]),
+                                                        float(out[k, 2])))
             if sens[hit_i] > 0.0:
                 collided = True
                 break
@@ -204,6 +210,7 @@ class MujocoBackend(Backend):
         self.odometry_pose = (ox, oy, oyaw)
         t = self.time + dt * np.arange(1, T + 1)
         self.time += dt * T
+        self.ticks += T
         prev = np.vstack([[self._pose[0], self._pose[1]], out[:, :2]])
         last = out[-1]
         return DecisionResult(
@@ -245,8 +252,21 @@ class MujocoBackend(Backend):
             r.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self._skybox
             r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
             self._renderers[key] = r
+        self._sync_render_state()
         r.update_scene(self.data, camera=camera)
         return r.render()
+
+    def _sync_render_state(self) -> None:
+        """Bring the body, geom and camera poses of ``data`` to its current ``qpos``:
+        ``mj_step`` leaves them one physics step (2 ms) old, and the cameras track the
+        chassis's centre of mass. Only derived quantities are written, each of which the
+        next ``mj_step`` recomputes from ``qpos`` before use (the solver's warm start and
+        ``qacc`` are untouched), so rendering never changes the trajectory (tested bit for
+        bit); the lidar does the same (``mj_kinematics``)."""
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_camlight(m, d)
 
     def save_png(self, path, camera: str = "follow", width: int = 640, height: int = 480
                  ) -> np.ndarray:

@@ -19,7 +19,7 @@ def test_camp_record_kinematic(tmp_path, capsys):
 def test_camp_video_and_record_camera(tmp_path, capsys):
     video, log = tmp_path / "run.webm", tmp_path / "cam.mcap"
     assert main(["video", "--planner", "astar", "--start", "5,5,0", "--max-decisions", "1",
-                 "--frames-per-decision", "2", "--size", "256x128", "--no-progress",
+                 "--fps", "1", "--size", "256x128", "--no-progress",
                  "-o", str(video)]) == 0
     assert "3 frames 256x128" in capsys.readouterr().out
     assert main(["record", "--planner", "astar", "--camera", "--start", "5,5,0",

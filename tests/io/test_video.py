@@ -20,9 +20,9 @@ def mujoco_spec():
 def test_webm_reopens_with_expected_frames_size_fps(mujoco_spec, tmp_path):
     path, still = tmp_path / "run.webm", tmp_path / "still.png"
     out = write_video(path, mujoco_spec.env, mujoco_spec.policy, start=(5.0, 5.0, 0.0),
-                      max_decisions=2, frames_per_decision=3, size=(320, 160), progress=False,
+                      max_decisions=2, fps=1.0, size=(320, 160), progress=False,
                       still=still)
-    assert out["frames"] == 1 + 2 * 3 and out["fps"] == pytest.approx(1.0)
+    assert out["frames"] == 2 * 3 and out["fps"] == pytest.approx(1.0)
     assert out["sim_time_s"] == pytest.approx(6.0)
     cap = cv2.VideoCapture(str(path))
     assert cap.isOpened()
@@ -64,9 +64,9 @@ def test_mp4_without_pyav_names_the_extra(mujoco_spec, tmp_path, monkeypatch):
 def test_mp4_with_pyav(mujoco_spec, tmp_path):
     path = tmp_path / "run.mp4"
     out = write_video(path, mujoco_spec.env, mujoco_spec.policy, start=(5.0, 5.0, 0.0),
-                      max_decisions=1, frames_per_decision=3, size=(320, 160), progress=False)
+                      max_decisions=1, fps=1.0, size=(320, 160), progress=False)
     cap = cv2.VideoCapture(str(path))
-    assert cap.get(cv2.CAP_PROP_FRAME_COUNT) == out["frames"] == 4
+    assert cap.get(cv2.CAP_PROP_FRAME_COUNT) == out["frames"] == 3
 
 
 def test_error_during_rollout_leaves_no_file(mujoco_spec, tmp_path):
@@ -75,7 +75,7 @@ def test_error_during_rollout_leaves_no_file(mujoco_spec, tmp_path):
 
     with pytest.raises(RuntimeError, match="policy broke"):
         write_video(tmp_path / "run.webm", mujoco_spec.env, failing, max_decisions=2,
-                    frames_per_decision=2, size=(320, 160), progress=False)
+                    size=(320, 160), progress=False)
     assert list(tmp_path.iterdir()) == []
 
 
