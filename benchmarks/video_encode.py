@@ -98,13 +98,25 @@ def _encode(frames, suffix: str, encoder: str, fourcc_vp8: bool = False) -> dict
     return {"name": name, "seconds": seconds, "fps": len(frames) / seconds, "bytes": size}
 
 
+def _package_dir(pythonpath: Path, cwd: Path) -> Path:
+    """Where ``camp_mujoco`` is imported from with this PYTHONPATH (``python -m`` puts the
+    working directory first on sys.path, so the runs start in a scratch directory)."""
+    env = dict(os.environ, PYTHONPATH=str(pythonpath), MUJOCO_GL="egl")
+    out = subprocess.run([sys.executable, "-c", "import camp_mujoco; print(camp_mujoco.__file__)"],
+                         env=env, cwd=cwd, check=True, capture_output=True, text=True)
+    return Path(out.stdout.strip()).parent
+
+
 def _camp_video(pythonpath: Path, out: Path, extra: list[str]) -> dict:
     env = dict(os.environ, PYTHONPATH=str(pythonpath), MUJOCO_GL="egl")
+    package = _package_dir(pythonpath, out.parent)
+    if package != pythonpath / "camp_mujoco":
+        raise RuntimeError(f"PYTHONPATH={pythonpath} imports camp_mujoco from {package}")
     cmd = [sys.executable, "-m", "camp_mujoco.cli", "video", "--planner", "astar", "--start",
            START, "--no-progress", "-o", str(out), *extra]
     load = os.getloadavg()[0]
     began = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    proc = subprocess.run(cmd, env=env, cwd=out.parent, capture_output=True, text=True)
     wall = time.perf_counter() - began
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{proc.stderr[-2000:]}")
@@ -165,7 +177,7 @@ def main() -> None:
     baseline_commit = None
     if not args.skip_camp_video:
         with tempfile.TemporaryDirectory() as tmp:
-            tmp = Path(tmp)
+            tmp = Path(tmp).resolve()
             baseline_commit = _baseline_tree(args.baseline_ref, tmp)
             configs = [
                 ("baseline: 2 fps (6 frames/decision), OpenCV VP9", tmp / "tree", [], ".webm"),

@@ -172,7 +172,10 @@ class CampNavEnv(gym.Env):
     ``metadata["render_fps"]`` is a time-lapse: ``RENDER_TIME_LAPSE`` (12) decisions' worth
     of simulated time per second of video, 4 fps for 3 s decisions, so ``RecordVideo`` (one
     frame per decision) writes watchable videos (a 100-decision episode plays in 25 s).
-    ``gym.make(..., render_mode="human")`` shows the frames in a pygame window through
+    For the motion inside decisions wrap the env in
+    `camp_mujoco.envs.rendering.ContinuousFrames` (``fps`` frames per simulated second,
+    rendered from the live physics on MuJoCo; ``render_mode`` ``"rgb_array_list"``,
+    ``render_fps = fps * speed``). ``gym.make(..., render_mode="human")`` shows the frames in a pygame window through
     gymnasium's ``HumanRendering`` when pygame is installed, and raises
     ``DependencyNotInstalled`` at make time otherwise (the registry's entry point,
     `make_camp_nav`, declares both modes; the class itself renders ``"rgb_array"`` only).
