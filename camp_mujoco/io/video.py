@@ -148,11 +148,6 @@ def resolve_encoder(path: str | os.PathLike, encoder: str = "auto") -> str:
     return "opencv"
 
 
-def _check_pyav(path: Path) -> None:
-    """Raise `RecordingError` if ``path`` is an ``.mp4`` and PyAV is missing."""
-    resolve_encoder(path, "auto")
-
-
 def open_video_writer(path: str | os.PathLike, fps: float, size: tuple[int, int],
                       encoder: str = "auto"):
     """A writer of RGB uint8 frames (``size`` = (width, height) [px], even) to ``path``

@@ -2,7 +2,9 @@
 frame clock (frame count = simulated time x fps, frames from the states the env steps
 through, rendering leaves the trajectory bit for bit unchanged)."""
 
+import importlib.util
 import math
+import sys
 
 import cv2
 import gymnasium as gym
@@ -300,7 +302,8 @@ def _clip(n=12, size=(128, 64)):
     ("clip.webm", "opencv", "opencv:vp9"),
 ])
 def test_each_encoder_writes_a_readable_clip(tmp_path, name, encoder, codec):
-    pytest.importorskip("av") if encoder == "pyav" else None
+    if encoder == "pyav":
+        pytest.importorskip("av")
     out = write_frames(tmp_path / name, _clip(), 12.5, encoder=encoder)
     frames, fps = _read_all(tmp_path / name)
     assert out["encoder"] == codec and out["frames"] == len(frames) == 12
@@ -346,3 +349,17 @@ def test_camp_video_rejects_non_positive_rates_at_parse_time(tmp_path, capsys, f
     assert exc.value.code == 2
     assert "must be a finite number > 0" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_encoder_choice_with_and_without_pyav(monkeypatch):
+    from camp_mujoco.io.video import resolve_encoder
+
+    if importlib.util.find_spec("av") is not None:
+        assert resolve_encoder("a.webm") == resolve_encoder("a.mp4") == "pyav"
+    assert resolve_encoder("a.webm", "opencv") == "opencv"
+    monkeypatch.setitem(sys.modules, "av", None)  # `import av` now raises ImportError
+    assert resolve_encoder("a.webm") == "opencv"  # the no-extra fallback
+    with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
+        resolve_encoder("a.webm", "pyav")
+    with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
+        resolve_encoder("a.mp4")
