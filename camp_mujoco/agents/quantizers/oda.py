@@ -288,6 +288,99 @@ class ODAQuantizer(Quantizer):
                 events.extend(self._end_level())
         return events
 
+    def update_batch(self, X, step_size=None) -> list[Event]:
+        """One mini-batch SA step of ODA with the states X (B, d); returns the events
+        (``step_size`` is ignored, as in ``update``).
+
+        The Gibbs association of all B states at the current T, rho and mu (one (B, K)
+        numpy operation; the ``"batch"`` form, codevectors fixed during the batch), and the
+        batch mean of the per-sample SA increments::
+
+            rho_k   <- rho_k   + beta_B (mean_b p(mu_k|x_b)       - rho_k)
+            sigma_k <- sigma_k + beta_B (mean_b x_b p(mu_k|x_b)   - sigma_k)
+
+        with ``beta_B = 1 - prod_{i<B} (1 - beta_{n+i})``: the total weight the per-sample
+        recursion gives the B new samples (beta_n = 1 / (1 + bb_init + n bb_step) as in
+        ``update``), so the level's schedule still counts samples and ``n_level``,
+        ``n_samples`` and ``bb`` advance by B. The fixed points are those of ``update``
+        (rho_k = E[p(mu_k|X)], mu_k = E[X p(mu_k|X)] / rho_k at each T); with B = 1 it is
+        ``update`` with ``update_mode="batch"`` number for number (tested).
+
+        Once per batch: the start-of-level duplication (before the step), the convergence
+        test ``max_k d(mu_k_before, mu_k_after) < conv_tol * T * (1 + bb_init) / (1 + bb) *
+        beta_B / beta_first`` (beta_first: the per-sample step of the batch's first sample;
+        for B = 1 it is ``update``'s test; the move of a batch step grows with beta_B while
+        the batch mean's noise shrinks with B, so this keeps the test's meaning), and the end-of-level merge / prune / cooling when the level is
+        over, so ``max_level_steps`` may be overshot by at most B - 1 samples. After
+        annealing: nothing (``track_step`` 0) or one tracking step with ``1 - (1 -
+        track_step)^B``. ``update_mode="sequential"`` has no mini-batch form: an
+        ``AgentConfigError`` names ``update`` as the alternative.
+        """
+        if self.update_mode != "batch":
+            raise AgentConfigError(
+                "ODA update_batch implements the 'batch' association only; with "
+                "update_mode='sequential' use the per-sample update(x)")
+        X = np.atleast_2d(self._check_x(X))
+        if X.shape[0] == 0 or (self.done and self.track_step <= 0.0):
+            return []
+        if self.divergence_name == "i_divergence" and np.any(X <= 0):
+            bad = X[np.any(X <= 0, axis=1)][0]
+            raise ObservationError(f"the generalised I-divergence needs positive states, got {bad.tolist()}")
+        B = X.shape[0]
+        self.n_samples += B
+        self.divergence.observe(X)
+        if self.done:  # tracking after annealing, K fixed
+            self._sa_minibatch(X, 1.0 - (1.0 - self.track_step) ** B)
+            return []
+        events: list[Event] = []
+        if not self.initialized:
+            self.mu = X[:1].copy()
+            self.sigma = self.mu * self.rho[:, None]
+            self.initialized = True
+        if not self.perturbed:
+            events.extend(self._perturb())
+        if B == 1:
+            beta_b = 1.0 / (1.0 + self.bb)
+        else:
+            bb = self.bb + self.bb_step * np.arange(B)
+            beta_b = float(-np.expm1(np.log1p(-1.0 / (1.0 + bb)).sum()))  # 1 - prod(1 - beta_i)
+            beta_b = min(beta_b, 1.0 - 1e-12)                               # keeps rho > 0
+        mu_old = self.mu
+        mu_new = self._sa_minibatch(X, beta_b)
+        bb_first = self.bb
+        self.bb += self.bb_step * B
+        self.n_level += B
+        move = float(self.divergence(mu_old, mu_new).max())
+        ratio = 1.0 if B == 1 else beta_b * (1.0 + bb_first)  # beta_B / beta_first
+        if move < self.conv_tol * self.T * (1.0 + self.bb_init) / (1.0 + self.bb) * ratio:
+            self.conv_hits += 1
+        if self._level_over():
+            events.extend(self._end_level())
+        return events
+
+    def _sa_minibatch(self, X: np.ndarray, beta: float) -> np.ndarray:
+        """rho, sigma <- (1 - beta) (rho, sigma) + beta (batch means of p, x p); mu = sigma / rho."""
+        inv_t = 1.0 / self.T
+        if self.divergence_name == "euclidean" and X.shape[0] > 1:
+            # -d(x, mu_k) / T + log rho_k up to a per-row constant (||x||^2 cancels in the
+            # normalisation): one (B, d) x (d, K) product. B = 1 keeps update's arithmetic.
+            mu = self.mu
+            with np.errstate(divide="ignore"):
+                s = X @ (mu.T * (2.0 * inv_t)) + (np.log(self.rho) - (mu * mu).sum(axis=1) * inv_t)
+            s -= s.max(axis=1, keepdims=True)
+            g = np.exp(s, out=s)
+        else:
+            d = self.divergence.pairwise(X, self.mu)                    # (B, K)
+            g = np.exp((d.min(axis=1, keepdims=True) - d) * inv_t)
+            g *= self.rho
+        w = g * (beta / (X.shape[0] * g.sum(axis=1, keepdims=True)))  # beta p(mu_k|x_b) / B
+        self.rho *= 1.0 - beta
+        self.rho += w.sum(axis=0)
+        self.sigma *= 1.0 - beta
+        self.sigma += w.T @ X
+        self.mu = self.sigma / self.rho[:, None]
+        return self.mu
+
     def _level_over(self) -> bool:
         """Whether the current temperature level has converged (module docstring)."""
         return self.conv_hits >= self.conv_count or (

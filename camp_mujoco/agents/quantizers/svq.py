@@ -87,6 +87,43 @@ class SVQQuantizer(Quantizer):
             self.n_updates += 1
         return []
 
+    def update_batch(self, X, step_size=None) -> list[Event]:
+        """One mini-batch SA step with the states X (B, d): every codevector moves by the
+        batch mean of the per-sample increments, winners taken at the codevectors before
+        the batch (one (B, K) numpy operation)::
+
+            mu_i <- mu_i + beta_B * (1/B) sum_b w_i(k_b) (x_b - mu_i)
+
+        with k_b the nearest codevector of x_b, w the neighbourhood weights (SVQ: w_i(k) =
+        [i == k]; SOM: see `SOMQuantizer`) and ``beta_B = 1 - prod_{i<B} (1 - beta_i)``,
+        the total weight the per-sample recursion gives B samples (beta_i the per-sample
+        step: ``step_size`` for all of them when given, else the own schedule, which
+        advances by B). beta_B <= 1 and sum_b w / B <= 1, so each step is a convex
+        combination; the fixed points are those of ``update`` (a codevector at the mean of
+        its Voronoi cell, for SVQ); for B = 1 it is ``update`` (to rounding).
+        """
+        X = np.atleast_2d(self._check_x(X))
+        B = X.shape[0]
+        if B == 0:
+            return []
+        if step_size is None:
+            betas = self.step_size * self.step_decay ** (self.n_updates + np.arange(B))
+        else:
+            betas = np.full(B, self._beta(step_size))
+        beta_b = float(-np.expm1(np.log1p(-np.minimum(betas, 1.0)).sum())) if np.all(betas < 1.0) else 1.0
+        winners = np.argmin(self.divergence.pairwise(X, self.mu), axis=1)     # (B,)
+        w = self._batch_weights(winners)                                     # (B, K)
+        total = w.sum(axis=0)                                                # (K,)
+        self.mu += (beta_b / B) * (w.T @ X - total[:, None] * self.mu)
+        self.n_updates += B
+        return []
+
+    def _batch_weights(self, winners: np.ndarray) -> np.ndarray:
+        """Weights w (B, K) of codevector i for a sample won by ``winners[b]`` (SVQ: one-hot)."""
+        w = np.zeros((winners.size, self.K))
+        w[np.arange(winners.size), winners] = 1.0
+        return w
+
     def get_params(self) -> dict:
         return {
             "dim": self.dim, "init": "array", "codevectors": self._init_mu.tolist(),
@@ -151,6 +188,16 @@ class SOMQuantizer(SVQQuantizer):
         d2 = np.sum((self.lattice_coords - self.lattice_coords[k]) ** 2, axis=1)
         w = np.exp(-d2 / (2.0 * sigma * sigma))
         self.mu += beta * w[:, None] * (x - self.mu)
+
+    def _batch_weights(self, winners):
+        """Gaussian lattice neighbourhood (B, K) at the sigma of the batch's first sample
+        (`update_batch`; the winner-only weights once sigma < 1e-3, as in ``_move``)."""
+        sigma = self.sigma
+        if sigma < 1e-3:
+            return super()._batch_weights(winners)
+        c = self.lattice_coords
+        d2 = ((c[winners][:, None, :] - c[None, :, :]) ** 2).sum(axis=-1)
+        return np.exp(-d2 / (2.0 * sigma * sigma))
 
     def get_params(self) -> dict:
         return {

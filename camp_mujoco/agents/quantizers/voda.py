@@ -131,6 +131,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             if self.anneal_K_max > self.K_max:
                 raise AgentConfigError(f"anneal_K_max must be <= K_max={self.K_max}, got {anneal_K_max!r}")
         self._novel: np.ndarray | None = None  # a state waiting for its own codevector
+        self._novel_batch = np.zeros((0, self.dim))  # candidates of observe_td_batch (m, d)
         if self.track_step > 0 and self.refine_every:
             raise AgentConfigError("track_step > 0 and refine_every > 0 exclude each other "
                                    "(refinement splits a frozen codebook)")
@@ -207,6 +208,74 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                 if self._prev_blk >= 0.0:
                     self._settled = mean >= (1.0 - self.pace_tol) * self._prev_blk
                 self._prev_blk, self._blk_sum, self._blk_n = mean, 0.0, 0
+
+    def observe_td_batch(self, X: np.ndarray, k: np.ndarray, a: np.ndarray, td: np.ndarray) -> None:
+        """``observe_td`` for B transitions at once: states X (B, d) in cells k (B,), actions
+        a (B,), TD errors td (B,) [reward units], in batch order.
+
+        The forgetting statistics and the pacing blocks equal B calls of ``observe_td`` in
+        that order (a sample followed by m later samples of its cell is weighted
+        ``(1 - 1/stats_window)^m``; blocks close at the same transitions), as long as the
+        codebook does not change inside the batch (it does not: the agent calls this before
+        ``update_batch``). Novelty differs on purpose: every state farther than the novelty
+        radius from its codevector becomes a candidate (``observe_td`` keeps one pending
+        state), and ``update_batch`` grows one codevector per candidate still farther than
+        the radius from every codevector, in order (see `update_batch`).
+        """
+        if self.n_actions == 0:
+            raise AgentConfigError("voda: bind(n_actions, ...) must be called before observe_td_batch")
+        X = np.asarray(X, dtype=float)
+        k = np.asarray(k, dtype=np.intp)
+        a = np.asarray(a, dtype=np.intp)
+        td = np.asarray(td, dtype=float)
+        B = X.shape[0]
+        if B == 0:
+            return
+        self.n_td += B
+        self._since_refine += B
+        diff = X - self.mu[k]                                                  # (B, d)
+        if self._radius:
+            far = (diff * diff).sum(axis=1) > self._radius ** 2
+            if far.any():
+                self._novel_batch = np.concatenate([self._novel_batch, X[far]])
+        if self.split_test or self.refine_every:
+            # weight lam^m of a transition followed by m later ones of its cell
+            order = np.argsort(k, kind="stable")
+            ks = k[order]
+            last = np.searchsorted(ks, ks, side="right")   # one past each cell's last row
+            later = np.empty(B, dtype=np.intp)
+            later[order] = last - 1 - np.arange(B)
+            wt = self._decay ** later                                          # (B,)
+            cells, counts = np.unique(k, return_counts=True)
+            fade = self._decay ** counts
+            self._n[cells] *= fade[:, None, None, None]
+            self._s[cells] *= fade[:, None, None, None]
+            self._ss[cells] *= fade[:, None]
+            self._p[cells] *= fade[:, None, None]
+            proj = diff @ self.directions.T                                    # (B, J)
+            J = len(self.directions)
+            jj = np.broadcast_to(np.arange(J), (B, J))
+            np.add.at(self._p, (k[:, None], jj, 0), np.broadcast_to(wt[:, None], (B, J)))
+            np.add.at(self._p, (k[:, None], jj, 1), wt[:, None] * proj)
+            np.add.at(self._p, (k[:, None], jj, 2), wt[:, None] * proj * proj)
+            side = (proj > 0.0).astype(np.intp)
+            kk, aa = k[:, None], a[:, None]
+            np.add.at(self._n, (kk, aa, jj, side), np.broadcast_to(wt[:, None], (B, J)))
+            np.add.at(self._s, (kk, aa, jj, side), (wt * td)[:, None] * np.ones(J))
+            np.add.at(self._ss, (k, a), wt * td * td)
+        if self.pace:
+            absd = np.abs(td)
+            i = 0
+            while i < B:  # one pass per pacing block the batch touches
+                take = min(self.pace_block - self._blk_n, B - i)
+                self._blk_sum += float(absd[i:i + take].sum())
+                self._blk_n += take
+                i += take
+                if self._blk_n >= self.pace_block:
+                    mean = self._blk_sum / self._blk_n
+                    if self._prev_blk >= 0.0:
+                        self._settled = mean >= (1.0 - self.pace_tol) * self._prev_blk
+                    self._prev_blk, self._blk_sum, self._blk_n = mean, 0.0, 0
 
     def split_scores(self) -> tuple[np.ndarray, np.ndarray]:
         """(qualifies (K,) bool, best direction index (K,)) of the value test (docstring)."""
@@ -307,6 +376,39 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             events.extend(self._refine())
         return events
 
+    def update_batch(self, X, step_size=None) -> list[Event]:
+        """ODA's mini-batch step (`ODAQuantizer.update_batch`) with this quantizer's
+        bifurcation, pacing and merge hooks, then novelty growth per state: each pending
+        candidate (from ``observe_td_batch``, and the one of ``observe_td`` if any), in
+        order, gets its own codevector if it is still farther than the novelty radius from
+        every codevector (those grown before it in this call included), until K_max; then
+        the refinement test as in ``update``. Returns the events in order."""
+        events = super().update_batch(X, step_size)
+        events.extend(self._grow_pending())
+        if self.done and self.refine_every and self._since_refine >= self.refine_every:
+            self._since_refine = 0
+            events.extend(self._refine())
+        return events
+
+    def _grow_pending(self) -> list[Event]:
+        """Grow the pending novel states that are still novel (`update_batch`)."""
+        cand = self._novel_batch
+        if self._novel is not None:
+            cand = np.concatenate([self._novel[None, :], cand])
+            self._novel = None
+        self._novel_batch = np.zeros((0, self.dim))
+        events: list[Event] = []
+        if not len(cand) or not self.initialized or self.K >= self.K_max or not self._radius:
+            return events
+        r2 = self._radius ** 2
+        d2 = self.divergence.pairwise(cand, self.mu).min(axis=1)
+        for x in cand[d2 > r2]:
+            if self.K >= self.K_max:
+                break
+            if float(self.divergence.one_to_many(x, self.mu).min()) > r2:
+                events.extend(self._grow(x))
+        return events
+
     def _grow(self, x: np.ndarray) -> list[Event]:
         """A codevector at a state farther than the novelty radius from its nearest one."""
         parent = int(self.divergence.one_to_many(x, self.mu).argmin())
@@ -362,7 +464,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         state = super().get_state()
         state.update({"td_n": self._n.copy(), "td_s": self._s.copy(), "td_ss": self._ss.copy(),
                       "td_p": self._p.copy(),
-                      "novel": np.zeros((0, self.dim)) if self._novel is None else self._novel[None, :]})
+                      "novel": np.zeros((0, self.dim)) if self._novel is None else self._novel[None, :],
+                      "novel_batch": self._novel_batch.copy()})
         for name in self._VODA_SCALARS:
             state[name.lstrip("_")] = np.array(getattr(self, name))
         return state
@@ -382,3 +485,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if novel.ndim != 2 or novel.shape[0] > 1 or novel.shape[1] != self.dim:
             raise AgentConfigError(f"voda state: novel has shape {novel.shape}, expected (0 or 1, {self.dim})")
         self._novel = novel[0].copy() if len(novel) else None
+        pending = np.asarray(state.get("novel_batch", np.zeros((0, self.dim))), dtype=float)
+        if pending.ndim != 2 or pending.shape[1] != self.dim:
+            raise AgentConfigError(f"voda state: novel_batch has shape {pending.shape}, expected (m, {self.dim})")
+        self._novel_batch = pending.copy()
