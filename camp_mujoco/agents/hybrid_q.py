@@ -74,6 +74,7 @@ from .errors import (
     check_nonnegative,
 )
 from .normalization import WelfordNormalizer
+from .divergences import SquaredEuclidean
 from .quantizers import Merge, Prune, Quantizer, apply_events, make_quantizer
 from .replay import ReplayBuffer
 
@@ -195,6 +196,7 @@ class HybridQAgent:
         self._version = 0  # bumped whenever the state -> index map may have changed
         self._option: list | None = None  # pending held action: [k, a, R, gamma^tau, tau, x0]
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
+        self._batch_cache: tuple | None = None  # (version, states, indices) of the batched path
 
     # ------------------------------------------------------------------ internals
     def _check_obs(self, obs, what="obs") -> np.ndarray:
@@ -345,6 +347,165 @@ class HybridQAgent:
                 states = self._features(x)
             self._apply(self.quantizer.update(states, step_size=self.vq_step))
             self._version += 1
+        return td
+
+    # ------------------------------------------------------------------ batched API
+    def _check_batch(self, obs, what="obs") -> np.ndarray:
+        x = np.asarray(obs, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.obs_dim:
+            raise ObservationError(f"{what} must have shape (N, {self.obs_dim}), got {x.shape}")
+        if not np.isfinite(x.sum()):
+            raise ObservationError(f"{what} contains NaN or inf")
+        return x
+
+    def check_batchable(self) -> None:
+        """Raise ``AgentConfigError`` naming the options of this agent that the batched path
+        (``act_batch`` / ``learn_batch``) does not implement."""
+        unsupported = [name for name, on in (("hold_action", self.hold_action),
+                                             ("replay_batch > 0", self.replay_batch > 0),
+                                             ("use_action_mask", self.use_action_mask)) if on]
+        if unsupported:
+            raise AgentConfigError(
+                f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
+                "per-sample act / observe (camp train without --batched)")
+
+    def _batch_indices(self, x: np.ndarray) -> np.ndarray:
+        """Codevector indices (N,) of raw states x (N, d) for the batched path.
+
+        For the squared Euclidean divergence of the VQ quantizers: argmin_k (||mu_k||^2 - 2
+        x . mu_k), one (N, K) matrix product instead of the (N, K, d) difference array of
+        ``assign`` (the same cell except where two codevectors are equidistant to rounding).
+        The last call's result is reused while neither the states nor the codebook changed
+        (``learn_batch`` gets the states ``act_batch`` just saw)."""
+        cache = self._batch_cache
+        if cache is not None and cache[0] == self._version and cache[1].shape == x.shape \
+                and np.array_equal(cache[1], x):
+            return cache[2]
+        q = self.quantizer
+        feats = self._features(x)
+        if isinstance(q.divergence, SquaredEuclidean) and type(q)._assign_many is Quantizer._assign_many:
+            mu = q.mu
+            k = np.argmin((mu * mu).sum(axis=1) - 2.0 * (feats @ mu.T), axis=1)
+        else:
+            k = q._assign_many(feats)
+        self._batch_cache = (self._version, x.copy(), k)
+        return k
+
+    def greedy_actions(self, obs) -> np.ndarray:
+        """argmax_a Q(assign(obs_i), a) for a batch obs (N, d); int array (N,) (first
+        maximum on ties, as ``greedy_action``)."""
+        k = self._batch_indices(self._check_batch(obs))
+        return np.argmax(self.q_table[k], axis=1) + self.action_start
+
+    def act_batch(self, obs, explore: bool = True) -> np.ndarray:
+        """Epsilon-greedy actions (N,) for N states obs (N, d), from the agent's own generator.
+
+        When ``explore``: N uniform draws u and N uniform actions are taken from
+        ``self.rng`` (always both, so the generator advances by the same amount every call);
+        robot i explores when u_i < epsilon, otherwise acts greedily (plus the count bonus
+        ``explore_bonus / sqrt(1 + n[k, a])`` when that is > 0, as ``act``). Without
+        ``explore``: ``greedy_actions``. Options the batched path lacks (held actions,
+        action masks, replayed Q updates) raise ``AgentConfigError``.
+        """
+        self.check_batchable()
+        x = self._check_batch(obs)
+        k = self._batch_indices(x)
+        value = self.q_table[k]
+        if explore and self.explore_bonus > 0.0:
+            value = value + self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
+        greedy = np.argmax(value, axis=1)
+        if not explore:
+            return greedy + self.action_start
+        u = self.rng.random(x.shape[0])
+        random_action = self.rng.integers(self.n_actions, size=x.shape[0])
+        return np.where(u < self.epsilon, random_action, greedy) + self.action_start
+
+    def learn_batch(self, obs, action, reward, next_obs, terminated) -> np.ndarray:
+        """Learn from N transitions at once; returns their TD errors (N,).
+
+        obs, next_obs (N, d); action (N,) ints in the action space; reward (N,) finite;
+        terminated (N,) bool (truncation bootstraps: pass False). The Q update equals the N
+        per-sample updates of ``observe`` applied in row order, with one difference: every
+        bootstrap target ``r_i + gamma (1 - terminated_i) max_a' Q[k'_i, a']`` is read from
+        the table before the batch (a Jacobi sweep). A (cell, action) pair hit by m
+        transitions with targets y_1..y_m (row order) therefore becomes::
+
+            Q <- (1 - alpha)^m Q + sum_j alpha (1 - alpha)^(m - j) y_j
+
+        exactly what m sequential updates give with those targets; its total step
+        1 - (1 - alpha)^m stays below 1 however many robots share the pair (summing the m
+        increments, as ``np.add.at`` of alpha * td would, overshoots once m alpha > 1, and
+        plain fancy indexing keeps only one of them). Visit counts add m. The TD errors
+        returned (and told to a value-aware quantizer) are ``y_i - Q_before[k_i, a_i]``.
+
+        Then the replay buffer takes all N transitions (priority |TD|), ``steps`` advances
+        by N, and the quantizer gets the states the per-sample path would have fed it over
+        these N steps (the obs of every ``vq_every``-th transition, or ``vq_replay_batch``
+        replayed states per due update) in one ``update_batch`` call (a quantizer without
+        one gets ``update`` on the same states); its events are applied to the tables.
+        """
+        self.check_batchable()
+        x = self._check_batch(obs, "obs")
+        x2 = self._check_batch(next_obs, "next_obs")
+        n = x.shape[0]
+        a = np.asarray(action).astype(np.int64).reshape(-1) - self.action_start
+        r = np.asarray(reward, dtype=float).reshape(-1)
+        term = np.asarray(terminated, dtype=bool).reshape(-1)
+        if x2.shape[0] != n or a.shape != (n,) or r.shape != (n,) or term.shape != (n,):
+            raise ObservationError(f"learn_batch: obs {x.shape}, action {a.shape}, reward {r.shape}, "
+                                   f"next_obs {x2.shape}, terminated {term.shape} must share N")
+        if n == 0:
+            return np.zeros(0)
+        if np.any((a < 0) | (a >= self.n_actions)):
+            raise ObservationError(f"actions must be in the action space, got {(a + self.action_start).tolist()}")
+        if not np.isfinite(r).all():
+            raise ObservationError(f"rewards must be finite, got {r.tolist()}")
+        if self.normalizer is not None:
+            self.normalizer.update(x)
+            self._version += 1
+        k = self._batch_indices(x)
+        k2 = self._batch_indices(x2)
+        target = np.where(term, r, r + self.gamma * self.q_table[k2].max(axis=1))
+        flat = k * self.n_actions + a
+        td = target - self.q_table.reshape(-1)[flat]
+        # Q[pair] + sum_j alpha (1 - alpha)^(later hits of the pair) td_j equals the
+        # (1 - alpha)^m Q + sum_j alpha (1 - alpha)^(m - j) y_j of the docstring
+        order = np.argsort(flat, kind="stable")
+        last = np.searchsorted(flat[order], flat[order], side="right")
+        later = np.empty(n, dtype=np.int64)
+        later[order] = last - 1 - np.arange(n)
+        size = self.q_table.size
+        step = np.bincount(flat, weights=self.alpha * (1.0 - self.alpha) ** later * td, minlength=size)
+        self.q_table += step.reshape(self.q_table.shape)
+        self.visit_counts += np.bincount(flat, minlength=size).reshape(self.q_table.shape)
+        if self._value_aware:
+            feats = self._features(x)
+            if hasattr(self.quantizer, "observe_td_batch"):
+                self.quantizer.observe_td_batch(feats, k, a, td)
+            else:
+                for xi, ki, ai, ti in zip(feats, k, a, td):
+                    self.quantizer.observe_td(xi, int(ki), int(ai), float(ti))
+        if self.replay is not None:
+            self.replay.add_batch(x, a, r, x2, term, np.abs(td))
+        steps0 = self.steps
+        self.steps += n
+        if self.vq_every:
+            due = self.steps // self.vq_every - steps0 // self.vq_every
+            if due > 0:
+                if self.vq_replay_batch and self.replay is not None and len(self.replay) >= self.vq_replay_batch:
+                    m = due * self.vq_replay_batch
+                    if self.vq_priority > 0:
+                        idx = self.replay.sample_prioritized(m, self.rng, self.vq_priority)
+                    else:
+                        idx = self.replay.sample_indices(m, self.rng)
+                    states = self._features(self.replay.obs[idx])
+                else:  # the obs of transitions steps0+j+1 that are multiples of vq_every
+                    rows = np.flatnonzero((steps0 + 1 + np.arange(n)) % self.vq_every == 0)
+                    states = self._features(x[rows])
+                update = getattr(self.quantizer, "update_batch", self.quantizer.update)
+                events = update(states, step_size=self.vq_step)
+                self._apply(events)
+                self._version += 1
         return td
 
     def end_episode(self) -> None:

@@ -42,6 +42,29 @@ class ReplayBuffer:
         self.pos = (self.pos + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
+    def add_batch(self, obs, action, reward, next_obs, terminated, priority) -> None:
+        """``add`` for n transitions at once, in order: obs, next_obs (n, d); action,
+        reward, terminated, priority (n,). The same buffer contents as n ``add`` calls."""
+        n = len(action)
+        if n == 0:
+            return
+        if n > self.capacity:  # only the last ``capacity`` would survive n adds
+            cut = n - self.capacity
+            self.pos = (self.pos + cut) % self.capacity
+            self.size = min(self.size + cut, self.capacity)
+            obs, action, reward, next_obs, terminated, priority = (
+                np.asarray(v)[cut:] for v in (obs, action, reward, next_obs, terminated, priority))
+            n = self.capacity
+        idx = (self.pos + np.arange(n)) % self.capacity
+        self.obs[idx] = obs
+        self.next_obs[idx] = next_obs
+        self.action[idx] = action
+        self.reward[idx] = reward
+        self.terminated[idx] = terminated
+        self.priority[idx] = priority
+        self.pos = (self.pos + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
     def sample_indices(self, batch: int, rng: np.random.Generator) -> np.ndarray:
         """``batch`` indices drawn uniformly with replacement from the stored transitions."""
         return rng.integers(0, self.size, size=batch)

@@ -36,6 +36,11 @@ def add_train_parser(commands) -> argparse.ArgumentParser:
                    help="output directory (default: runs/<env>__<scenario>__<quantizer>__seed<seed>)")
     p.add_argument("--no-resume", dest="resume", action="store_false",
                    help="start afresh even if DIR holds a checkpoint (it is overwritten)")
+    p.add_argument("--batched", type=int_at_least(1), default=None, metavar="N",
+                   help="train on N parallel episodes of the native vector env "
+                        "(camp_mujoco/CampNav-v0 only; batched Q and quantizer updates, see "
+                        "camp_mujoco.experiments.batched_training); default: the per-sample "
+                        "single-env loop. A checkpoint resumes only with the same N")
     p.set_defaults(func=cmd_train)
     return p
 
@@ -69,8 +74,15 @@ def cmd_train(args) -> int:
     config = load_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.run_name()
     check_output_dir(out)
-    print(f"camp train: {config.run_name()} ({config.source}) -> {out}")
-    final = train(config, out, resume=args.resume)
+    if args.batched is None:
+        print(f"camp train: {config.run_name()} ({config.source}) -> {out}")
+        final = train(config, out, resume=args.resume)
+    else:
+        from camp_mujoco.experiments.batched_training import train_batched
+
+        print(f"camp train: {config.run_name()} ({config.source}), {args.batched} parallel "
+              f"episodes -> {out}")
+        final = train_batched(config, out, args.batched, resume=args.resume)
     s = final["summary"]
     print(f"episodes {final['episodes']}  K {final['K']}  success {s['success_rate']:.2f}  "
           f"mean full return {s['mean_full_return']:.1f}  decisions/s {final['decisions_per_s']:.0f}")

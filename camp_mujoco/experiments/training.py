@@ -280,6 +280,10 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         if state is None:
             raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
         check_scenario(state, scenario_hash, ckpt)
+        if "batched" in state:  # its in-flight episodes live in batched_training
+            raise CheckpointError(f"{ckpt}: written by camp train --batched "
+                                  f"{state['batched'].get('n_envs')}; resume it with the same "
+                                  "--batched, or use --no-resume or another --out")
         changes = _config_changes(state["config"], resolved)
         if changes:
             raise CheckpointError(f"{ckpt}: was written with a different config ({'; '.join(changes)}); "
