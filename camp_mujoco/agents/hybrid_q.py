@@ -73,8 +73,8 @@ from .errors import (
     check_int,
     check_nonnegative,
 )
-from .normalization import WelfordNormalizer
 from .divergences import SquaredEuclidean
+from .normalization import WelfordNormalizer
 from .quantizers import Merge, Prune, Quantizer, apply_events, make_quantizer
 from .replay import ReplayBuffer
 
@@ -197,6 +197,7 @@ class HybridQAgent:
         self._option: list | None = None  # pending held action: [k, a, R, gamma^tau, tau, x0]
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
         self._batch_cache: tuple | None = None  # (version, states, indices) of the batched path
+        self._schedule_table = np.zeros((2, 0))  # (epsilon, alpha) per episode index, see schedules
 
     # ------------------------------------------------------------------ internals
     def _check_obs(self, obs, what="obs") -> np.ndarray:
@@ -391,19 +392,39 @@ class HybridQAgent:
         self._batch_cache = (self._version, x.copy(), k)
         return k
 
+    def schedules(self, episode) -> tuple[np.ndarray, np.ndarray]:
+        """(epsilon, alpha) arrays of the per-episode schedules at episode indices ``episode``
+        (int array; episode e is the one started after e finished ones, so for the episode
+        running now in the per-sample loop these are ``self.epsilon``, ``self.alpha``)."""
+        e = np.asarray(episode, dtype=np.int64)
+        if e.size and int(e.min()) < 0:
+            raise ValueError(f"episode indices must be >= 0, got {e.min()}")
+        table = self._schedule_table
+        top = int(e.max()) + 1 if e.size else 0
+        if top > table.shape[1]:  # the same Python float arithmetic as end_episode
+            grow = range(table.shape[1], max(top, 2 * table.shape[1]))
+            more = np.array([[max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** i) for i in grow],
+                             [max(self.alpha_min, self.alpha0 * self.alpha_decay ** i) for i in grow]])
+            table = self._schedule_table = np.concatenate([table, more.reshape(2, -1)], axis=1)
+        return table[0, e], table[1, e]
+
     def greedy_actions(self, obs) -> np.ndarray:
         """argmax_a Q(assign(obs_i), a) for a batch obs (N, d); int array (N,) (first
         maximum on ties, as ``greedy_action``)."""
         k = self._batch_indices(self._check_batch(obs))
         return np.argmax(self.q_table[k], axis=1) + self.action_start
 
-    def act_batch(self, obs, explore: bool = True) -> np.ndarray:
+    def act_batch(self, obs, explore: bool = True, episode=None) -> np.ndarray:
         """Epsilon-greedy actions (N,) for N states obs (N, d), from the agent's own generator.
 
-        When ``explore``: N uniform draws u and N uniform actions are taken from
-        ``self.rng`` (always both, so the generator advances by the same amount every call);
-        robot i explores when u_i < epsilon, otherwise acts greedily (plus the count bonus
-        ``explore_bonus / sqrt(1 + n[k, a])`` when that is > 0, as ``act``). Without
+        When ``explore``: N uniform draws u from ``self.rng``; robot i explores when u_i <
+        epsilon (then, for the exploring robots in order, one uniform action each from the
+        same generator), otherwise acts greedily (plus the count bonus ``explore_bonus /
+        sqrt(1 + n[k, a])`` when that is > 0, as ``act``). ``episode`` (N,) ints: robot i
+        explores with the epsilon of its own episode index (``schedules``), as that
+        episode would in the per-sample loop; None: ``self.epsilon`` for all. For N = 1
+        these are exactly the draws of ``act``, so one robot's batched training is the
+        per-sample one. Without
         ``explore``: ``greedy_actions``. Options the batched path lacks (held actions,
         action masks, replayed Q updates) raise ``AgentConfigError``.
         """
@@ -416,11 +437,12 @@ class HybridQAgent:
         greedy = np.argmax(value, axis=1)
         if not explore:
             return greedy + self.action_start
-        u = self.rng.random(x.shape[0])
-        random_action = self.rng.integers(self.n_actions, size=x.shape[0])
-        return np.where(u < self.epsilon, random_action, greedy) + self.action_start
+        eps = self.epsilon if episode is None else self.schedules(episode)[0]
+        explore_rows = np.flatnonzero(self.rng.random(x.shape[0]) < eps)
+        greedy[explore_rows] = self.rng.integers(self.n_actions, size=explore_rows.size)
+        return greedy + self.action_start
 
-    def learn_batch(self, obs, action, reward, next_obs, terminated) -> np.ndarray:
+    def learn_batch(self, obs, action, reward, next_obs, terminated, episode=None) -> np.ndarray:
         """Learn from N transitions at once; returns their TD errors (N,).
 
         obs, next_obs (N, d); action (N,) ints in the action space; reward (N,) finite;
@@ -428,15 +450,19 @@ class HybridQAgent:
         per-sample updates of ``observe`` applied in row order, with one difference: every
         bootstrap target ``r_i + gamma (1 - terminated_i) max_a' Q[k'_i, a']`` is read from
         the table before the batch (a Jacobi sweep). A (cell, action) pair hit by m
-        transitions with targets y_1..y_m (row order) therefore becomes::
+        transitions with targets y_1..y_m (row order) and learning rates alpha_1..alpha_m
+        therefore becomes::
 
-            Q <- (1 - alpha)^m Q + sum_j alpha (1 - alpha)^(m - j) y_j
+            Q <- prod_j (1 - alpha_j) Q + sum_j alpha_j prod_{l > j} (1 - alpha_l) y_j
 
         exactly what m sequential updates give with those targets; its total step
-        1 - (1 - alpha)^m stays below 1 however many robots share the pair (summing the m
-        increments, as ``np.add.at`` of alpha * td would, overshoots once m alpha > 1, and
-        plain fancy indexing keeps only one of them). Visit counts add m. The TD errors
+        1 - prod_j (1 - alpha_j) stays below 1 however many robots share the pair (summing
+        the m increments, as ``np.add.at`` of alpha * td would, overshoots once m alpha > 1,
+        and plain fancy indexing keeps only one of them). ``episode`` (N,) ints: transition
+        i learns with the alpha of its episode index (``schedules``); None: ``self.alpha``. Visit counts add m. The TD errors
         returned (and told to a value-aware quantizer) are ``y_i - Q_before[k_i, a_i]``.
+        With ``normalize`` the Welford statistics take in the N states first, and all N
+        are standardised with the result (per sample: each with the statistics up to it).
 
         Then the replay buffer takes all N transitions (priority |TD|), ``steps`` advances
         by N, and the quantizer gets the states the per-sample path would have fed it over
@@ -468,14 +494,18 @@ class HybridQAgent:
         target = np.where(term, r, r + self.gamma * self.q_table[k2].max(axis=1))
         flat = k * self.n_actions + a
         td = target - self.q_table.reshape(-1)[flat]
-        # Q[pair] + sum_j alpha (1 - alpha)^(later hits of the pair) td_j equals the
-        # (1 - alpha)^m Q + sum_j alpha (1 - alpha)^(m - j) y_j of the docstring
+        # Q[pair] + sum_j alpha_j prod_{later l of the pair} (1 - alpha_l) td_j is the
+        # docstring's update (td_j = y_j - Q[pair]); in pair order, the product is a
+        # difference of a cumulative sum of log(1 - alpha)
+        alpha = np.full(n, self.alpha) if episode is None else self.schedules(episode)[1]
         order = np.argsort(flat, kind="stable")
-        last = np.searchsorted(flat[order], flat[order], side="right")
-        later = np.empty(n, dtype=np.int64)
-        later[order] = last - 1 - np.arange(n)
+        fs = flat[order]
+        last = np.searchsorted(fs, fs, side="right") - 1          # last row of each pair
+        log_keep = np.cumsum(np.log1p(-np.minimum(alpha[order], 1.0 - 1e-12)))
+        weight = np.empty(n)
+        weight[order] = alpha[order] * np.exp(log_keep[last] - log_keep)
         size = self.q_table.size
-        step = np.bincount(flat, weights=self.alpha * (1.0 - self.alpha) ** later * td, minlength=size)
+        step = np.bincount(flat, weights=weight * td, minlength=size)
         self.q_table += step.reshape(self.q_table.shape)
         self.visit_counts += np.bincount(flat, minlength=size).reshape(self.q_table.shape)
         if self._value_aware:

@@ -15,10 +15,12 @@ this one. In order:
    ``camp_mujoco/CampNav-v0`` and without local sensing (the vector env has none);
 3. the loop, one vector step per iteration: ``agent.act_batch`` for all robots, ``env.step``,
    ``agent.learn_batch`` on the robots that were in an episode (the Q update and the
-   quantizer's mini-batch update, see `HybridQAgent.learn_batch`), then for every robot whose
-   episode ended (terminated or truncated; truncation bootstraps), in robot order:
-   ``agent.end_episode()`` (epsilon, alpha and beta follow finished episodes, as in the
-   per-sample loop) and, while fewer than ``training.episodes`` episodes were started, a new
+   quantizer's mini-batch update, see `HybridQAgent.learn_batch`). Each robot explores and
+   learns with the epsilon and alpha of its own episode index, the values that episode has
+   in the per-sample loop (`HybridQAgent.schedules`): counting finished episodes instead
+   would run the schedules ahead, since short (colliding) episodes finish first. Then for
+   every robot whose episode ended (terminated or truncated; truncation bootstraps), in
+   robot order: ``agent.end_episode()`` (the agent's counters and SVQ / SOM step) and, while fewer than ``training.episodes`` episodes were started, a new
    episode on that robot (a reset with its episode seed). Robots without an episode idle at
    the end. The run ends when every started episode has ended;
 4. after a step in which the count of finished episodes passed a multiple of ``eval_every``:
@@ -275,11 +277,11 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
     while (robots.episode >= 0).any():
         t0 = time.perf_counter()
         active = robots.episode >= 0
-        actions = agent.act_batch(obs, explore=True)
+        actions = agent.act_batch(obs, explore=True, episode=np.maximum(robots.episode, 0))
         next_obs, reward, terminated, truncated, _ = env.step(actions)
         rows = np.flatnonzero(active)
         agent.learn_batch(obs[rows], actions[rows], reward[rows], next_obs[rows],
-                          terminated[rows])  # truncation bootstraps
+                          terminated[rows], episode=robots.episode[rows])  # truncation bootstraps
         robots.ret[rows] += reward[rows]
         robots.record(actions)
         ended = active & (terminated | truncated)

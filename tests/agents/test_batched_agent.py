@@ -54,6 +54,22 @@ def test_bootstrap_targets_come_from_the_table_before_the_batch():
     assert agent.visit_counts[0, 0] == 2 and agent.visit_counts.sum() == 3
 
 
+def test_per_episode_learning_rates_compose_like_sequential_updates():
+    agent = _grid_agent(alpha=0.6, alpha_decay=0.5, alpha_min=0.01)
+    obs, act, rew, nxt = _transitions(40, seed=2)
+    episode = np.random.default_rng(0).integers(0, 6, 40)
+    agent.learn_batch(obs, act, rew, nxt, np.ones(40, dtype=bool), episode=episode)
+    q = np.zeros((4, 3))
+    _, alpha = agent.schedules(episode)
+    cells = agent.quantizer.assign(obs)
+    for k, a, r, al in zip(cells, act, rew, alpha):   # terminal: targets are the rewards
+        q[k, a] += al * (r - q[k, a])
+    np.testing.assert_allclose(agent.q_table, q, rtol=1e-12, atol=1e-12)
+    eps, alpha = agent.schedules([0, 3])
+    np.testing.assert_allclose(alpha, [0.6, 0.075])
+    np.testing.assert_allclose(eps, [0.01, 0.01])  # epsilon 0, floored by epsilon_min
+
+
 def test_many_robots_on_one_pair_never_overshoot_the_targets():
     agent = _grid_agent(alpha=0.9)
     n = 256

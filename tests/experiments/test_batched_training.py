@@ -49,6 +49,22 @@ def test_batched_run_writes_what_train_writes(tmp_path):
     assert json.loads((tmp_path / "batched" / "config.json").read_text())["n_envs"] == 4
 
 
+def test_one_robot_is_the_per_sample_loop_number_for_number(tmp_path):
+    # the grid does not move (vq_every = 0), so with N = 1 every draw and every update is
+    # the per-sample one: the batched loop adds nothing of its own
+    config = _config("grid", "training.episodes=8", "agent.epsilon_decay=0.7")
+    single = train(config, tmp_path / "single", progress=False)
+    batched = train_batched(config, tmp_path / "batched", 1, progress=False)
+    a = HybridQAgent.load(tmp_path / "single" / FINAL_AGENT)
+    b = HybridQAgent.load(tmp_path / "batched" / FINAL_AGENT)
+    np.testing.assert_array_equal(a.q_table, b.q_table)
+    np.testing.assert_array_equal(a.visit_counts, b.visit_counts)
+    assert a.rng.bit_generator.state == b.rng.bit_generator.state
+    assert single["per_start"] == batched["per_start"]
+    assert single["train_decisions"] == batched["train_decisions"]
+    assert _curve(tmp_path / "single" / "curve.csv") == _curve(tmp_path / "batched" / "curve.csv")
+
+
 def test_same_seed_same_numbers_and_another_seed_differs(tmp_path):
     runs = [train_batched(_config("voda", f"training.seed={s}"), tmp_path / f"r{i}", 3,
                           progress=False) for i, s in enumerate((0, 0, 1))]
