@@ -162,3 +162,20 @@ def test_learn_batch_rejects_bad_batches():
     bad[1, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         agent.act_batch(bad)
+
+
+@pytest.mark.parametrize("n", [3, 7, 12])
+def test_replay_add_batch_equals_adds_in_order(n):
+    from camp_mujoco.agents import ReplayBuffer
+
+    obs, act, rew, nxt = _transitions(n, seed=4)
+    term = np.arange(n) % 2 == 0
+    prio = np.abs(rew)
+    one, many = ReplayBuffer(5, 2), ReplayBuffer(5, 2)
+    for buf in (one, many):
+        buf.add(obs[0], 1, 0.5, nxt[0], False, priority=0.1)  # start mid-ring
+    for i in range(n):
+        one.add(obs[i], act[i], rew[i], nxt[i], term[i], priority=prio[i])
+    many.add_batch(obs, act, rew, nxt, term, prio)
+    for key, value in one.get_state().items():
+        np.testing.assert_array_equal(value, many.get_state()[key])
