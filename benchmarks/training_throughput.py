@@ -3,7 +3,8 @@ whether batching changes what is learnt.
 
     python benchmarks/training_throughput.py [--episodes 512] [--ns 16,64,256]
         [--methods oda,grid_K121] [--oda-samples 20000] [--quality] [--quality-ns 16,64]
-        [--work-dir camp_results/training_throughput] [--out FILE.md]
+        [--quality-seeds 1000,1001,1002] [--quality-methods grid_K121,voda]
+        [--skip-throughput] [--work-dir camp_results/training_throughput] [--out FILE.md]
 
 One process, one thread (``OMP_NUM_THREADS=1`` etc. set before numpy is imported); every
 ratio is between numbers measured in this same run. The 1-minute load average before and
@@ -22,7 +23,7 @@ after goes into the result file (the development machine is shared).
    per sample, ``update_batch`` on batches of B states (time / B), and the reference
    package's ``sa_step`` per sample when ``online-deterministic-annealing`` is importable.
 3. **Quality** (``--quality``): greedy success and mean full return on ``thesis`` for
-   ``grid_K121`` (400 episodes) and ``voda`` (500 episodes), tuning seeds 1000-1002 with
+   ``grid_K121`` (400 episodes) and ``voda`` (500 episodes), tuning seeds (default 1000-1002) with
    evaluation starts seed 777 (never the reported seeds 0-9 / starts 12345), per-sample
    against batched at each N of ``--quality-ns``. Runs are stored under ``--work-dir`` and
    resumed.
@@ -143,10 +144,12 @@ def oda_update_times(x: np.ndarray, K: int, samples: int, batches, repeats: int 
 
 
 # ----------------------------------------------------------------------------- quality
-def quality(ns, work: Path) -> list[dict]:
+def quality(ns, work: Path, seeds=QUALITY_SEEDS, methods=None) -> list[dict]:
     rows = []
     for method, episodes in QUALITY:
-        for seed in QUALITY_SEEDS:
+        if methods is not None and method not in methods:
+            continue
+        for seed in seeds:
             config = run_config(method, episodes, seed, [f"training.eval_seed={QUALITY_EVAL_SEED}"])
             for n in (None, *ns):
                 path = work / "quality" / ("per_sample" if n is None else f"batched_{n}") / f"{method}__seed{seed}"
@@ -169,6 +172,9 @@ def main(argv=None) -> int:
     p.add_argument("--oda-batches", default="64,256,512")
     p.add_argument("--quality", action="store_true", help="also the quality comparison (slow)")
     p.add_argument("--quality-ns", default="16,64")
+    p.add_argument("--quality-seeds", default=",".join(map(str, QUALITY_SEEDS)),
+                   help="tuning seeds of the quality runs (never 0-9, the reported ones)")
+    p.add_argument("--quality-methods", default=",".join(m for m, _ in QUALITY))
     p.add_argument("--skip-throughput", action="store_true", help="only the ODA timing and --quality")
     p.add_argument("--work-dir", type=Path, default=Path("camp_results/training_throughput"))
     p.add_argument("--out", type=Path,
@@ -220,14 +226,18 @@ def main(argv=None) -> int:
 
     if args.quality:
         qns = [int(v) for v in args.quality_ns.split(",")]
-        rows = quality(qns, args.work_dir)
-        lines += [f"## Quality on `{SCENARIO}` (tuning seeds {QUALITY_SEEDS[0]}-{QUALITY_SEEDS[-1]}, "
+        qseeds = [int(v) for v in args.quality_seeds.split(",")]
+        if any(0 <= s_ <= 9 for s_ in qseeds):
+            p.error("--quality-seeds: seeds 0-9 are the reported ones; use tuning seeds")
+        qmethods = args.quality_methods.split(",")
+        rows = quality(qns, args.work_dir, qseeds, qmethods)
+        lines += [f"## Quality on `{SCENARIO}` (tuning seeds {', '.join(map(str, qseeds))}, "
                   f"evaluation starts seed {QUALITY_EVAL_SEED}, 10 starts)", "",
                   "Greedy success rate and mean full return after training; per-sample = "
                   "`camp train`, batched N = `camp train --batched N`, same config and seeds.", "",
-                  "| method | path | " + " | ".join(f"seed {s}" for s in QUALITY_SEEDS)
-                  + " | mean success | mean return | final K |", "|---|---|" + "---|" * (len(QUALITY_SEEDS) + 3)]
-        for method, _ in QUALITY:
+                  "| method | path | " + " | ".join(f"seed {s}" for s in qseeds)
+                  + " | mean success | mean return | final K |", "|---|---|" + "---|" * (len(qseeds) + 3)]
+        for method in qmethods:
             for n in (None, *qns):
                 sel = [r for r in rows if r["method"] == method and r["n"] == n]
                 cells = [f"{r['success']:.1f} ({r['return']:.0f})" for r in sel]
