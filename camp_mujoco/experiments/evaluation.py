@@ -6,6 +6,16 @@ policy (any callable ``obs -> action``) out from one start; ``evaluate`` turns t
 into `EpisodeMetrics` under the full reward, with path efficiency measured against the
 network-blind A* length from the start to the goal circle.
 
+Link samples: the env reports the serving RSRP at its radio samples (every 40 ms) but
+not the throughput there. ``run_episode`` adds ``path_throughput_mbps`` (S,) to every step
+info: the radio samples of the decision's path are re-derived from the per-tick path the
+env records (every ``RADIO_STRIDE``-th tick ending at the last, the task model's own
+rule), the RSRP of every cell read from the radio map there, the serving cell at each
+sample identified as the cell whose RSRP is the reported serving RSRP (checked to 1e-6
+dB), and the throughput computed with `radio.link.serving_link` (the env's own definition,
+so the last sample equals the info's ``throughput_mbps``). `episode_metrics` turns them
+into the link metrics (mean and 5th-percentile throughput, outage, handover interruption).
+
 ``save_trajectories`` / ``load_trajectories`` store the rollouts of an evaluation compactly
 (``final_trajectories.npz``: the starts and, per start, the positions thinned to at most
 `TRAJECTORY_POINTS` points, float32, first and last point kept), for figures drawn later.
@@ -20,6 +30,7 @@ import numpy as np
 from camp_mujoco.experiments.metrics import EpisodeMetrics, episode_metrics, iqm
 
 __all__ = ["evaluation_starts", "run_episode", "evaluate", "shortest_length_m", "summarize",
+           "path_throughput_mbps", "LINK_SUMMARY_FIELDS",
            "save_trajectories", "load_trajectories", "thin_trajectory", "TRAJECTORIES",
            "TRAJECTORY_POINTS"]
 
@@ -29,6 +40,12 @@ TRAJECTORIES = "final_trajectories.npz"
 TRAJECTORY_POINTS = 2000
 
 Start = tuple[float, float, float]
+
+#: Link-metric keys `summarize` adds (means over episodes of the `EpisodeMetrics` fields).
+LINK_SUMMARY_FIELDS = ("mean_throughput_mbps", "mean_p5_throughput_mbps", "mean_outage_s",
+                       "mean_handover_interruption_s")
+#: Largest |map RSRP - reported serving RSRP| [dB] accepted when identifying the serving cell.
+_SERVING_MATCH_DB = 1e-6
 
 
 def _layout(scenario_or_layout):
@@ -65,19 +82,69 @@ def evaluation_starts(scenario_or_layout, n: int, seed: int) -> list[Start]:
     return starts
 
 
+def path_throughput_mbps(env, info: dict, path) -> np.ndarray:
+    """Serving-cell throughput [Mbit/s] at the radio samples of one decision, shape (S,)
+    like the info's ``path_dt_s`` (padded with the last valid sample).
+
+    Args:
+        env: the CampNav env (wrapped or not) that took the decision.
+        info: the step's info (``path_serving_rsrp_dbm``, ``path_samples``).
+        path: (T, 2) per-tick positions of the decision [m] (the env's trail entry).
+
+    Raises ``ValueError`` when the path's samples do not reproduce the reported serving
+    RSRP (a path that is not this decision's, or an env that samples differently).
+    """
+    from camp_mujoco.envs.task_model import RADIO_STRIDE
+    from camp_mujoco.radio.link import serving_link
+
+    u = env.unwrapped
+    model = u.model
+    xy = np.asarray(path, float).reshape(-1, 2)
+    samples = xy[(len(xy) - 1) % RADIO_STRIDE::RADIO_STRIDE]
+    serving_rsrp = np.asarray(info["path_serving_rsrp_dbm"], float)
+    k = int(info["path_samples"])
+    if len(samples) != k:
+        raise ValueError(f"a path of {len(xy)} ticks has {len(samples)} radio samples, the "
+                         f"info reports {k}")
+    points = samples if k >= 2 else np.vstack([samples, samples])
+    rsrp = np.asarray(u.radio_map.rsrp_along(points.T)[0], float)[:, :k].T  # (k, C)
+    gap = np.abs(rsrp - serving_rsrp[:k, None])
+    serving = gap.argmin(axis=1)
+    if gap[np.arange(k), serving].max() > _SERVING_MATCH_DB:
+        raise ValueError("the path's radio samples do not reproduce the reported serving "
+                         f"RSRP (worst gap {gap[np.arange(k), serving].max():.3g} dB)")
+    _, rate = serving_link(rsrp, serving, model.noise_dbm, model.bandwidth_mhz,
+                           model.max_spectral_efficiency)
+    out = np.empty(len(serving_rsrp))
+    out[:k], out[k:] = rate, rate[-1]
+    return out
+
+
+def _trail_entry(env):
+    episode = getattr(env.unwrapped, "_episode", None)
+    trail = episode.get("trail") if isinstance(episode, dict) else None
+    return trail[-1] if trail and len(trail) > 1 else None
+
+
 def run_episode(env, policy: Callable, start: Start, max_steps: int | None = None
                 ) -> tuple[list[dict], np.ndarray]:
     """Roll ``policy`` (obs -> action) out from ``start`` until termination or truncation.
 
     Returns the step ``info`` dicts and the trajectory: the (N, 2) robot positions [m] at
     every control tick (the env's trail), or the pose after each decision when the env keeps
-    no trail. ``max_steps`` caps the decisions for envs without a time limit.
+    no trail. ``max_steps`` caps the decisions for envs without a time limit. When the env
+    keeps a trail and a radio map, each info also gets ``path_throughput_mbps`` (S,) (see
+    `path_throughput_mbps`); the env's own info dict is not modified (a copy is stored).
     """
     obs, info = env.reset(options={"start": tuple(start)})
     poses = [info["pose"][:2]]
     infos = []
+    link = hasattr(env.unwrapped, "model") and hasattr(env.unwrapped, "radio_map")
     while True:
         obs, _, terminated, truncated, info = env.step(policy(obs))
+        path = _trail_entry(env) if link else None
+        if path is not None and "path_serving_rsrp_dbm" in info:
+            info = {**info, "path_throughput_mbps": path_throughput_mbps(env, info, path)}
         infos.append(info)
         poses.append(info["pose"][:2])
         if terminated or truncated or (max_steps is not None and len(infos) >= max_steps):
@@ -134,7 +201,8 @@ def evaluate(policy: Callable, env, starts: Sequence[Start], max_steps: int | No
 
 def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:
     """Aggregates over episodes: success rate, mean / IQM full return, and means of the
-    other metrics (relative path length over successful episodes only)."""
+    other metrics (relative path length over successful episodes only), the link metrics
+    among them (`LINK_SUMMARY_FIELDS`)."""
     if not metrics:
         raise ValueError("no episodes to summarize")
     ret = np.array([m.full_return for m in metrics])
@@ -151,6 +219,12 @@ def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:
         "mean_rsrp_dbm": float(np.mean([m.mean_rsrp_dbm for m in metrics])),
         "mean_time_below_poor_s": float(np.mean([m.time_below_poor_s for m in metrics])),
         "mean_handovers": float(np.mean([m.handovers for m in metrics])),
+        # link metrics (`LINK_SUMMARY_FIELDS`): NaN when the rollouts had no link samples
+        "mean_throughput_mbps": float(np.mean([m.mean_throughput_mbps for m in metrics])),
+        "mean_p5_throughput_mbps": float(np.mean([m.p5_throughput_mbps for m in metrics])),
+        "mean_outage_s": float(np.mean([m.outage_time_s for m in metrics])),
+        "mean_handover_interruption_s": float(np.mean([m.handover_interruption_s
+                                                       for m in metrics])),
     }
 
 

@@ -4,22 +4,40 @@ An episode is described by the ``info`` dicts a `CampNavEnv` returns from each `
 (in order); nothing here runs an environment. Every method is scored the same way, under
 the thesis's "full" reward (all terms weighted 1), whatever weights it was trained with.
 
+Link metrics (what a user of the robot's 5G link sees along the path): the time-weighted
+mean and 5th percentile of the downlink throughput at the env's radio samples (every 40 ms,
+each weighted by the time it stands for), the time in outage (throughput 0: SINR below
+-10 dB), the time below -100 dBm, the handover count and the user-plane interruption the
+handovers cause, ``handovers * handover_interruption_s``. The per-handover interruption is
+a parameter, default `HANDOVER_INTERRUPTION_S` = 40 ms, the value of the project's radio
+reference notes (RADIO.md, "Handover": "Interruption per handover: treat as a parameter,
+default about 40 ms, swept 20-80 ms"); the requirement it stands for is the handover
+interruption time of 3GPP TS 38.133 §6.1.1.2.2 (NR FR1 - NR FR1 handover). The
+interruption is linear in it, so other values rescale the column.
+
 Aggregation follows the RL-statistics practice of reporting the interquartile mean (IQM)
 with a 95 % bootstrap confidence interval over independent seeds.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from scipy import stats
 
-__all__ = ["EpisodeMetrics", "episode_metrics", "iqm", "iqm_ci", "iqm_difference_ci", "full_return"]
+__all__ = ["EpisodeMetrics", "episode_metrics", "iqm", "iqm_ci", "iqm_difference_ci", "full_return",
+           "weighted_percentile", "link_metrics", "POOR_RSRP_DBM", "HANDOVER_INTERRUPTION_S",
+           "THROUGHPUT_PERCENTILE"]
 
 #: RSRP below which the link counts as poor [dBm] (3GPP quality bands: poor < -100).
 POOR_RSRP_DBM = -100.0
+#: User-plane interruption of one handover [s] (see the module docstring for the source).
+HANDOVER_INTERRUPTION_S = 0.040
+#: The low percentile of the throughput reported per episode [%] ("5th-percentile rate").
+THROUGHPUT_PERCENTILE = 5.0
 
 
 @dataclass(frozen=True)
@@ -39,6 +57,13 @@ class EpisodeMetrics:
         time_below_poor_s: time spent with serving RSRP below `POOR_RSRP_DBM` [s].
         handovers: number of A3 handovers.
         full_return: undiscounted return under the full reward (all terms weighted 1).
+        mean_throughput_mbps: time-weighted mean downlink throughput of the serving cell
+            along the path [Mbit/s] (NaN when the infos carry no ``path_throughput_mbps``).
+        p5_throughput_mbps: time-weighted 5th percentile of that throughput [Mbit/s]: the
+            rate the link met or beat for 95 % of the time (NaN likewise).
+        outage_time_s: time with zero throughput (SINR below -10 dB) [s] (NaN likewise).
+        handover_interruption_s: ``handovers * handover_interruption_s`` [s], the time the
+            handovers interrupt the user plane.
     """
 
     success: bool
@@ -52,6 +77,10 @@ class EpisodeMetrics:
     time_below_poor_s: float
     handovers: int
     full_return: float
+    mean_throughput_mbps: float = float("nan")
+    p5_throughput_mbps: float = float("nan")
+    outage_time_s: float = float("nan")
+    handover_interruption_s: float = float("nan")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -63,13 +92,80 @@ def full_return(infos: Sequence[dict]) -> float:
                      for i in infos))
 
 
+def weighted_percentile(values, weights, q: float) -> float:
+    """The ``q``-th percentile (0..100) of ``values`` (N,) with non-negative ``weights`` (N,)
+    (e.g. the time each sample stands for): the smallest value ``v`` such that the weight of
+    the samples ``<= v`` is at least ``q`` % of the total (the inverse of the weighted
+    empirical CDF, no interpolation; q = 0 gives the smallest value of positive weight).
+    NaN when the total weight is 0."""
+    x = np.asarray(values, float).ravel()
+    w = np.asarray(weights, float).ravel()
+    if x.shape != w.shape:
+        raise ValueError(f"values and weights differ in shape: {x.shape} vs {w.shape}")
+    if not 0.0 <= q <= 100.0:
+        raise ValueError(f"percentile q must be in [0, 100], got {q!r}")
+    if np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise ValueError("weights must be finite and >= 0")
+    keep = w > 0
+    x, w = x[keep], w[keep]
+    if not x.size:
+        return float("nan")
+    order = np.argsort(x, kind="stable")
+    x, cum = x[order], np.cumsum(w[order])
+    target = q / 100.0 * cum[-1]
+    i = int(np.searchsorted(cum, target * (1.0 - 1e-12), side="left"))
+    return float(x[min(i, len(x) - 1)])
+
+
+def link_metrics(throughput_mbps, dt_s, handovers: int,
+                 handover_interruption_s: float = HANDOVER_INTERRUPTION_S,
+                 percentile: float = THROUGHPUT_PERCENTILE) -> dict[str, float]:
+    """Throughput and interruption metrics of one path.
+
+    Args:
+        throughput_mbps: (S,) serving-cell throughput at each radio sample [Mbit/s], or
+            None when unknown (the throughput fields are then NaN).
+        dt_s: (S,) time each sample stands for [s] (0 for padding).
+        handovers: handovers along the path.
+        handover_interruption_s: user-plane interruption per handover [s], >= 0.
+        percentile: the low percentile reported as ``p5_throughput_mbps`` [%].
+
+    Returns:
+        ``{"mean_throughput_mbps", "p5_throughput_mbps", "outage_time_s",
+        "handover_interruption_s"}`` (the `EpisodeMetrics` fields of the same names).
+    """
+    interruption = float(handover_interruption_s)
+    if not math.isfinite(interruption) or interruption < 0:
+        raise ValueError(f"handover_interruption_s must be finite and >= 0 [s], "
+                         f"got {handover_interruption_s!r}")
+    out = {"mean_throughput_mbps": float("nan"), "p5_throughput_mbps": float("nan"),
+           "outage_time_s": float("nan"), "handover_interruption_s": handovers * interruption}
+    if throughput_mbps is None:
+        return out
+    rate = np.asarray(throughput_mbps, float).ravel()
+    dt = np.asarray(dt_s, float).ravel()
+    if rate.shape != dt.shape:
+        raise ValueError(f"throughput and dt differ in length: {rate.shape} vs {dt.shape}")
+    total = dt.sum()
+    out["mean_throughput_mbps"] = (float((rate * dt).sum() / total) if total > 0
+                                   else float(rate.mean()))
+    out["p5_throughput_mbps"] = (weighted_percentile(rate, dt, percentile) if total > 0
+                                 else float(np.percentile(rate, percentile, method="lower")))
+    out["outage_time_s"] = float(dt[rate <= 0.0].sum())
+    return out
+
+
 def episode_metrics(infos: Sequence[dict], shortest_length_m: float | None = None,
-                    poor_rsrp_dbm: float = POOR_RSRP_DBM) -> EpisodeMetrics:
+                    poor_rsrp_dbm: float = POOR_RSRP_DBM,
+                    handover_interruption_s: float = HANDOVER_INTERRUPTION_S) -> EpisodeMetrics:
     """Metrics of one episode from its step ``info`` dicts (at least one step).
 
     Each info must carry the env's ``reward_*`` terms, ``handovers``, ``distance_m``,
     ``time_s``, ``is_success``, ``collided``, ``path_serving_rsrp_dbm`` (S,) and
-    ``path_dt_s`` (S,).
+    ``path_dt_s`` (S,). The throughput metrics need ``path_throughput_mbps`` (S,) in every
+    info (the env does not report it; `evaluation.run_episode` adds it); without it they
+    are NaN. ``handover_interruption_s``: interruption per handover [s] (see
+    `link_metrics`).
     """
     if not infos:
         raise ValueError("an episode needs at least one step")
@@ -81,6 +177,11 @@ def episode_metrics(infos: Sequence[dict], shortest_length_m: float | None = Non
                          f"{rsrp.shape} vs {dt.shape}")
     total = dt.sum()
     mean_rsrp = float((rsrp * dt).sum() / total) if total > 0 else float(rsrp.mean())
+    handovers = int(sum(i["handovers"] for i in infos))
+    rates = None
+    if all("path_throughput_mbps" in i for i in infos):
+        rates = np.concatenate([np.asarray(i["path_throughput_mbps"], float) for i in infos])
+    link = link_metrics(rates, dt, handovers, handover_interruption_s)
     success = bool(last["is_success"])
     length = float(last["distance_m"])
     relative = (length / shortest_length_m
@@ -96,8 +197,9 @@ def episode_metrics(infos: Sequence[dict], shortest_length_m: float | None = Non
         mean_rsrp_dbm=mean_rsrp,
         min_rsrp_dbm=float(rsrp.min()),
         time_below_poor_s=float(dt[rsrp < poor_rsrp_dbm].sum()),
-        handovers=int(sum(i["handovers"] for i in infos)),
+        handovers=handovers,
         full_return=full_return(infos),
+        **link,
     )
 
 

@@ -80,3 +80,40 @@ def test_trajectories_round_trip_and_bad_file(tmp_path):
     bad.write_bytes(b"nope")
     with pytest.raises(ValueError, match=str(bad)):
         load_trajectories(bad)
+
+
+def test_path_throughput_reproduces_the_env_link(env):
+    """Every decision's re-derived link samples end at the info's own throughput, cover
+    the info's samples, and give finite link metrics; a random walk includes collisions."""
+    from camp_mujoco.experiments.evaluation import LINK_SUMMARY_FIELDS
+    from camp_mujoco.experiments.metrics import episode_metrics
+    from camp_mujoco.planners.astar import AStarPolicy
+
+    starts = evaluation_starts(env, 2, 3)
+    rng = np.random.default_rng(5)
+    runs = [run_episode(env, AStarPolicy(env), starts[0]),
+            run_episode(env, lambda obs: int(rng.integers(8)), starts[1], max_steps=60)]
+    for infos, _ in runs:
+        for info in infos:
+            rate = info["path_throughput_mbps"]
+            assert rate.shape == info["path_dt_s"].shape
+            assert rate[-1] == pytest.approx(info["throughput_mbps"], abs=1e-9)
+            assert np.all(rate >= 0.0)
+        m = episode_metrics(infos)
+        assert np.isfinite(m.mean_throughput_mbps) and m.p5_throughput_mbps <= m.mean_throughput_mbps
+        assert m.handover_interruption_s == pytest.approx(0.040 * m.handovers)
+    summary = summarize(evaluate(AStarPolicy(env), env, starts[:1]))
+    assert all(np.isfinite(summary[k]) for k in LINK_SUMMARY_FIELDS)
+
+
+def test_path_throughput_rejects_a_foreign_path(env):
+    from camp_mujoco.experiments.evaluation import path_throughput_mbps
+
+    start = evaluation_starts(env, 1, 3)[0]
+    env.reset(options={"start": start})
+    _, _, _, _, info = env.step(0)
+    path = env.unwrapped._episode["trail"][-1]
+    with pytest.raises(ValueError, match="radio samples"):
+        path_throughput_mbps(env, info, path + 3.0)  # 3 m off: other RSRP
+    with pytest.raises(ValueError, match="ticks"):
+        path_throughput_mbps(env, info, path[: len(path) // 2])

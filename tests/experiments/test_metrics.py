@@ -63,3 +63,64 @@ def test_iqm_difference_ci_by_hand():
     assert iqm_difference_ci([2.0, 2.0], [1.0, 1.0]) == (1.0, 1.0, 1.0)
     assert iqm_difference_ci([5.0], b) == (5.0 - 4.5, 0.5, 0.5)
     assert iqm_difference_ci(a, b, seed=3) == iqm_difference_ci(a, b, seed=3)
+
+
+# ------------------------------------------------------------------ link metrics
+def test_weighted_percentile_by_hand():
+    from camp_mujoco.experiments.metrics import weighted_percentile
+
+    # 20 equal weights: the 5th percentile is the smallest value (1 of 20 = 5 %)
+    assert weighted_percentile(np.arange(20.0)[::-1], np.ones(20), 5.0) == 0.0
+    # weight 0.04 below 1.0, then 0.96 at 7.0: 5 % is reached only by the second value
+    assert weighted_percentile([1.0, 7.0], [0.04, 0.96], 5.0) == 7.0
+    assert weighted_percentile([1.0, 7.0], [0.05, 0.95], 5.0) == 1.0
+    # padding of weight 0 never counts, whatever its value
+    assert weighted_percentile([-1e9, 3.0, 4.0], [0.0, 1.0, 1.0], 0.0) == 3.0
+    assert weighted_percentile([2.0, 3.0], [1.0, 1.0], 100.0) == 3.0
+    assert math.isnan(weighted_percentile([2.0], [0.0], 5.0))
+    with pytest.raises(ValueError):
+        weighted_percentile([1.0, 2.0], [1.0], 5.0)
+    with pytest.raises(ValueError):
+        weighted_percentile([1.0], [-1.0], 5.0)
+    with pytest.raises(ValueError):
+        weighted_percentile([1.0], [1.0], 101.0)
+
+
+def test_link_metrics_by_hand():
+    from camp_mujoco.experiments.metrics import link_metrics
+
+    rate = [100.0, 0.0, 50.0, 50.0]
+    dt = [1.0, 0.5, 0.5, 0.0]  # the last is padding
+    m = link_metrics(rate, dt, handovers=3, handover_interruption_s=0.02)
+    assert m["mean_throughput_mbps"] == pytest.approx((100.0 + 0.0 + 25.0) / 2.0)
+    assert m["p5_throughput_mbps"] == 0.0  # 0.5 s of 2 s (25 %) at zero
+    assert m["outage_time_s"] == pytest.approx(0.5)
+    assert m["handover_interruption_s"] == pytest.approx(0.06)
+    unknown = link_metrics(None, dt, handovers=1)
+    assert math.isnan(unknown["mean_throughput_mbps"]) and math.isnan(unknown["outage_time_s"])
+    assert unknown["handover_interruption_s"] == pytest.approx(0.040)  # the stated default
+    with pytest.raises(ValueError):
+        link_metrics(rate, dt, handovers=1, handover_interruption_s=-0.01)
+    with pytest.raises(ValueError):
+        link_metrics(rate, dt[:2], handovers=1)
+
+
+def test_episode_metrics_link_fields():
+    infos = [
+        _info(0.95, -0.05, 0.0, 0, 1.0, 3.0, [-90.0, -95.0], [1.0, 2.0]),
+        _info(100.0, -0.02, -10.0, 2, 2.0, 4.0, [-80.0, -80.0], [1.0, 0.0], success=True),
+    ]
+    plain = episode_metrics(infos)
+    assert math.isnan(plain.mean_throughput_mbps) and math.isnan(plain.p5_throughput_mbps)
+    assert plain.handover_interruption_s == pytest.approx(2 * 0.040)
+    for info, rate in zip(infos, ([200.0, 20.0], [300.0, 300.0])):
+        info["path_throughput_mbps"] = np.array(rate)
+    m = episode_metrics(infos, handover_interruption_s=0.05)
+    assert m.mean_throughput_mbps == pytest.approx((200.0 + 40.0 + 300.0) / 4.0)
+    assert m.p5_throughput_mbps == 20.0  # 2 s of 4 s at 20 Mbit/s
+    assert m.outage_time_s == 0.0
+    assert m.handover_interruption_s == pytest.approx(0.1)
+    # the other fields do not depend on the link samples
+    assert m.mean_rsrp_dbm == plain.mean_rsrp_dbm and m.full_return == plain.full_return
+    assert set(m.as_dict()) >= {"mean_throughput_mbps", "p5_throughput_mbps", "outage_time_s",
+                                "handover_interruption_s"}

@@ -1,0 +1,167 @@
+"""Figures of the communication trade-off (`experiments.tradeoff` records); matplotlib is
+the optional ``plot`` extra and is imported only here, lazily.
+
+- ``pareto_<scenario>.png``: mean travel time [s] against mean RSRP [dBm], 5th-percentile
+  throughput [Mbit/s] and handovers per episode, one marker per oracle point (colour: beta,
+  shape: gamma), the Pareto front of time against each link metric (over the oracle points
+  and A* whose every start reached the goal; hollow markers: some start failed), A* and the
+  learners' points (mean over seeds, 95 % CI bars).
+- ``trajectories_<scenario>.png``: the routes of A* and of the oracle at several weights
+  from the same evaluation starts over the serving-RSRP map (the thesis's Fig. 5.13
+  analogue for the oracle).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from camp_mujoco.experiments.tradeoff import pareto_front
+
+__all__ = ["write_figures", "pareto_figure", "trajectory_figure", "TRAJECTORY_WEIGHTS"]
+
+#: (beta, gamma) of the oracle panels of the trajectory figure.
+TRAJECTORY_WEIGHTS = ((0.0, 0.0), (0.0, 10.0), (10.0, 0.0), (10.0, 10.0), (100.0, 0.0))
+_MARKERS = {0.0: "o", 1.0: "s", 3.0: "^", 10.0: "D"}
+_PANELS = (("mean_rsrp_dbm", "mean RSRP [dBm]", True),
+           ("mean_p5_throughput_mbps", "5th-percentile throughput [Mbit/s]", True),
+           ("mean_handovers", "handovers per episode", False))
+_LEARNER_STYLE = {"motion": "v", "motion+signal": "P", "full": "X"}
+
+
+def _complete(record: dict) -> bool:
+    return record["summary"]["success_rate"] == 1.0
+
+
+def pareto_figure(records: list[dict], scenario: str, path: Path, plt,
+                  learners: list[dict] = ()) -> Path:
+    """The Pareto figure of one scenario (see the module docstring)."""
+    from matplotlib import colors
+
+    from camp_mujoco.experiments.benchmark import save_figure
+
+    oracle = [r for r in records if r["method"] == "oracle" and r["scenario"] == scenario]
+    astar = [r for r in records if r["method"] == "astar" and r["scenario"] == scenario]
+    betas = sorted({r["beta"] for r in oracle})
+    norm = colors.SymLogNorm(linthresh=1.0, vmin=0.0, vmax=max(betas + [1.0]))
+    cmap = plt.get_cmap("viridis")
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    for ax, (key, label, higher) in zip(axes, _PANELS):
+        done = [r for r in oracle + astar if _complete(r)]
+        t = [r["summary"]["mean_time_s"] for r in done]
+        q = [r["summary"][key] for r in done]
+        front = pareto_front(t, q if higher else [-v for v in q])
+        if len(front):
+            ax.step([t[i] for i in front], [q[i] for i in front], where="post", color="0.6",
+                    lw=1, zorder=1, label="Pareto front (oracle points and A*)")
+        for r in oracle:
+            s = r["summary"]
+            face = cmap(norm(r["beta"])) if _complete(r) else "none"
+            ax.scatter(s["mean_time_s"], s[key], marker=_MARKERS.get(r["gamma"], "o"),
+                       facecolor=face, edgecolor=cmap(norm(r["beta"])), s=40, zorder=2)
+        for r in astar:
+            ax.scatter(r["summary"]["mean_time_s"], r["summary"][key], marker="*", s=160,
+                       color="k", zorder=3, label="A* (network-blind)")
+        for p in (p for p in learners if p["scenario"] == scenario):
+            lo_t, hi_t = p["mean_time_s_ci"]
+            lo_q, hi_q = p[f"{key}_ci"]
+            ax.errorbar(p["mean_time_s"], p[key],
+                        xerr=[[p["mean_time_s"] - lo_t], [hi_t - p["mean_time_s"]]],
+                        yerr=[[p[key] - lo_q], [hi_q - p[key]]],
+                        marker=_LEARNER_STYLE.get(p["variant"], "x"), ms=8, capsize=2,
+                        color="tab:red" if p["label"].startswith("voda") else "tab:orange",
+                        ls="none", zorder=4,
+                        label=f"{p['label']} ({p['variant']}, {p['seeds']} seeds, "
+                              f"success {p['success_rate']:.2f})")
+        ax.set_xlabel("mean travel time [s]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for g, m in _MARKERS.items():  # legend entries for gamma's shapes
+        axes[0].scatter([], [], marker=m, facecolor="none", edgecolor="k", label=f"gamma = {g:g}")
+    axes[0].scatter([], [], marker="o", facecolor="none", edgecolor="0.5",
+                    label="hollow: some starts fail")
+    handles, labels = axes[0].get_legend_handles_labels()
+    extra = axes[2].get_legend_handles_labels()
+    seen = dict(zip(labels, handles))
+    for h, lab in zip(*extra):
+        seen.setdefault(lab, h)
+    axes[0].legend(seen.values(), seen.keys(), fontsize=6, loc="best")
+    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[-1], pad=0.02)
+    bar.set_label("signal weight beta")
+    bar.set_ticks(betas)
+    fig.suptitle(f"{scenario}: the oracle over reward weights (1, beta, gamma), 10 fixed "
+                 "starts; every route scored on the same link metrics", fontsize=10)
+    buf_path = save_figure(fig, path, plt)
+    return buf_path
+
+
+def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
+                      n_starts: int = 5) -> Path | None:
+    from camp_mujoco.scenario import scenario_label
+
+    """A* and the oracle at `TRAJECTORY_WEIGHTS` from the first ``n_starts`` starts."""
+    import gymnasium as gym
+
+    import camp_mujoco  # noqa: F401
+    from camp_mujoco.experiments.benchmark import draw_map, save_figure
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
+
+    by_weights = {(r["beta"], r["gamma"]): r for r in records
+                  if r["scenario"] == scenario and r["method"] == "oracle"}
+    panels = [r for r in records if r["scenario"] == scenario and r["method"] == "astar"]
+    panels += [by_weights[w] for w in TRAJECTORY_WEIGHTS if w in by_weights]
+    if not panels:
+        return None
+    env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
+    layout = env.unwrapped.layout
+    cols = 3
+    rows = math.ceil(len(panels) / cols)
+    aspect = layout.depth / layout.width
+    fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 5 * aspect * rows + 0.6),
+                             squeeze=False)
+    palette = plt.get_cmap("tab10").colors
+    image = None
+    for ax, r in zip(axes.ravel(), panels):
+        image = draw_map(ax, env, plt)
+        file = out / "work" / r["key"] / TRAJECTORIES
+        if file.is_file():
+            _, tracks = load_trajectories(file)
+            for i, xy in enumerate(tracks[:n_starts]):
+                ax.plot(xy[:, 0], xy[:, 1], "-", color=palette[i % 10], lw=1.3)
+                ax.plot(*xy[0], "o", color=palette[i % 10], ms=4)
+        s = r["summary"]
+        name = ("A*" if r["method"] == "astar"
+                else f"oracle beta={r['beta']:g} gamma={r['gamma']:g}")
+        ax.set_title(f"{name}: {s['mean_time_s']:.0f} s, {s['mean_rsrp_dbm']:.1f} dBm, "
+                     f"{s['mean_handovers']:.1f} HO, success {s['success_rate']:.1f}",
+                     fontsize=8)
+    for ax in axes.ravel()[len(panels):]:
+        ax.axis("off")
+    if image is not None:
+        fig.colorbar(image, ax=axes[0, -1], pad=0.02).set_label("serving RSRP [dBm]")
+    env.close()
+    fig.suptitle(f"{scenario}: routes from the same {n_starts} evaluation starts", fontsize=10)
+    return save_figure(fig, out / f"trajectories_{scenario_label(scenario)}.png", plt)
+
+
+def write_figures(records: list[dict], out, learners: list[dict] = ()) -> list[Path]:
+    """Both figures for every scenario of ``records``; [] (and a message) without
+    matplotlib."""
+    from camp_mujoco.experiments.benchmark import pyplot_or_none
+    from camp_mujoco.scenario import scenario_label
+
+    plt = pyplot_or_none("trade-off figures")
+    if plt is None:
+        return []
+    out = Path(out)
+    written = []
+    for scenario in dict.fromkeys(r["scenario"] for r in records):
+        name = scenario_label(scenario)
+        written.append(pareto_figure(records, scenario, out / f"pareto_{name}.png", plt,
+                                     list(learners)))
+        path = trajectory_figure(records, scenario, out, plt)
+        if path is not None:
+            written.append(path)
+    return written
