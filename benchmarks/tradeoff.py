@@ -2,15 +2,17 @@
 
     python benchmarks/tradeoff.py [--scenarios thesis,...] [--betas 0,1,3,10,30,100]
         [--gammas 0,1,3,10] [--eval-starts 10] [--eval-seed 12345] [--workers 1]
-        [--learners DIR,...] [--no-figures] [--out benchmarks/results/tradeoff]
+        [--learners DIR,...] [--learner-labels voda,...] [--no-figures]
+        [--out benchmarks/results/tradeoff]
 
 Solves the oracle for every (scenario, beta, gamma) with alpha = 1, evaluates each route
 from the benchmark's fixed starts with the link metrics, adds A* once per scenario, and
-writes ``results.md`` / ``results.csv``, ``runs/`` (one JSON per point, so a rerun resumes),
-``work/`` (thinned trajectories) and, with matplotlib, ``pareto_<scenario>.png`` and
-``trajectories_<scenario>.png`` into ``--out``. ``--learners`` adds the learners stored in
-``camp benchmark`` output directories (their reward variant read from their overrides) to
-the tables and the Pareto axes. The library code is `camp_mujoco.experiments.tradeoff`.
+writes ``runs/`` (one JSON per point, so a rerun resumes) and ``work/`` (thinned
+trajectories); then, for every point stored under ``--out`` (this command's and earlier
+ones'), ``results.md`` / ``results.csv`` and, with matplotlib, ``pareto_<scenario>.png``
+and ``trajectories_<scenario>.png``. ``--learners`` adds the learners stored in ``camp
+benchmark`` output directories (their reward variant read from their overrides) to the
+tables and the Pareto axes. The library code is `camp_mujoco.experiments.tradeoff`.
 """
 
 from __future__ import annotations
@@ -54,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=1, help="processes (at most 2 here)")
     p.add_argument("--learners", type=_names, default=[],
                    help="camp benchmark --out directories whose learner runs to add")
+    p.add_argument("--learner-labels", type=_names, default=None,
+                   help="only these run labels of --learners (default: every learner)")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = p.parse_args(argv)
@@ -70,9 +74,11 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"--learners {d}: no runs/ directory (not a camp benchmark --out)")
     command = "python benchmarks/tradeoff.py " + shlex.join(argv if argv is not None
                                                             else sys.argv[1:])
-    records = tradeoff.run_tradeoff(points, args.out, eval_starts=args.eval_starts,
-                                    eval_seed=args.eval_seed, workers=args.workers)
-    learners = tradeoff.learner_points(args.learners)
+    tradeoff.run_tradeoff(points, args.out, eval_starts=args.eval_starts,
+                          eval_seed=args.eval_seed, workers=args.workers)
+    # the tables and figures cover every point stored under --out (earlier commands too)
+    records = tradeoff.order_points(tradeoff.load_points(args.out), SCENARIOS)
+    learners = tradeoff.learner_points(args.learners, args.learner_labels)
     tradeoff.write_tables(records, args.out, command.strip(), machine_line(), learners)
     print(f"wrote {args.out / 'results.md'} ({len(records)} records)")
     if not args.no_figures:

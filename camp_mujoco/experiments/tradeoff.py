@@ -40,7 +40,7 @@ from camp_mujoco.io.atomic import atomic_write_text
 
 __all__ = ["BETAS", "GAMMAS", "EVAL_SEED", "EVAL_STARTS", "TradeoffPoint", "weight_grid",
            "pareto_front", "mean_ci", "run_point", "run_astar", "run_tradeoff",
-           "load_points", "learner_points", "variant_of", "write_tables", "TRAJECTORY_POINTS"]
+           "load_points", "order_points", "learner_points", "monotonicity", "variant_of", "write_tables", "TRAJECTORY_POINTS"]
 
 #: The sweep of issue 14 (signal weight beta, handover weight gamma; alpha = 1).
 BETAS = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0)
@@ -302,6 +302,18 @@ def load_points(out, keys: Sequence[str] | None = None) -> list[dict]:
     return records
 
 
+def order_points(records: list[dict], scenarios: Sequence[str] = ()) -> list[dict]:
+    """``records`` by scenario (those of ``scenarios`` first, in that order), A* first,
+    then by beta and gamma."""
+    rank = {s: i for i, s in enumerate(scenarios)}
+
+    def key(r):
+        return (rank.get(r["scenario"], len(rank)), r["scenario"], r["method"] != "astar",
+                r.get("beta") or 0.0, r.get("gamma") or 0.0)
+
+    return sorted(records, key=key)
+
+
 # ---------------------------------------------------------------------------- learners
 def variant_of(overrides: Sequence[str]) -> str:
     """The reward variant of a benchmark run from its overrides (``env.reward_weights``):
@@ -320,11 +332,32 @@ LEARNER_KEYS = ("mean_time_s", "mean_rsrp_dbm", "mean_p5_throughput_mbps",
                 "mean_full_return", "success_rate")
 
 
-def learner_points(dirs: Iterable) -> list[dict]:
+#: Per-start fields averaged over a learner's arrivals (successful starts) -> point keys.
+ARRIVAL_FIELDS = {"time_s": "mean_success_time_s", "mean_rsrp_dbm": "arrivals_mean_rsrp_dbm",
+                  "p5_throughput_mbps": "arrivals_p5_throughput_mbps",
+                  "handovers": "arrivals_handovers"}
+
+
+def _over_arrivals(record: dict, field: str) -> float:
+    """Mean of a per-start field over the run's successful starts (NaN: none, or a run
+    stored without that field)."""
+    values = [float(row.get(field, float("nan"))) for row in record.get("per_start", ())
+              if row.get("success")]
+    return float(np.mean(values)) if values else float("nan")
+
+
+def learner_points(dirs: Iterable, labels: Sequence[str] | None = None) -> list[dict]:
     """One point per (scenario, label, variant) of the learner runs stored in ``camp
-    benchmark`` output directories: for each of `LEARNER_KEYS` the mean over seeds of the
-    per-seed summary and its 95 % bootstrap CI (``<key>_ci``), and the seed count."""
+    benchmark`` output directories (only those of ``labels`` when given): for each of
+    `LEARNER_KEYS` the mean over seeds of the per-seed summary and its 95 % bootstrap CI
+    (``<key>_ci``; NaN for a metric the runs did not record, e.g. runs stored before the
+    link metrics existed), the seed count and the directory (``source``); and
+    the `ARRIVAL_FIELDS` (``mean_success_time_s``, ``arrivals_*``): the mean over seeds of
+    each seed's mean over its successful starts, what the Pareto figure plots (a failed
+    start runs to the 1000-decision limit, 3000 s, and would mix wandering into the link
+    metrics); seeds without a success are dropped from those."""
     groups: dict[tuple, list[dict]] = {}
+    sources: dict[tuple, str] = {}
     for d in dirs:
         for path in sorted(Path(d, "runs").glob("*.json")):
             if path.name.startswith("."):
@@ -333,17 +366,62 @@ def learner_points(dirs: Iterable) -> list[dict]:
             if record.get("method") in ("astar", "oracle") or "summary" not in record:
                 continue
             label = record.get("label") or record["method"]
+            if labels is not None and label not in labels:
+                continue
             key = (record["scenario"], label, variant_of(record.get("overrides", ())))
             groups.setdefault(key, []).append(record)
+            sources[key] = str(d)
     points = []
     for (scenario, label, variant), runs in sorted(groups.items()):
-        point = {"scenario": scenario, "label": label, "variant": variant, "seeds": len(runs)}
+        point = {"scenario": scenario, "label": label, "variant": variant, "seeds": len(runs),
+                 "source": sources[(scenario, label, variant)]}
         for k in LEARNER_KEYS:
             values = [r["summary"].get(k, float("nan")) for r in runs]
             point[k], low, high = mean_ci(values)
             point[f"{k}_ci"] = [low, high]
+        for field, name in ARRIVAL_FIELDS.items():
+            per_seed = [_over_arrivals(r, field) for r in runs]
+            point[name], low, high = mean_ci(per_seed)
+            point[f"{name}_ci"] = [low, high]
+        point["seeds_with_success"] = int(np.isfinite(
+            [_over_arrivals(r, "time_s") for r in runs]).sum())
         points.append(point)
     return points
+
+
+# ---------------------------------------------------------------------------- checks
+def monotonicity(records: list[dict], tolerance: float = 1e-6) -> list[dict]:
+    """The oracle MDP's exact properties checked on the *evaluated* routes, per scenario:
+    along beta (at each gamma) the mean summed signal term must not fall, along gamma (at
+    each beta) the mean handover count must not rise. Returns one row per scenario:
+    ``{"scenario", "signal_pairs", "signal_violations", "handover_pairs",
+    "handover_violations"}``, each violation ``(fixed weight, from, to, value from, value
+    to)``. On the env the oracle is its MDP's policy with a lookahead and the fortification
+    (A*'s plan where it scores more under the point's weights), so the MDP's guarantee does
+    not carry over exactly; this measures by how much it does not."""
+    by: dict[str, dict] = {}
+    for r in records:
+        if r["method"] == "oracle":
+            by.setdefault(r["scenario"], {})[(r["beta"], r["gamma"])] = r["summary"]
+    rows = []
+    for scenario, d in by.items():
+        betas, gammas = sorted({b for b, _ in d}), sorted({g for _, g in d})
+        row = {"scenario": scenario, "signal_pairs": 0, "signal_violations": [],
+               "handover_pairs": 0, "handover_violations": []}
+        for g in gammas:
+            line = [(b, d[(b, g)]["mean_signal_term"]) for b in betas if (b, g) in d]
+            for (b1, v1), (b2, v2) in zip(line, line[1:]):
+                row["signal_pairs"] += 1
+                if v2 < v1 - tolerance:
+                    row["signal_violations"].append((g, b1, b2, v1, v2))
+        for b in betas:
+            line = [(g, d[(b, g)]["mean_handovers"]) for g in gammas if (b, g) in d]
+            for (g1, v1), (g2, v2) in zip(line, line[1:]):
+                row["handover_pairs"] += 1
+                if v2 > v1 + tolerance:
+                    row["handover_violations"].append((b, g1, g2, v1, v2))
+        rows.append(row)
+    return rows
 
 
 # ---------------------------------------------------------------------------- tables
@@ -435,18 +513,45 @@ def write_tables(records: list[dict], out, command: str, machine: str,
                 f"{_fmt(r['plans_own'])} / {_fmt(r['plans_astar'])} | {r['solve_s']:.1f} |")
         mine = [p for p in learners if p["scenario"] == scenario]
         if mine:
-            lines += ["", f"Learners on {scenario} (greedy policies, mean over seeds with 95 % "
-                      "bootstrap CI; every variant scored with the full reward):", "",
-                      "| learner | variant | seeds | success | time [s] | return | RSRP [dBm] "
-                      "| p5 thr | < -100 [s] | HO |", "|---|---|---|---|---|---|---|---|---|---|"]
+            lines += ["", f"Learners on {scenario} (greedy policies from the same starts, mean "
+                      "over seeds with 95 % bootstrap CI; every variant scored with the full "
+                      "reward; success, return and < -100 over all starts; time, RSRP, p5 "
+                      "thr and HO over the arrivals: each seed's mean over its successful "
+                      "starts, as in the figure; `-` where the runs did not record the "
+                      "metric):", "",
+                      "| learner | variant | seeds | success | time of arrivals [s] | return "
+                      "| RSRP [dBm] | p5 thr | < -100 [s] | HO | runs |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|"]
             for p in mine:
                 def ci(k, d=1):
                     lo, hi = p[f"{k}_ci"]
+                    if not math.isfinite(p[k]):
+                        return "-"
                     return f"{p[k]:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]"
                 lines.append(f"| {p['label']} | {p['variant']} | {p['seeds']} | "
-                             f"{ci('success_rate', 2)} | {ci('mean_time_s')} | "
-                             f"{ci('mean_full_return')} | {ci('mean_rsrp_dbm')} | "
-                             f"{ci('mean_p5_throughput_mbps', 0)} | "
-                             f"{ci('mean_time_below_poor_s')} | {ci('mean_handovers')} |")
+                             f"{ci('success_rate', 2)} | {ci('mean_success_time_s')} | "
+                             f"{ci('mean_full_return')} | {ci('arrivals_mean_rsrp_dbm')} | "
+                             f"{ci('arrivals_p5_throughput_mbps', 0)} | "
+                             f"{ci('mean_time_below_poor_s')} | {ci('arrivals_handovers')} | "
+                             f"{Path(p['source']).name} |")
+        lines.append("")
+    checks = monotonicity(records)
+    if checks:
+        lines += ["## Monotonicity on the evaluated routes", "",
+                  "Exact on the oracle's MDP (tests/planners/test_oracle_tradeoff.py); on the "
+                  "env the policy adds a lookahead and the fortification, so it is measured "
+                  "here: adjacent weight pairs where the mean summed signal term fell as beta "
+                  "rose (at fixed gamma), or the mean handover count rose as gamma rose (at "
+                  "fixed beta).", "",
+                  "| scenario | signal pairs | signal violations (gamma: beta from -> to, "
+                  "term from -> to) | handover pairs | handover violations |",
+                  "|---|---|---|---|---|"]
+        for c in checks:
+            sig = "; ".join(f"{g:g}: {b1:g} -> {b2:g}, {v1:.4f} -> {v2:.4f}"
+                            for g, b1, b2, v1, v2 in c["signal_violations"]) or "none"
+            ho = "; ".join(f"beta {b:g}: gamma {g1:g} -> {g2:g}, {v1:.1f} -> {v2:.1f}"
+                           for b, g1, g2, v1, v2 in c["handover_violations"]) or "none"
+            lines.append(f"| {c['scenario']} | {c['signal_pairs']} | {sig} | "
+                         f"{c['handover_pairs']} | {ho} |")
         lines.append("")
     atomic_write_text(out / "results.md", "\n".join(lines))

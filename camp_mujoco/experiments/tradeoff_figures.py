@@ -1,7 +1,7 @@
 """Figures of the communication trade-off (`experiments.tradeoff` records); matplotlib is
 the optional ``plot`` extra and is imported only here, lazily.
 
-- ``pareto_<scenario>.png``: mean travel time [s] against mean RSRP [dBm], 5th-percentile
+- ``pareto_<scenario>.png``: mean travel time [s] (learners: of their arrivals) against mean RSRP [dBm], 5th-percentile
   throughput [Mbit/s] and handovers per episode, one marker per oracle point (colour: beta,
   shape: gamma), the Pareto front of time against each link metric (over the oracle points
   and A* whose every start reached the goal; hollow markers: some start failed), A* and the
@@ -29,6 +29,10 @@ _PANELS = (("mean_rsrp_dbm", "mean RSRP [dBm]", True),
            ("mean_p5_throughput_mbps", "5th-percentile throughput [Mbit/s]", True),
            ("mean_handovers", "handovers per episode", False))
 _LEARNER_STYLE = {"motion": "v", "motion+signal": "P", "full": "X"}
+#: The learners' value of each panel: over their arrivals (`tradeoff.ARRIVAL_FIELDS`).
+_ARRIVALS = {"mean_rsrp_dbm": "arrivals_mean_rsrp_dbm",
+             "mean_p5_throughput_mbps": "arrivals_p5_throughput_mbps",
+             "mean_handovers": "arrivals_handovers"}
 
 
 def _complete(record: dict) -> bool:
@@ -47,7 +51,9 @@ def pareto_figure(records: list[dict], scenario: str, path: Path, plt,
     betas = sorted({r["beta"] for r in oracle})
     norm = colors.SymLogNorm(linthresh=1.0, vmin=0.0, vmax=max(betas + [1.0]))
     cmap = plt.get_cmap("viridis")
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, all_axes = plt.subplots(1, 4, figsize=(19, 4.8),
+                                 gridspec_kw={"width_ratios": [1, 1, 1, 0.55]})
+    axes, legend_ax = all_axes[:3], all_axes[3]
     for ax, (key, label, higher) in zip(axes, _PANELS):
         done = [r for r in oracle + astar if _complete(r)]
         t = [r["summary"]["mean_time_s"] for r in done]
@@ -65,11 +71,13 @@ def pareto_figure(records: list[dict], scenario: str, path: Path, plt,
             ax.scatter(r["summary"]["mean_time_s"], r["summary"][key], marker="*", s=160,
                        color="k", zorder=3, label="A* (network-blind)")
         for p in (p for p in learners if p["scenario"] == scenario):
-            lo_t, hi_t = p["mean_time_s_ci"]
-            lo_q, hi_q = p[f"{key}_ci"]
-            ax.errorbar(p["mean_time_s"], p[key],
-                        xerr=[[p["mean_time_s"] - lo_t], [hi_t - p["mean_time_s"]]],
-                        yerr=[[p[key] - lo_q], [hi_q - p[key]]],
+            t_mean, q_key = p["mean_success_time_s"], _ARRIVALS[key]
+            lo_t, hi_t = p["mean_success_time_s_ci"]
+            lo_q, hi_q = p[f"{q_key}_ci"]
+            if not (np.isfinite(t_mean) and np.isfinite(p[q_key])):
+                continue  # e.g. throughput of runs stored before the link metrics
+            ax.errorbar(t_mean, p[q_key], xerr=[[t_mean - lo_t], [hi_t - t_mean]],
+                        yerr=[[p[q_key] - lo_q], [hi_q - p[q_key]]],
                         marker=_LEARNER_STYLE.get(p["variant"], "x"), ms=8, capsize=2,
                         color="tab:red" if p["label"].startswith("voda") else "tab:orange",
                         ls="none", zorder=4,
@@ -87,12 +95,14 @@ def pareto_figure(records: list[dict], scenario: str, path: Path, plt,
     seen = dict(zip(labels, handles))
     for h, lab in zip(*extra):
         seen.setdefault(lab, h)
-    axes[0].legend(seen.values(), seen.keys(), fontsize=6, loc="best")
+    legend_ax.axis("off")
+    legend_ax.legend(seen.values(), seen.keys(), fontsize=7, loc="center left")
     bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[-1], pad=0.02)
     bar.set_label("signal weight beta")
     bar.set_ticks(betas)
-    fig.suptitle(f"{scenario}: the oracle over reward weights (1, beta, gamma), 10 fixed "
-                 "starts; every route scored on the same link metrics", fontsize=10)
+    fig.suptitle(f"{scenario}: the oracle over reward weights (1, beta, gamma) and A*, means "
+                 "over the 10 fixed starts; learners: mean over seeds of their arrivals, 95 % "
+                 "CI", fontsize=10)
     buf_path = save_figure(fig, path, plt)
     return buf_path
 

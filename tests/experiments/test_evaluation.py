@@ -117,3 +117,16 @@ def test_path_throughput_rejects_a_foreign_path(env):
         path_throughput_mbps(env, info, path + 3.0)  # 3 m off: other RSRP
     with pytest.raises(ValueError, match="ticks"):
         path_throughput_mbps(env, info, path[: len(path) // 2])
+
+
+def test_path_throughput_on_the_mujoco_env():
+    """The MuJoCo env records its physics paths in the same trail: the same re-derivation."""
+    e = gym.make("camp_mujoco/CampNavMujoco-v0", scenario="thesis")
+    try:
+        start = evaluation_starts(e, 1, 12345)[0]
+        infos, _ = run_episode(e, lambda obs: 1, start, max_steps=2)
+    finally:
+        e.close()
+    for info in infos:
+        assert info["path_throughput_mbps"][-1] == pytest.approx(info["throughput_mbps"],
+                                                                 abs=1e-9)

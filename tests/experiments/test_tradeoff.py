@@ -64,7 +64,9 @@ def _write_run(d: Path, name: str, label: str, seed: int, overrides, **summary):
     base = {key: 0.0 for key in tradeoff.LEARNER_KEYS}
     base.update(summary)
     record = {"key": name, "method": label, "label": label, "scenario": "thesis", "seed": seed,
-              "overrides": overrides, "summary": base}
+              "overrides": overrides, "summary": base,
+              "per_start": [{"success": True, "time_s": base["mean_time_s"]},
+                            {"success": False, "time_s": 3000.0}]}
     (d / "runs").mkdir(parents=True, exist_ok=True)
     (d / "runs" / f"{name}.json").write_text(json.dumps(record))
 
@@ -81,6 +83,10 @@ def test_learner_points_group_by_label_and_variant(tmp_path):
     assert points[1]["mean_time_s"] == pytest.approx(110.0)
     low, high = points[1]["mean_time_s_ci"]
     assert 100.0 <= low <= 110.0 <= high <= 120.0
+    assert points[1]["source"] == str(tmp_path / "a")
+    assert points[1]["mean_success_time_s"] == pytest.approx(110.0)  # the failures ignored
+    assert points[1]["seeds_with_success"] == 3
+    assert learner_points([tmp_path / "a", tmp_path / "b"], labels=["grid_K121"]) == []
 
 
 def _record(key, method, beta, gamma, time_s, rsrp, success=1.0):
@@ -140,3 +146,36 @@ def test_script_runs_one_point_end_to_end(tmp_path):
         script.main(["--betas", "-1", "--out", str(tmp_path)])
     with pytest.raises(SystemExit):
         script.main(["--scenarios", "no_such_scenario", "--out", str(tmp_path)])
+
+
+def test_monotonicity_finds_violations_by_hand():
+    records = [_record(f"k{b}{g}", "oracle", b, g, 100.0, -90.0) for b in (0.0, 1.0, 3.0)
+               for g in (0.0, 1.0)]
+    terms = {(0.0, 0.0): -3.0, (1.0, 0.0): -2.0, (3.0, 0.0): -2.5,  # falls from 1 to 3
+             (0.0, 1.0): -3.0, (1.0, 1.0): -3.0, (3.0, 1.0): -1.0}
+    handovers = {(0.0, 0.0): 1.0, (0.0, 1.0): 2.0,  # rises with gamma at beta 0
+                 (1.0, 0.0): 1.0, (1.0, 1.0): 0.0, (3.0, 0.0): 1.0, (3.0, 1.0): 1.0}
+    for r in records:
+        r["summary"]["mean_signal_term"] = terms[(r["beta"], r["gamma"])]
+        r["summary"]["mean_handovers"] = handovers[(r["beta"], r["gamma"])]
+    (row,) = tradeoff.monotonicity(records + [_record("a", "astar", None, None, 1.0, -1.0)])
+    assert row["signal_pairs"] == 4 and row["signal_violations"] == [(0.0, 1.0, 3.0, -2.0, -2.5)]
+    assert row["handover_pairs"] == 3 and row["handover_violations"] == [(0.0, 0.0, 1.0, 1.0, 2.0)]
+
+
+def test_pareto_figure_draws_oracle_astar_and_learners(tmp_path):
+    pytest.importorskip("matplotlib")
+    from camp_mujoco.experiments.benchmark import pyplot_or_none
+    from camp_mujoco.experiments.tradeoff_figures import pareto_figure
+
+    records = [_record("a", "astar", None, None, 90.0, -89.0),
+               _record("b", "oracle", 0.0, 0.0, 100.0, -88.0),
+               _record("c", "oracle", 10.0, 1.0, 110.0, -87.0),
+               _record("d", "oracle", 100.0, 10.0, 20.0, -70.0, success=0.0)]
+    d = tmp_path / "bench"
+    for seed in range(3):
+        _write_run(d, f"v{seed}", "voda", seed, [], mean_time_s=120.0 + seed)
+    learners = learner_points([d])
+    path = pareto_figure(records, "thesis", tmp_path / "pareto_thesis.png", pyplot_or_none(),
+                         learners)
+    assert path.is_file() and path.stat().st_size > 10_000
