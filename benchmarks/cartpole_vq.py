@@ -10,7 +10,8 @@ Protocol (two disjoint seed sets, ``--seed-set``):
 * ``tuning`` (seeds 1000-1009; the first ``--seeds``, default 5): every choice of a
   configuration's parameters is made on these seeds only.
 * ``reported`` (seeds 100-109, default all 10): seeds that chose nothing. The table, the
-  target line and the figure are built from these rows only.
+  target line and the figure are built from these rows only. A configuration whose
+  ``stage`` in ``configs()`` is "tuning" (a candidate not yet chosen) is refused here.
 
 The CSV keeps the rows of both sets (column ``seed_set``); the Markdown shows the reported
 table and, separately and marked as such, the tuning rows that chose the configurations.
@@ -24,7 +25,7 @@ t-interval, and how many seeds reach >= 475. Results (Markdown, CSV, PNG) are wr
 atomically to ``--out-dir`` after every finished run.
 
     python benchmarks/cartpole_vq.py --episodes 2000 --seed-set reported --resume --workers 2
-    python benchmarks/cartpole_vq.py --episodes 2000 --seed-set tuning --configs voda_K64 --resume
+    python benchmarks/cartpole_vq.py --episodes 2000 --seed-set tuning --configs voda_K64_split --resume
     python benchmarks/cartpole_vq.py --episodes 20 --seeds 2 --out-dir /tmp/cp   # smoke run
 
 Seeding: run (config, seed) uses agent seed ``seed`` and training episode e resets the
@@ -357,8 +358,11 @@ def write_results(out_dir: Path, rows, cfgs, args_line: str, elapsed: float, arg
         "`--workers 2` runs two at a time): "
         + " and ".join(reproduce(s) for s in ("reported", "tuning") if any(r["seed_set"] == s for r in rows))
         + f". Last invocation: `{args_line}`.", "",
-        f"Machine: {machine()}; {args.workers} worker process(es); sum of the per-run wall times "
-        f"{sum(r['wall_s'] for r in rows) / 60:.1f} min (this invocation {elapsed / 60:.1f} min)."
+        f"Machine: {machine()}; "
+        + ("rows assembled from earlier invocations (--report-only)" if args.report_only
+           else f"{args.workers} worker process(es)")
+        + f"; sum of the per-run wall times {sum(r['wall_s'] for r in rows) / 60:.1f} min "
+        f"(this invocation {elapsed / 60:.1f} min)."
         + (f" Load: {args.note}" if args.note else ""), "",
         f"Budget: {'/'.join(map(str, budgets))} training episodes per run; greedy evaluation every {args.eval_every} episodes on "
         f"{args.eval_episodes} fixed-seed episodes, final evaluation on {args.final_episodes}.", "",
