@@ -54,8 +54,8 @@ from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluati
                                                 save_trajectories, summarize)
 from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, _config_changes,
                                               _json_safe, _write_csv, _write_json, check_scenario,
-                                              episode_seed, greedy_policy, load_checkpoint,
-                                              make_env, save_checkpoint)
+                                              curve_row, episode_seed, greedy_policy,
+                                              load_checkpoint, make_env, save_checkpoint)
 from camp_mujoco.io.atomic import remove_stale_temporaries
 
 __all__ = ["train_batched", "make_vector_env", "VECTOR_ENV_ID"]
@@ -308,19 +308,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
         if tr.eval_every and done // tr.eval_every > before // tr.eval_every:
             summary = summarize(greedy_eval())
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
-            curve.append({
-                "episode": done,
-                "eval_mean_full_return": summary["mean_full_return"],
-                "eval_success_rate": summary["success_rate"],
-                "K": int(agent.quantizer.K),
-                "epsilon": float(agent.epsilon),
-                "train_mean_return": float(np.mean(counters["returns_since_eval"])),
-                "train_decisions": int(counters["train_decisions"]),
-                "train_wall_s": round(counters["train_wall_s"], 3),
-                "wall_s": round(counters["wall_s"], 3),
-                "decisions_per_s": round(counters["train_decisions"]
-                                         / max(counters["train_wall_s"], 1e-9), 1),
-            })
+            curve.append(curve_row(done, summary, agent, counters))
             counters["returns_since_eval"] = []
             _write_csv(out / "curve.csv", curve)
             bar.set_postfix(success=f"{summary['success_rate']:.2f}", K=agent.quantizer.K,

@@ -251,6 +251,25 @@ def _json_safe(value):
 
 
 # ----------------------------------------------------------------------------- the run
+def curve_row(episode: int, summary: dict, agent, counters: dict) -> dict:
+    """One row of ``curve.csv``: the greedy evaluation after ``episode`` training episodes
+    and the training counters so far (returns since the last row, decisions, wall times
+    [s], training decisions/s)."""
+    return {
+        "episode": episode,
+        "eval_mean_full_return": summary["mean_full_return"],
+        "eval_success_rate": summary["success_rate"],
+        "K": int(agent.quantizer.K),
+        "epsilon": float(agent.epsilon),
+        "train_mean_return": float(np.mean(counters["returns_since_eval"])),
+        "train_decisions": int(counters["train_decisions"]),
+        "train_wall_s": round(counters["train_wall_s"], 3),
+        "wall_s": round(counters["wall_s"], 3),
+        "decisions_per_s": round(counters["train_decisions"]
+                                 / max(counters["train_wall_s"], 1e-9), 1),
+    }
+
+
 def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
           progress: bool | None = None, stop_after: int | None = None,
           desc: str | None = None, position: int | None = None) -> dict:
@@ -328,18 +347,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         if tr.eval_every and done % tr.eval_every == 0:
             summary = summarize(greedy_eval())
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
-            curve.append({
-                "episode": done,
-                "eval_mean_full_return": summary["mean_full_return"],
-                "eval_success_rate": summary["success_rate"],
-                "K": int(agent.quantizer.K),
-                "epsilon": float(agent.epsilon),
-                "train_mean_return": float(np.mean(counters["returns_since_eval"])),
-                "train_decisions": int(counters["train_decisions"]),
-                "train_wall_s": round(counters["train_wall_s"], 3),
-                "wall_s": round(counters["wall_s"], 3),
-                "decisions_per_s": round(counters["train_decisions"] / max(counters["train_wall_s"], 1e-9), 1),
-            })
+            curve.append(curve_row(done, summary, agent, counters))
             counters["returns_since_eval"] = []
             _write_csv(out / "curve.csv", curve)
             bar.set_postfix(success=f"{summary['success_rate']:.2f}", K=agent.quantizer.K,
