@@ -53,7 +53,7 @@ from camp_mujoco.io.atomic import atomic_path, atomic_write_text, remove_stale_t
 
 __all__ = ["train", "train_episode", "greedy_policy", "episode_seed", "make_env", "load_checkpoint",
            "save_checkpoint", "check_scenario", "check_training_state",
-           "check_agent_fits_env", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+           "check_agent_fits_env", "curve_row", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
