@@ -52,10 +52,10 @@ from camp_mujoco.agents import CheckpointError
 from camp_mujoco.experiments.config import ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
                                                 save_trajectories, summarize)
-from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, _config_changes,
-                                              _json_safe, _write_csv, _write_json, check_scenario,
-                                              curve_row, episode_seed, greedy_policy,
-                                              load_checkpoint, make_env, save_checkpoint)
+from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, _json_safe,
+                                              _write_csv, _write_json, check_same_config,
+                                              curve_row, episode_seed, greedy_policy, make_env,
+                                              open_training_checkpoint, save_checkpoint)
 from camp_mujoco.io.atomic import remove_stale_temporaries
 
 __all__ = ["train_batched", "make_vector_env", "VECTOR_ENV_ID"]
@@ -210,10 +210,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
 
     ckpt = out / CHECKPOINT
     if resume and ckpt.exists():
-        agent, state = load_checkpoint(ckpt)
-        if state is None:
-            raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
-        check_scenario(state, scenario_hash, ckpt)
+        agent, state = open_training_checkpoint(ckpt, scenario_hash)
         batched = state.get("batched")
         if not isinstance(batched, dict):
             raise CheckpointError(f"{ckpt}: written by camp train without --batched; resume it "
@@ -222,10 +219,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
             raise CheckpointError(f"{ckpt}: written with --batched {batched.get('n_envs')!r}, "
                                   f"now {n_envs}: another N is another run; use --no-resume or "
                                   "another --out")
-        changes = _config_changes(state["config"], resolved)
-        if changes:
-            raise CheckpointError(f"{ckpt}: was written with a different config "
-                                  f"({'; '.join(changes)}); use --no-resume or another --out")
+        check_same_config(state, resolved, ckpt)
         curve, counters = list(state["curve"]), dict(state["counters"])
         next_episode = batched.get("next_episode")
         if isinstance(next_episode, bool) or not isinstance(next_episode, int) \

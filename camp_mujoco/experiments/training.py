@@ -53,7 +53,8 @@ from camp_mujoco.io.atomic import atomic_path, atomic_write_text, remove_stale_t
 
 __all__ = ["train", "train_episode", "greedy_policy", "episode_seed", "make_env", "load_checkpoint",
            "save_checkpoint", "check_scenario", "check_training_state",
-           "check_agent_fits_env", "curve_row", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+           "check_agent_fits_env", "curve_row", "open_training_checkpoint",
+           "check_same_config", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
@@ -251,6 +252,24 @@ def _json_safe(value):
 
 
 # ----------------------------------------------------------------------------- the run
+def open_training_checkpoint(ckpt: Path, scenario_hash: str):
+    """``(agent, training_state)`` of a checkpoint written by ``camp train`` (either loop)
+    for this scenario content; a `CheckpointError` names the file otherwise."""
+    agent, state = load_checkpoint(ckpt)
+    if state is None:
+        raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
+    check_scenario(state, scenario_hash, ckpt)
+    return agent, state
+
+
+def check_same_config(state: dict, resolved: dict, ckpt: Path) -> None:
+    """A resumed run keeps its config (except the budget keys `_config_changes` allows)."""
+    changes = _config_changes(state["config"], resolved)
+    if changes:
+        raise CheckpointError(f"{ckpt}: was written with a different config "
+                              f"({'; '.join(changes)}); use --no-resume or another --out")
+
+
 def curve_row(episode: int, summary: dict, agent, counters: dict) -> dict:
     """One row of ``curve.csv``: the greedy evaluation after ``episode`` training episodes
     and the training counters so far (returns since the last row, decisions, wall times
@@ -295,18 +314,12 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     # -- agent: from the checkpoint (same scenario content, same config), or fresh
     ckpt = out / CHECKPOINT
     if resume and ckpt.exists():
-        agent, state = load_checkpoint(ckpt)
-        if state is None:
-            raise CheckpointError(f"{ckpt}: no training_state; not written by camp train")
-        check_scenario(state, scenario_hash, ckpt)
+        agent, state = open_training_checkpoint(ckpt, scenario_hash)
         if "batched" in state:  # its in-flight episodes live in batched_training
             raise CheckpointError(f"{ckpt}: written by camp train --batched "
                                   f"{state['batched'].get('n_envs')}; resume it with the same "
                                   "--batched, or use --no-resume or another --out")
-        changes = _config_changes(state["config"], resolved)
-        if changes:
-            raise CheckpointError(f"{ckpt}: was written with a different config ({'; '.join(changes)}); "
-                                  "use --no-resume or another --out")
+        check_same_config(state, resolved, ckpt)
         curve = list(state["curve"])
         counters = dict(state["counters"])
         start_episode = int(state["episode"])
