@@ -38,6 +38,15 @@ takes ``next_mask`` of the next one; the agent then explores, acts greedily and 
 (max over a') over the allowed actions only. An all-zero mask means "no information" and
 allows every action. Masks change nothing else: the Q-table keeps a row entry per action.
 
+Loop splits (``loop_split``; needs a quantizer with ``split_at``, i.e. ``voda``): the agent
+keeps the states of the current episode since its last exploring decision. When the state
+after a greedy decision is within ``loop_tol`` (feature units; the Euclidean distance) of
+the one p decisions earlier, 2 <= p <= ``loop_window``, for ``loop_patience`` consecutive
+greedy decisions (the same p), the greedy policy is stuck in a cycle that learning has not
+broken; the p states of the cycle go to ``quantizer.split_at``, which gives each its own
+codevector (a ``Split`` child: a copy of its cell's Q row), and the history restarts. See the
+quantizer's docstring for why this breaks the cycle.
+
 Exploration: with probability epsilon a uniform action; otherwise the greedy action, plus,
 when ``explore_bonus = c > 0`` and exploring, a count bonus: argmax_a Q[k, a] + c /
 sqrt(1 + visit_counts[k, a]) (optimism for rarely tried actions of a cell; greedy
@@ -109,6 +118,11 @@ class HybridQAgent:
     hold_action : bool              hold each action until the cell changes (SMDP updates)
     hold_max : int >= 1             longest hold [decisions]
     use_action_mask : bool          the training loop passes the env's action masks
+    loop_split : bool               split the cells of greedy cycles (module docstring)
+    loop_window : int >= 2          longest cycle detected [decisions]
+    loop_tol : float >= 0           return distance that closes a cycle [feature units]
+    loop_patience : int >= 1        consecutive greedy decisions that close a cycle before
+                                    its cells split (a persistent cycle, not a transient)
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -117,7 +131,8 @@ class HybridQAgent:
                  epsilon_min=0.01, vq_every=1, vq_step=0.05, vq_step_decay=0.99, normalize=False,
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
-                 use_action_mask=False, seed=0):
+                 use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
+                 loop_patience=10, seed=0):
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
             raise AgentConfigError(f"observation_space must be a 1-D gymnasium Box, got {observation_space!r}")
         if not isinstance(action_space, spaces.Discrete):
@@ -173,6 +188,15 @@ class HybridQAgent:
         if self.hold_action and self.replay_batch:
             raise AgentConfigError("hold_action does not combine with replay_batch > 0 (replayed "
                                    "single-decision updates would reintroduce self-transitions)")
+        if not isinstance(loop_split, (bool, np.bool_)):
+            raise AgentConfigError(f"loop_split must be true or false, got {loop_split!r}")
+        self.loop_split = bool(loop_split)
+        self.loop_window = check_int("loop_window", loop_window, minimum=2)
+        self.loop_tol = check_nonnegative("loop_tol", loop_tol)
+        self.loop_patience = check_int("loop_patience", loop_patience, minimum=1)
+        if self.loop_split and not hasattr(quantizer, "split_at"):
+            raise AgentConfigError(f"loop_split needs a quantizer that can split at given states "
+                                   f"(voda), got {quantizer.name!r}")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -195,6 +219,9 @@ class HybridQAgent:
         self.steps = 0
         self._version = 0  # bumped whenever the state -> index map may have changed
         self._option: list | None = None  # pending held action: [k, a, R, gamma^tau, tau, x0]
+        self._greedy_choice = False  # whether the last act() chose the greedy action
+        self._loop_states: list[np.ndarray] = []  # features since the last exploring decision
+        self._loop_run = (0, 0)  # (period, consecutive decisions that closed a cycle of it)
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
         self._batch_cache: tuple | None = None  # (version, states, indices) of the batched path
         self._schedule_table = np.zeros((2, 0))  # (epsilon, alpha) per episode index, see schedules
@@ -286,6 +313,7 @@ class HybridQAgent:
         """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
         exploring greedy choices add the count bonus; a held action is returned while the state
         stays in its cell (module docstring)."""
+        self._greedy_choice = False
         if explore and self._option is not None:
             if self._index(self._check_obs(obs)) == self._option[0]:
                 return self._option[1] + self.action_start
@@ -302,6 +330,7 @@ class HybridQAgent:
             if allowed is not None:
                 value = np.where(allowed, value, -np.inf)
             return int(np.argmax(value)) + self.action_start
+        self._greedy_choice = True
         return self.greedy_action(obs, mask)
 
     def observe(self, obs, action, reward, next_obs, terminated, next_mask=None) -> float:
@@ -336,6 +365,8 @@ class HybridQAgent:
                 for i, k, k2 in zip(idx, ks, k2s):
                     self._td(int(k), int(self.replay.action[i]), float(self.replay.reward[i]), int(k2),
                              bool(self.replay.terminated[i]))
+        if self.loop_split:
+            self._track_loop(x, x2, terminated)
         self.steps += 1
         if self.vq_every and self.steps % self.vq_every == 0:
             if self.vq_replay_batch and self.replay is not None and len(self.replay) >= self.vq_replay_batch:
@@ -349,6 +380,38 @@ class HybridQAgent:
             self._apply(self.quantizer.update(states, step_size=self.vq_step))
             self._version += 1
         return td
+
+    def _track_loop(self, x: np.ndarray, x2: np.ndarray, terminated: bool) -> None:
+        """Loop detection and loop splits (module docstring)."""
+        greedy, self._greedy_choice = self._greedy_choice, False
+        hist = self._loop_states
+        f2 = self._features(x2)
+        if terminated or not greedy:
+            hist.clear()
+            self._loop_run = (0, 0)
+            if not terminated:
+                hist.append(f2)
+            return
+        if not hist:
+            hist.append(self._features(x))
+        hist.append(f2)
+        del hist[:-(self.loop_window + 1)]
+        tol2 = self.loop_tol ** 2
+        period = next((p for p in range(2, min(self.loop_window, len(hist) - 1) + 1)
+                       if float(((f2 - hist[-1 - p]) ** 2).sum()) <= tol2), 0)
+        if not period:
+            self._loop_run = (0, 0)
+            return
+        run = self._loop_run[1] + 1 if self._loop_run[0] == period else 1
+        self._loop_run = (period, run)
+        if run < self.loop_patience:
+            return
+        events = self.quantizer.split_at(np.array(hist[-period:]))
+        if events:
+            self._apply(events)
+            self._version += 1
+        hist[:] = [f2]
+        self._loop_run = (0, 0)
 
     # ------------------------------------------------------------------ batched API
     def _check_batch(self, obs, what="obs") -> np.ndarray:
@@ -364,7 +427,8 @@ class HybridQAgent:
         (``act_batch`` / ``learn_batch``) does not implement."""
         unsupported = [name for name, on in (("hold_action", self.hold_action),
                                              ("replay_batch > 0", self.replay_batch > 0),
-                                             ("use_action_mask", self.use_action_mask)) if on]
+                                             ("use_action_mask", self.use_action_mask),
+                                             ("loop_split", self.loop_split)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -542,6 +606,8 @@ class HybridQAgent:
         """Advance the per-episode schedules of epsilon, alpha and beta (module docstring)."""
         self.episodes += 1
         self._option = None
+        self._loop_states.clear()
+        self._loop_run = (0, 0)
         e = self.episodes
         self.epsilon = max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
@@ -558,7 +624,9 @@ class HybridQAgent:
             "vq_replay_batch": self.vq_replay_batch, "q_init": self.q_init,
             "vq_priority": self.vq_priority, "explore_bonus": self.explore_bonus,
             "hold_action": self.hold_action, "hold_max": self.hold_max,
-            "use_action_mask": self.use_action_mask, "seed": self.seed,
+            "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
+            "loop_window": self.loop_window, "loop_tol": self.loop_tol,
+            "loop_patience": self.loop_patience, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -39,6 +39,21 @@ perpendicular to u_j (window ``stats_window`` samples of that cell).
    deviation of the cell's recent states along u, the children sit at c -+ 0.8 s u (about
    the two halves' centroids), so the new boundary is the hyperplane through c; until K_max.
 
+4. **Loop splits** (``split_at``, called by ``HybridQAgent`` with ``loop_split``). When
+   the greedy policy of the frozen codebook cycles (the robot is back within a tolerance of
+   where it was p <= ``loop_window`` decisions ago, every one of those decisions greedy), the
+   agent hands over the p states of the cycle; each one farther than ``loop_min_sep``
+   (state units) from every codevector becomes a codevector, a ``Split`` child of its
+   nearest one (it copies that row of Q), until K_max. A cycle of an aggregated greedy
+   policy means the states near a cell boundary need another action than the bulk of
+   their cells, whose values prop the cycle up through one-step bootstrapping; after the
+   split the cycle's states have cells of their own, whose values the cycle no longer
+   supports, so Q-learning finds the way out (resolution where the greedy action is wrong,
+   in the spirit of policy-disagreement splits, Munos & Moore 2002). The budget is split:
+   at most ``loop_reserve`` loop splits in all, and novelty growth stops ``loop_reserve``
+   codevectors short of K_max (its "auto" radius covers the box with K_max - loop_reserve
+   codevectors), so that the cycles found late in training still have room.
+
 Statistics follow the structural events: a split resets the parent's and gives the child
 empty ones, a merge adds them, a prune drops them. Units: TD errors in reward units; the
 state space is the quantizer's (the agent's features).
@@ -85,6 +100,11 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     pace_tol : float in [0, 1)  relative decrease of mean |TD| that still counts as settled
     min_level_steps : int       quantizer samples before a paced level may end (default 500)
     refine_every : int >= 0     value splits after annealing every n transitions (0: never)
+    novelty_radius : float | "auto"   novelty growth radius [state units] (0: no growth)
+    anneal_K_max : int | None   codevectors ODA's annealing may create (None: K_max)
+    loop_reserve : int >= 0     codevectors novelty growth leaves for loop splits (default 0)
+    loop_min_sep : float        least distance of a loop-split codevector to every other
+                                one [state units] (default 0.5)
     """
 
     name = "voda"
@@ -95,7 +115,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                  max_level_steps=None, update_mode="batch", init_codevector=None,
                  track_step=0.0, split_test=True, split_min_samples=20, split_min_f=8.0,
                  split_min_diff=2.0, split_min_size=0.5, stats_window=2000, pace=True, pace_block=500, pace_tol=0.05,
-                 min_level_steps=500, refine_every=0, novelty_radius=0.0, anneal_K_max=None, seed=0):
+                 min_level_steps=500, refine_every=0, novelty_radius=0.0, anneal_K_max=None,
+                 loop_reserve=0, loop_min_sep=0.5, seed=0):
         super().__init__(dim, K_max=K_max, T_max=T_max, T_min=T_min, gamma=gamma,
                          gamma_schedule=gamma_schedule, divergence=divergence,
                          divergence_params=divergence_params, perturb=perturb,
@@ -130,6 +151,11 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             self.anneal_K_max = check_int("anneal_K_max", anneal_K_max, minimum=1)
             if self.anneal_K_max > self.K_max:
                 raise AgentConfigError(f"anneal_K_max must be <= K_max={self.K_max}, got {anneal_K_max!r}")
+        self.loop_reserve = check_int("loop_reserve", loop_reserve, minimum=0)
+        if self.loop_reserve >= self.K_max:
+            raise AgentConfigError(f"loop_reserve must be < K_max={self.K_max}, got {loop_reserve!r}")
+        self.loop_min_sep = check_nonnegative("loop_min_sep", loop_min_sep)
+        self.n_loop_splits = 0
         self._novel: np.ndarray | None = None  # a state waiting for its own codevector
         self._novel_batch = np.zeros((0, self.dim))  # candidates of observe_td_batch (m, d)
         if self.track_step > 0 and self.refine_every:
@@ -152,8 +178,9 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         """Called once by the agent that owns the quantizer: size the per-action statistics
         and, for ``novelty_radius="auto"``, resolve the radius from the state box [low, high]
         (the agent's feature space): the covering radius at which K_max codevectors would
-        cover the whole box, sqrt(2 V / (3 sqrt(3) K_max)) for d = 2 (hexagonal covering) and
-        (sqrt(d) / 2) (V / K_max)^(1/d) otherwise (cubic cells), V the box volume."""
+        cover the whole box, sqrt(2 V / (3 sqrt(3) K_g)) for d = 2 (hexagonal covering) and
+        (sqrt(d) / 2) (V / K_g)^(1/d) otherwise (cubic cells), V the box volume, K_g =
+        K_max - loop_reserve the growth budget."""
         if self.novelty_radius == "auto":
             lo = None if low is None else np.asarray(low, dtype=float)
             hi = None if high is None else np.asarray(high, dtype=float)
@@ -162,10 +189,11 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                 raise AgentConfigError("novelty_radius='auto' needs a finite state box with high > low "
                                        f"(a bounded observation space, not normalised); got low={low!r}, high={high!r}")
             volume = float(np.prod(hi - lo))
+            budget = self._growth_budget()
             if self.dim == 2:
-                self._radius = float(np.sqrt(2.0 * volume / (3.0 * np.sqrt(3.0) * self.K_max)))
+                self._radius = float(np.sqrt(2.0 * volume / (3.0 * np.sqrt(3.0) * budget)))
             else:
-                self._radius = float(np.sqrt(self.dim) / 2.0 * (volume / self.K_max) ** (1.0 / self.dim))
+                self._radius = float(np.sqrt(self.dim) / 2.0 * (volume / budget) ** (1.0 / self.dim))
         n_actions = check_int("n_actions", n_actions, minimum=1)
         if n_actions != self.n_actions:
             self.n_actions = n_actions
@@ -368,7 +396,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
 
     def update(self, x, step_size=None) -> list[Event]:
         events = super().update(x, step_size)
-        if self._novel is not None and self.K < self.K_max and self.initialized:
+        if self._novel is not None and self.K < self._growth_budget() and self.initialized:
             events.extend(self._grow(self._novel))
             self._novel = None
         if self.done and self.refine_every and self._since_refine >= self.refine_every:
@@ -398,15 +426,50 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             self._novel = None
         self._novel_batch = np.zeros((0, self.dim))
         events: list[Event] = []
-        if not len(cand) or not self.initialized or self.K >= self.K_max or not self._radius:
+        budget = self._growth_budget()
+        if not len(cand) or not self.initialized or self.K >= budget or not self._radius:
             return events
         r2 = self._radius ** 2
         d2 = self.divergence.pairwise(cand, self.mu).min(axis=1)
         for x in cand[d2 > r2]:
-            if self.K >= self.K_max:
+            if self.K >= budget:
                 break
             if float(self.divergence.one_to_many(x, self.mu).min()) > r2:
                 events.extend(self._grow(x))
+        return events
+
+    def _growth_budget(self) -> int:
+        return self.K_max - self.loop_reserve
+
+    def split_at(self, X: np.ndarray) -> list[Event]:
+        """Loop splits (mechanism 4): each state of X (m, d), in order, that lies farther
+        than ``loop_min_sep`` from every codevector (those added before it included) becomes
+        a codevector, a ``Split`` child of the cell it lay in before the call, until K_max or until
+        ``loop_reserve`` loop splits have been made in all. Only a frozen
+        codebook (annealing done, no tracking) is split; otherwise nothing happens.
+        Returns the events."""
+        X = np.asarray(X, dtype=float).reshape(-1, self.dim)
+        events: list[Event] = []
+        if not self.done or self.track_step > 0.0 or not np.isfinite(X).all():
+            return events
+        sep2 = self.loop_min_sep ** 2
+        K0 = self.K  # parents are cells of the codebook before this call
+        for x in X:
+            if self.K >= self.K_max or self.n_loop_splits >= self.loop_reserve:
+                break
+            d = self.divergence.one_to_many(x, self.mu)
+            if float(d.min()) <= sep2:
+                continue
+            parent = int(d[:K0].argmin())
+            self.rho[parent] *= 0.5
+            self.mu = np.vstack([self.mu, x[None, :]])
+            self.rho = np.append(self.rho, self.rho[parent])
+            ev = Split(parent, self.K - 1)
+            self._follow([ev])
+            events.append(ev)
+            self.n_loop_splits += 1
+        if events:
+            self.sigma = self.mu * self.rho[:, None]
         return events
 
     def _grow(self, x: np.ndarray) -> list[Event]:
@@ -455,10 +518,12 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                       stats_window=self.stats_window, pace=self.pace, pace_block=self.pace_block,
                       pace_tol=self.pace_tol, min_level_steps=self.min_level_steps,
                       refine_every=self.refine_every, novelty_radius=self.novelty_radius,
-                      anneal_K_max=self.anneal_K_max)
+                      anneal_K_max=self.anneal_K_max, loop_reserve=self.loop_reserve,
+                      loop_min_sep=self.loop_min_sep)
         return params
 
-    _VODA_SCALARS = ("_blk_sum", "_blk_n", "_prev_blk", "_settled", "_since_refine", "n_td", "n_actions")
+    _VODA_SCALARS = ("_blk_sum", "_blk_n", "_prev_blk", "_settled", "_since_refine", "n_td", "n_actions",
+                     "n_loop_splits")
 
     def get_state(self):
         state = super().get_state()
@@ -473,6 +538,9 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     def set_state(self, state):
         super().set_state(state)
         for name in self._VODA_SCALARS:
+            if name == "n_loop_splits" and name not in state:  # saved before loop splits existed
+                self.n_loop_splits = 0
+                continue
             cur = getattr(self, name)
             setattr(self, name, type(cur)(np.asarray(state[name.lstrip("_")]).item()))
         n, s, ss, p = (np.asarray(state[k], dtype=float) for k in ("td_n", "td_s", "td_ss", "td_p"))
