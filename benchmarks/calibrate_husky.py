@@ -2,7 +2,7 @@
 
     python benchmarks/calibrate_husky.py [--out benchmarks/results/physics_calibration.md]
 
-Measures (see camp_mujoco/robot/calibrate.py): the open-loop yaw-rate ratio with the ideal
+Measures (see camp_mujoco/sim/calibrate.py): the open-loop yaw-rate ratio with the ideal
 track, the effective track multiplier that makes commanded and achieved yaw rate agree, the
 ratio after calibration, the kinematic backend's identified lags, and the closed-loop 90
 degree heading step response in both backends. The numbers printed here are the ones
@@ -24,9 +24,9 @@ import camp_mujoco  # noqa: E402,F401  (MUJOCO_GL=egl before mujoco)
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import cpu_model  # noqa: E402
-from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
-from camp_mujoco.robot.calibrate import CALIBRATION_COMMANDS, run_calibration  # noqa: E402
+from camp_mujoco.sim.calibrate import CALIBRATION_COMMANDS, run_calibration  # noqa: E402
 from camp_mujoco.robot.params import RobotParams  # noqa: E402
 
 

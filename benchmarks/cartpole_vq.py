@@ -53,7 +53,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import machine_line  # noqa: E402
 
 from camp_mujoco.agents import HybridQAgent, make_quantizer  # noqa: E402
-from camp_mujoco.io.atomic import atomic_write_bytes  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_bytes  # noqa: E402
 
 SOLVED = 475.0
 TARGET_K = 100       # the target: greedy mean >= SOLVED with <= TARGET_K codevectors ...

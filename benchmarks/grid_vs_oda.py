@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from camp_mujoco.experiments.benchmark import main
+from camp_mujoco.cli.benchmark import main
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results" / "grid_vs_oda"
 

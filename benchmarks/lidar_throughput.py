@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 
 import camp_mujoco  # noqa: E402,F401  (registers the envs)
-from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 from camp_mujoco.sim import make_backend  # noqa: E402
 from camp_mujoco.sim.lidar import make_lidar  # noqa: E402
 from camp_mujoco.world.lidar import LidarParams, cast_rays  # noqa: E402

@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from camp_mujoco.agents import ODAQuantizer  # noqa: E402
-from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cartpole_vq import machine  # noqa: E402

@@ -37,7 +37,7 @@ import camp_mujoco  # noqa: E402,F401  (sets MUJOCO_GL=egl before mujoco is impo
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import cpu_model  # noqa: E402
-from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 from camp_mujoco.scenario import load_scenario  # noqa: E402
 from camp_mujoco.sim import KINEMATIC_LAG, make_backend  # noqa: E402

@@ -72,7 +72,7 @@ def main() -> None:
                   args.frames, load)
     print(text, end="")
     if args.out:
-        from camp_mujoco.io.atomic import atomic_write_text
+        from camp_mujoco.files.atomic import atomic_write_text
 
         atomic_write_text(args.out, text)
         print(f"wrote {args.out}")

@@ -55,7 +55,7 @@ from camp_mujoco.experiments.batched_training import train_batched  # noqa: E402
 from camp_mujoco.experiments.benchmark import build_specs  # noqa: E402
 from camp_mujoco.experiments.sweep import learner_config  # noqa: E402
 from camp_mujoco.experiments.training import train  # noqa: E402
-from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 from _machine import machine_line  # noqa: E402
 

@@ -4,7 +4,7 @@ the previous 2 fps default, measured in one run.
     python benchmarks/video_encode.py [--clip-decisions 4] [--rounds 2] [--baseline-ref main]
                                       [--out benchmarks/results/video_encode.md]
 
-1. Encode frames/s of one clip through each writer of ``camp_mujoco.io.video``: OpenCV
+1. Encode frames/s of one clip through each writer of ``camp_mujoco.recording.video``: OpenCV
    VP9 (libvpx's default settings, the no-extra fallback), PyAV VP9 with the real-time
    settings (``deadline=realtime``, ``cpu-used=8``, ``row-mt=1``, ``crf=32``), PyAV H.264
    (libx264 ``veryfast``, ``crf=23``), and OpenCV VP8 for reference. The clip is
@@ -75,7 +75,7 @@ def _clip(decisions: int) -> list:
 def _encode(frames, suffix: str, encoder: str, fourcc_vp8: bool = False) -> dict:
     import cv2
 
-    from camp_mujoco.io.video import open_video_writer
+    from camp_mujoco.recording.video import open_video_writer
 
     h, w = frames[0].shape[:2]
     with tempfile.TemporaryDirectory() as tmp:
@@ -195,7 +195,7 @@ def main() -> None:
     text = report(args, frames, rows, runs, baseline_commit, loads)
     print(text, end="")
     if args.out:
-        from camp_mujoco.io.atomic import atomic_write_text
+        from camp_mujoco.files.atomic import atomic_write_text
 
         atomic_write_text(args.out, text)
         print(f"wrote {args.out}")

@@ -19,10 +19,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from camp_mujoco.experiments.benchmark import build_specs, int_at_least, machine_line, run_benchmark
+from camp_mujoco.cli.types import int_at_least
+from camp_mujoco.experiments.benchmark import build_specs, machine_line, run_benchmark
 from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
 from camp_mujoco.experiments.sweep import load_results
-from camp_mujoco.io.atomic import atomic_write_text
+from camp_mujoco.files.atomic import atomic_write_text
 
 HERE = Path(__file__).resolve().parent
 #: variant -> (what it changes, --set overrides) relative to the shipped voda config

@@ -100,6 +100,29 @@ def test_help_documents_every_option(command, capsys):
         for flag in {"run": ["--scenario", "--out", "--episodes", "--seed", "--no-mujoco",
                              "--quick"],
                      "benchmark": ["--scenarios", "--methods", "--seeds", "--episodes",
-                                   "--eval-starts", "--reward-variants", "--backend",
+                                   "--eval-starts", "--reward-variants", "--executor", "--backend",
                                    "--workers", "--out", "--set"]}[command]:
             assert flag in text
+
+
+def test_benchmark_backend_is_a_deprecated_name_of_executor(tmp_path, capsys):
+    """``camp benchmark --backend`` (the executor) still works, says it is deprecated, and
+    the command line written to the results uses --executor; ``camp record --backend`` is
+    the simulator."""
+    parser = build_parser()
+    args = parser.parse_args(["benchmark", "--backend", "serial"])
+    assert args.executor == "serial" and args.deprecated_backend
+    args = parser.parse_args(["benchmark", "--executor", "ray"])
+    assert args.executor == "ray" and not args.deprecated_backend
+    assert parser.parse_args(["benchmark"]).executor == "process"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "--backend", "mujoco"])  # not an executor
+    assert parser.parse_args(["record", "--planner", "astar", "--backend",
+                              "kinematic"]).backend == "kinematic"
+    capsys.readouterr()
+    out = tmp_path / "bench"
+    assert main(["benchmark", "--scenarios", "open_hall", "--methods", "astar", "--seeds", "1",
+                 "--backend", "serial", "--report-only", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert "--backend is deprecated" in err[0] and "use --executor" in err[0]
+    assert err[1].startswith("camp: error: --report-only")

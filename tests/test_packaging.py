@@ -27,7 +27,7 @@ def test_wheel_contains_models_and_data(wheel):
         assert f"camp_mujoco/data/{scenario}.toml" in names
         assert f"camp_mujoco/data/{scenario}.radio.npz" in names
     assert any(n.startswith("camp_mujoco/models/husky/") for n in names)
-    assert "camp_mujoco/cli.py" in names
+    assert "camp_mujoco/cli/__init__.py" in names
 
 
 @pytest.mark.slow

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from camp_mujoco.io.atomic import atomic_path
-from camp_mujoco.io.npz import npz_problem
+from camp_mujoco.files.atomic import atomic_path
+from camp_mujoco.files.npz import npz_problem
 
 from .errors import CheckpointError
 

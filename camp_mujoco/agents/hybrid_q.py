@@ -61,7 +61,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-from gymnasium import spaces
 
 from .checkpoint import (check_agent_arrays, json_array, load_npz, read_json, rng_from_json,
                          rng_to_json, save_npz)
@@ -118,6 +117,8 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, seed=0):
+        from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
+
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
             raise AgentConfigError(f"observation_space must be a 1-D gymnasium Box, got {observation_space!r}")
         if not isinstance(action_space, spaces.Discrete):
@@ -589,6 +590,8 @@ class HybridQAgent:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "HybridQAgent":
         """Rebuild an agent saved by ``save``; continuing it equals never having stopped."""
+        from gymnasium import spaces
+
         arrays = load_npz(path)
         check_agent_arrays(arrays, path)  # NaN / inf tables, out-of-range counters, RNG names
         config = read_json(arrays, "config", path)

@@ -246,7 +246,7 @@ class ContinuousFrames(gym.Wrapper):
     the kinematic env the map view draws the per-tick positions. ``metadata["render_fps"]``
     is ``fps * speed``, so a list of frames plays at ``speed`` times simulated time, e.g.
     ``gymnasium.utils.save_video.save_video(frames, folder, fps=env.metadata["render_fps"])``
-    or `camp_mujoco.io.video.write_frames`.
+    or `camp_mujoco.recording.video.write_frames`.
 
     Gymnasium's ``RecordVideo`` takes one frame per ``step`` (it keeps only the last of a
     list), so on a plain ``render_mode="rgb_array"`` env it records decision ends at the

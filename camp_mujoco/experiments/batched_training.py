@@ -47,7 +47,6 @@ import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
-import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.agents import CheckpointError
 from camp_mujoco.experiments.config import ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
@@ -56,7 +55,7 @@ from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT
                                               _write_csv, _write_json, check_same_config,
                                               curve_row, episode_seed, greedy_policy, make_env,
                                               open_training_checkpoint, save_checkpoint)
-from camp_mujoco.io.atomic import remove_stale_temporaries
+from camp_mujoco.files.atomic import remove_stale_temporaries
 
 __all__ = ["train_batched", "make_vector_env", "VECTOR_ENV_ID"]
 

@@ -2,7 +2,7 @@
 
     camp benchmark [--scenarios a,b] [--methods grid_K49,...,oracle] [--seeds 10]
         [--episodes 400] [--eval-starts 10] [--reward-variants] [--set KEY=VALUE]
-        [--backend process|ray|serial] [--workers N] [--no-figures] [--out DIR]
+        [--executor process|ray|serial] [--workers N] [--no-figures] [--out DIR]
 
 (``python benchmarks/grid_vs_oda.py`` is the same command with ``--out`` defaulting to
 ``benchmarks/results/grid_vs_oda``.)
@@ -19,12 +19,14 @@ with the full reward.
 Outputs in ``--out``: ``runs/`` (one JSON per run), ``work/`` (training artefacts and
 evaluation trajectories), ``results.csv`` (every run), ``results.md`` (IQM over seeds of the
 per-seed mean full return with 95 % bootstrap CIs, success rates, fraction of the oracle's
-return) and, with matplotlib installed (``pip install 'camp-mujoco[plot]'``), figures:
+return) and figures (`camp_mujoco.experiments.figures`):
 ``curves_<scenario>.png`` (learning curves with CI bands), ``trajectories_<scenario>.png``
 (each method from the same starts over the RSRP map), ``oda_voronoi_<scenario>.png`` (ODA
 codevectors, Voronoi cells and greedy actions), ``oda_K_<scenario>.png`` (codevectors over
-training). Without matplotlib the tables are written and the figures skipped, with a
-message.
+training).
+
+The command's argparse definition is `camp_mujoco.cli.benchmark`; the method tables are the
+constants below (`METHODS`, `GRID_BINS`, `MATCHED_BUDGETS`, `REWARD_VARIANTS`, ...).
 
 Bad input (an unknown method or scenario, an unknown config key in ``--set``, a bad
 number) is an error naming it before anything is run or written.
@@ -32,29 +34,28 @@ number) is an error naming it before anything is run or written.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import math
 import os
 import platform
-import shlex
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from camp_mujoco.experiments.deep_rl import track_of
+from camp_mujoco.experiments.figures import (codebook_figure, draw_map, draw_tracks, pyplot,
+                                             save_figure)
 from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
-from camp_mujoco.experiments.sweep import (BACKENDS, DEEP_RL_METHODS, PLANNERS, RunSpec,
-                                          SweepError, load_results, run_sweep)
-from camp_mujoco.io.atomic import atomic_write_bytes, atomic_write_text
+from camp_mujoco.experiments.sweep import (DEEP_RL_METHODS, PLANNERS, RunSpec, SweepError,
+                                          load_results, run_sweep)
+from camp_mujoco.files.atomic import atomic_write_text
 from camp_mujoco.scenario import scenario_label
 
 __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
            "build_specs", "aggregate", "attach_training_info", "write_tables", "write_figures",
-           "run_benchmark", "add_benchmark_parser", "cmd_benchmark", "main", "pyplot_or_none",
-           "draw_map", "draw_tracks", "codebook_figure", "save_figure", "machine_line"]
+           "run_benchmark", "machine_line"]
 
 #: Learners on the masked track: ``masked_<method>`` is ``<method>`` acting, bootstrapping
 #: and exploring over the headings the env's lidar mask allows (``agent.use_action_mask``;
@@ -75,7 +76,6 @@ MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 12
 VQ_LEARNERS = ("oda", "voda", *MATCHED_BUDGETS)
 REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
 DEFAULT_OUT = "camp_results/benchmark"
-PLOT_HINT = "pip install 'camp-mujoco[plot]'"
 
 
 # ---------------------------------------------------------------------------- specs
@@ -321,87 +321,6 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
 
 
 # ---------------------------------------------------------------------------- figures
-def pyplot_or_none(what: str = "figures"):
-    """``matplotlib.pyplot`` (Agg backend), or None after printing how to install it."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print(f"matplotlib is not installed ({PLOT_HINT}): {what} skipped")
-        return None
-    return plt
-
-
-def save_figure(fig, path: Path, plt) -> Path:
-    """Write ``fig`` as a PNG atomically and close it."""
-    buf = io.BytesIO()
-    fig.tight_layout()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
-    return Path(path)
-
-
-def draw_map(ax, env, plt, alpha: float = 1.0):
-    """Serving-cell RSRP heatmap, racks, goal and start region of ``env``'s scenario."""
-    u = env.unwrapped
-    image = ax.imshow(u.radio_map.serving_rsrp_dbm, origin="lower", extent=u.radio_map.extent,
-                      cmap="turbo", vmin=-115, vmax=-65, alpha=alpha)
-    for box in u.layout.obstacles:
-        ax.add_patch(plt.Rectangle((box.xmin, box.ymin), box.width, box.depth, color="0.3"))
-    region = u.layout.start_region
-    ax.add_patch(plt.Rectangle((region.xmin, region.ymin), region.xmax - region.xmin,
-                               region.ymax - region.ymin, fill=False, ec="w", lw=1))
-    goal = u.layout.goal
-    ax.add_patch(plt.Circle(goal.xy, goal.tolerance, fill=False, ec="w", lw=1.5))
-    ax.plot(*goal.xy, "w*", ms=12)
-    ax.set_xlim(0, u.layout.width)
-    ax.set_ylim(0, u.layout.depth)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    return image
-
-
-def draw_tracks(ax, tracks: dict, colors=None, styles=None) -> None:
-    """``tracks``: label -> list of (N, 2) trajectories, one colour per label."""
-    import matplotlib
-
-    palette = colors or matplotlib.colormaps["tab10"].colors
-    for i, (label, trajectories) in enumerate(tracks.items()):
-        color = palette[i % len(palette)]
-        style = (styles or {}).get(label, "-")
-        for j, xy in enumerate(trajectories):
-            xy = np.asarray(xy, float)
-            ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=1.5,
-                    label=label if j == 0 else None)
-            ax.plot(*xy[0], "o", color=color, ms=4)
-    ax.legend(fontsize=7, loc="upper left")
-
-
-def codebook_figure(agent, env, path: Path, plt, title: str) -> Path:
-    """The agent's codevectors with their Voronoi cells and greedy actions (arrows) over
-    the RSRP map (the thesis's explainability figure)."""
-    u = env.unwrapped
-    mu = np.asarray(agent.quantizer.codevectors, float)
-    xx, yy = np.meshgrid(np.linspace(0, u.layout.width, 300), np.linspace(0, u.layout.depth, 300))
-    cells = np.asarray(agent.quantizer.assign(np.stack([xx.ravel(), yy.ravel()], 1))).reshape(xx.shape)
-    edges = np.zeros(cells.shape, bool)
-    edges[:, 1:] |= cells[:, 1:] != cells[:, :-1]
-    edges[1:, :] |= cells[1:, :] != cells[:-1, :]
-    fig, ax = plt.subplots(figsize=(6.5, 6.5 * u.layout.depth / u.layout.width + 0.5))
-    draw_map(ax, env, plt, alpha=0.6)
-    ax.imshow(np.ma.masked_where(~edges, edges), origin="lower", extent=(0, u.layout.width, 0,
-              u.layout.depth), cmap="gray_r", vmin=0, vmax=1, interpolation="nearest")
-    best = np.asarray(agent.q_table).argmax(1)
-    ax.quiver(mu[:, 0], mu[:, 1], np.cos(best * math.pi / 4), np.sin(best * math.pi / 4),
-              color="w", scale=30)
-    ax.plot(mu[:, 0], mu[:, 1], "k.", ms=4)
-    ax.set_title(title, fontsize=9)
-    return save_figure(fig, path, plt)
-
-
 def _stored_tracks(out: Path, record: dict, n: int):
     from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
 
@@ -412,10 +331,8 @@ def _stored_tracks(out: Path, record: dict, n: int):
 
 
 def write_figures(records: list[dict], out: Path) -> list[Path]:
-    """The figures listed in the module docstring; [] (and a message) without matplotlib."""
-    plt = pyplot_or_none()
-    if plt is None:
-        return []
+    """The figures listed in the module docstring."""
+    plt = pyplot()
     written = []
     by_scenario: dict[str, list[dict]] = defaultdict(list)
     for r in records:
@@ -468,7 +385,6 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     cells and greedy actions."""
     import gymnasium as gym
 
-    import camp_mujoco  # noqa: F401
     from camp_mujoco.agents import HybridQAgent
 
     name = scenario_label(scenario)
@@ -543,130 +459,3 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
     written = write_figures(records, out) if figures else []
     return {"specs": specs, "computed": result["computed"], "skipped": result["skipped"],
             "missing": result["missing"], "records": records, "rows": rows, "figures": written}
-
-
-def _csv_list(text: str) -> list[str]:
-    return [item.strip() for item in text.split(",") if item.strip()]
-
-
-def int_at_least(minimum: int):
-    """An argparse ``type`` accepting integers >= ``minimum`` (a clear message otherwise)."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{value} must be >= {minimum}")
-        return value
-    return parse
-
-
-_positive_int = int_at_least(1)
-
-
-def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
-    from camp_mujoco.scenario import list_scenarios
-
-    p.add_argument("--scenarios", type=_csv_list, default=list_scenarios(), metavar="A,B,...",
-                   help="comma-separated scenario names or TOML paths "
-                        f"(default: all shipped: {','.join(list_scenarios())})")
-    p.add_argument("--methods", type=_csv_list, default=list(METHODS), metavar="M1,M2,...",
-                   help=f"comma-separated methods from {','.join(METHODS)} (default: all); "
-                        "grid_K<n> is grid Q-learning with n cells, astar and oracle are the "
-                        "map-aware planners; also selectable: the deep-RL baselines "
-                        f"{','.join(DEEP_RL_METHODS)} (pip install 'camp-mujoco[sb3]'; dqn "
-                        "and ppo on the blind track, maskable_ppo on the masked track)")
-    p.add_argument("--deep-rl-steps", type=_positive_int, default=DEFAULT_DEEP_RL_STEPS,
-                   metavar="N", help="training decisions of each deep-RL run (default: "
-                                     "%(default)s)")
-    p.add_argument("--seeds", type=_positive_int, default=10, metavar="N",
-                   help="training seeds per learner, 0..N-1 (>= 10 for claims; default: "
-                        "%(default)s)")
-    p.add_argument("--episodes", type=_positive_int, default=400, metavar="N",
-                   help="training episodes per learner run (default: %(default)s)")
-    p.add_argument("--eval-starts", type=_positive_int, default=10, metavar="N",
-                   help="fixed evaluation starts, the same for every method (default: "
-                        "%(default)s)")
-    p.add_argument("--reward-variants", action="store_true",
-                   help="also train Q-ODA on the motion-only and motion+signal rewards "
-                        "(scored with the full reward)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="config override for every learner run, e.g. --set agent.alpha=0.3 "
-                        "(checked before anything runs); repeatable")
-    p.add_argument("--backend", default="process", choices=BACKENDS,
-                   help="where runs execute: a local process pool (default), Ray (needs the "
-                        "'ray' extra; connects to RAY_ADDRESS when set) or this process")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
-                   help="parallel runs (default: the number of cores)")
-    p.add_argument("--report-only", action="store_true",
-                   help="compute nothing: write the tables and figures from the runs of this "
-                        "selection already stored in --out (the seeds column shows how many)")
-    p.add_argument("--no-figures", dest="figures", action="store_false",
-                   help="write the tables only")
-    p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
-                   help="no progress bar")
-    p.add_argument("--out", default=default_out, metavar="DIR",
-                   help="output directory; re-running with the same DIR resumes and reuses "
-                        "finished runs (default: %(default)s)")
-
-
-def add_benchmark_parser(commands, default_out: str = DEFAULT_OUT) -> argparse.ArgumentParser:
-    p = commands.add_parser(
-        "benchmark", help="the grid-vs-ODA comparison: scenarios x methods x seeds, resumable",
-        description=("Train and evaluate every method on every scenario (learners for each "
-                     "seed) and write results.md (IQM with 95 %% bootstrap CIs, fraction of "
-                     "the oracle's return), results.csv and figures into --out. Runs are "
-                     "stored one file each under DIR/runs, so an interrupted benchmark resumes "
-                     "without redoing finished runs."))
-    _add_arguments(p, default_out)
-    p.set_defaults(func=cmd_benchmark, prog="camp benchmark")
-    return p
-
-
-def _command_line(args) -> str:
-    parts = ["--scenarios", ",".join(args.scenarios), "--methods",
-             ",".join(args.methods), "--seeds", str(args.seeds), "--episodes", str(args.episodes),
-             "--eval-starts", str(args.eval_starts)]
-    if any(m in DEEP_RL_METHODS for m in args.methods):
-        parts += ["--deep-rl-steps", str(args.deep_rl_steps)]
-    if args.reward_variants:
-        parts.append("--reward-variants")
-    for item in args.overrides:
-        parts += ["--set", item]
-    parts += ["--backend", args.backend]
-    if args.report_only:
-        parts.append("--report-only")
-    return " ".join([args.prog] + [shlex.quote(p) for p in parts])
-
-
-def cmd_benchmark(args) -> int:
-    from camp_mujoco.io.atomic import check_output_dir
-
-    out = check_output_dir(args.out)
-    result = run_benchmark(args.scenarios, args.methods, seeds=args.seeds,
-                           episodes=args.episodes, eval_starts=args.eval_starts,
-                           reward_variants=args.reward_variants, overrides=args.overrides,
-                           backend=args.backend, workers=args.workers, out=out,
-                           figures=args.figures, command=_command_line(args),
-                           progress=args.progress, report_only=args.report_only,
-                           deep_rl_steps=args.deep_rl_steps)
-    print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
-    if result["missing"]:
-        print(f"{len(result['missing'])} runs of this selection are not stored yet (not in the tables)")
-    for path in result["figures"]:
-        print(f"wrote {path}")
-    print(f"wrote {out / 'results.md'} and {out / 'results.csv'}")
-    return 0
-
-
-def main(argv: list[str] | None = None, prog: str = "camp benchmark",
-         default_out: str = DEFAULT_OUT) -> int:
-    """``camp benchmark`` as a standalone program (``benchmarks/grid_vs_oda.py``); user
-    errors print one line and return 2, like ``camp``."""
-    from camp_mujoco.cli import run_guarded
-
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
-    _add_arguments(parser, default_out)
-    parser.set_defaults(func=cmd_benchmark, prog=prog)
-    return run_guarded(parser.parse_args(argv))

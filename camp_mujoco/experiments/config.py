@@ -295,7 +295,6 @@ def _section(raw: dict, name: str, defaults: dict | None, source, overrides) -> 
 def _env_class(env_id: str):
     import gymnasium
 
-    import camp_mujoco  # noqa: F401  (registers the ids)
     from camp_mujoco.envs import ENV_IDS
 
     if env_id not in ENV_IDS:

@@ -118,7 +118,6 @@ class ScaledObservation(gym.ObservationWrapper):
 
 def make_env(scenario: str, observe_scan: bool = False) -> gym.Env:
     """The CampNav-v0 env of a run (time limit 1000), observation scaled to [-1, 1]."""
-    import camp_mujoco  # noqa: F401  (registers the env ids)
 
     return ScaledObservation(gym.make("camp_mujoco/CampNav-v0", scenario=scenario,
                                       observe_scan=observe_scan))

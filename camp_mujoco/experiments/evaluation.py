@@ -245,7 +245,7 @@ def save_trajectories(path, starts: Sequence[Start], trajectories: Sequence[np.n
                       max_points: int = TRAJECTORY_POINTS) -> None:
     """Write the evaluation ``starts`` (n, 3) and their trajectories (``traj_<i>``, thinned,
     float32) to ``path`` (.npz, atomically, no pickle)."""
-    from camp_mujoco.io.atomic import atomic_path
+    from camp_mujoco.files.atomic import atomic_path
 
     if len(starts) != len(trajectories):
         raise ValueError(f"{len(starts)} starts but {len(trajectories)} trajectories")

@@ -42,7 +42,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from camp_mujoco.io.atomic import atomic_write_text
+from camp_mujoco.files.atomic import atomic_write_text
 
 __all__ = ["PLANNERS", "DEEP_RL_METHODS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
            "learner_config", "planner_policy", "run_one", "run_sweep", "load_results",
@@ -136,7 +136,6 @@ def run_one(spec: RunSpec, work_dir: str | os.PathLike, progress: bool | None = 
     `train`)."""
     import gymnasium as gym
 
-    import camp_mujoco  # noqa: F401  (registers the envs)
     from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
                                                     save_trajectories, summarize)
     from camp_mujoco.experiments.training import train

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from camp_mujoco.io.atomic import atomic_write_text
+from camp_mujoco.files.atomic import atomic_write_text
 
 __all__ = ["BETAS", "GAMMAS", "EVAL_SEED", "EVAL_STARTS", "TradeoffPoint", "weight_grid",
            "pareto_front", "mean_ci", "run_point", "run_astar", "run_tradeoff",
@@ -180,7 +180,6 @@ def run_point(point: TradeoffPoint, out, eval_starts: int = EVAL_STARTS,
     the record (``runs/<key>.json``) and trajectories (``work/<key>/``); returns the record."""
     import gymnasium as gym
 
-    import camp_mujoco  # noqa: F401  (registers the envs)
     from camp_mujoco.experiments.evaluation import evaluation_starts
     from camp_mujoco.experiments.sweep import planner_policy
 
@@ -211,7 +210,6 @@ def run_astar(scenario: str, out, eval_starts: int = EVAL_STARTS,
     """The network-blind A* reference from the same starts (``runs/<scenario>_astar.json``)."""
     import gymnasium as gym
 
-    import camp_mujoco  # noqa: F401
     from camp_mujoco.experiments.evaluation import evaluation_starts
     from camp_mujoco.planners.astar import AStarPolicy
     from camp_mujoco.scenario import scenario_label

@@ -44,7 +44,7 @@ def pareto_figure(records: list[dict], scenario: str, path: Path, plt,
     """The Pareto figure of one scenario (see the module docstring)."""
     from matplotlib import colors
 
-    from camp_mujoco.experiments.benchmark import save_figure
+    from camp_mujoco.experiments.figures import save_figure
 
     oracle = [r for r in records if r["method"] == "oracle" and r["scenario"] == scenario]
     astar = [r for r in records if r["method"] == "astar" and r["scenario"] == scenario]
@@ -114,8 +114,7 @@ def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
     """A* and the oracle at `TRAJECTORY_WEIGHTS` from the first ``n_starts`` starts."""
     import gymnasium as gym
 
-    import camp_mujoco  # noqa: F401
-    from camp_mujoco.experiments.benchmark import draw_map, save_figure
+    from camp_mujoco.experiments.figures import draw_map, save_figure
     from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
 
     by_weights = {(r["beta"], r["gamma"]): r for r in records
@@ -157,14 +156,11 @@ def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
 
 
 def write_figures(records: list[dict], out, learners: list[dict] = ()) -> list[Path]:
-    """Both figures for every scenario of ``records``; [] (and a message) without
-    matplotlib."""
-    from camp_mujoco.experiments.benchmark import pyplot_or_none
+    """Both figures for every scenario of ``records``."""
+    from camp_mujoco.experiments.figures import pyplot
     from camp_mujoco.scenario import scenario_label
 
-    plt = pyplot_or_none("trade-off figures")
-    if plt is None:
-        return []
+    plt = pyplot()
     out = Path(out)
     written = []
     for scenario in dict.fromkeys(r["scenario"] for r in records):

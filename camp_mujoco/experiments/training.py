@@ -43,13 +43,12 @@ import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
-import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.agents import CheckpointError, HybridQAgent
 from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
 from camp_mujoco.experiments.config import ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
                                                 save_trajectories, summarize)
-from camp_mujoco.io.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
+from camp_mujoco.files.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
 __all__ = ["train", "train_episode", "greedy_policy", "episode_seed", "make_env", "load_checkpoint",
            "save_checkpoint", "check_scenario", "check_training_state",

@@ -53,8 +53,8 @@ from tqdm.auto import tqdm
 from camp_mujoco.radio.config import BaseStation, RadioConfig
 from camp_mujoco.radio.errors import CsvError, RadioMapError
 from camp_mujoco.radio.radiomap import RadioMap, validate_fields
-from camp_mujoco.io.atomic import atomic_path
-from camp_mujoco.io.npz import npz_problem
+from camp_mujoco.files.atomic import atomic_path
+from camp_mujoco.files.npz import npz_problem
 from camp_mujoco.world.layout import Layout
 
 __all__ = ["SCHEMA_VERSION", "save_radio_map", "load_radio_map", "import_measurements_csv",

@@ -35,7 +35,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-import camp_mujoco
+from camp_mujoco._version import __version__
 from camp_mujoco.radio.config import BaseStation, RadioConfig
 from camp_mujoco.radio.derived import derive_maps
 from camp_mujoco.radio.errors import RadioMapError
@@ -393,7 +393,7 @@ class RadioMap:
             subcarrier_spacing_hz=subcarrier_spacing_hz, bandwidth_mhz=bandwidth_mhz,
             max_spectral_efficiency=config.max_spectral_efficiency)
         meta: dict[str, str | float | int] = {
-            "version": camp_mujoco.__version__,
+            "version": __version__,
             "hysteresis_db": float(config.hysteresis_db),
             "a3_offset_db": float(config.a3_offset_db),
             "time_to_trigger_s": float(config.time_to_trigger_s),

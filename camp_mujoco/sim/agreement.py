@@ -20,8 +20,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.world.layout import Goal, Layout, Rect
 
-__all__ = ["Agreement", "compare_backends", "random_decisions", "record_mujoco", "replay_kinematic"]
+__all__ = ["Agreement", "compare_backends", "empty_hall", "random_decisions", "record_mujoco",
+           "replay_kinematic"]
+
+
+def empty_hall(size: float = 40.0) -> Layout:
+    """An obstacle-free square hall of ``size`` x ``size`` m for calibration and agreement
+    runs."""
+    return Layout(width=size, depth=size, resolution=0.2, obstacles=(),
+                  start_region=Rect(1, 1, size - 1, size - 1), goal=Goal(size - 2, size - 2, 1),
+                  robot_radius=0.6)
 
 
 def random_decisions(rng: np.random.Generator, n: int, compass_fraction: float = 0.5
@@ -66,7 +76,6 @@ def _yaw_err(a: float, b: float) -> float:
 def record_mujoco(params: RobotParams, seqs, step_length_m: float = 1.0) -> list[list[tuple]]:
     """Run MuJoCo on each heading sequence from (20, 20, 0) in an empty hall; per decision
     record (start pose, heading, end pose)."""
-    from camp_mujoco.robot.calibrate import empty_hall
     from camp_mujoco.sim import make_backend
 
     out = []
@@ -86,7 +95,6 @@ def replay_kinematic(params: RobotParams, records, step_length_m: float = 1.0,
                      kinematic_opts: dict | None = None):
     """Per-decision and open-loop errors of the kinematic backend against MuJoCo records.
     Returns (pd_pos, pd_yaw, ol_pos, ol_yaw) arrays."""
-    from camp_mujoco.robot.calibrate import empty_hall
     from camp_mujoco.sim import make_backend
 
     kopts = kinematic_opts or {}

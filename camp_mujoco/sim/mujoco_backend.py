@@ -21,7 +21,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-import camp_mujoco  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
 import mujoco
 
 from camp_mujoco.robot.params import RobotConfigError

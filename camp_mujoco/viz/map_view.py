@@ -121,7 +121,7 @@ def render_scenario_png(scenario, path, px_per_m: float | None = None) -> np.nda
     cv2.putText(title, "hatched: handover region (A3 band); triangles: gNBs; square: start; "
                 "circle: goal", (6, 38), _FONT, 0.42, (60, 60, 60), 1, cv2.LINE_AA)
     image = np.concatenate([title, image], axis=0)
-    from camp_mujoco.io.atomic import atomic_write_bytes
+    from camp_mujoco.files.atomic import atomic_write_bytes
 
     ok, encoded = cv2.imencode(".png", cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     if not ok:  # pragma: no cover - OpenCV always encodes PNG

@@ -9,7 +9,7 @@ import pytest
 from gymnasium import spaces
 
 from camp_mujoco.agents import CheckpointError, GridQuantizer, HybridQAgent
-from camp_mujoco.io.npz import npz_problem
+from camp_mujoco.files.npz import npz_problem
 
 BOX2 = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
 

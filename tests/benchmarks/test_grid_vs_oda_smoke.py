@@ -7,7 +7,7 @@ from pathlib import Path
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "grid_vs_oda.py"
 ARGS = ["--scenarios", "open_hall", "--methods", "grid_K49,oda,astar", "--seeds", "2",
-        "--episodes", "2", "--eval-starts", "2", "--backend", "serial"]
+        "--episodes", "2", "--eval-starts", "2", "--executor", "serial"]
 
 
 def test_tiny_benchmark_writes_tables_and_figures_and_resumes(tmp_path):

@@ -38,7 +38,7 @@ def _no_results(out):
     (["--scenarios", "atlantis"], ["atlantis", "no such shipped scenario"]),
     (["--set", "agent.alpah=0.5"], ["agent.alpah", "unknown agent argument"]),
     (["--set", "training.episodes=-1"], ["training.episodes", "-1"]),
-    (["--backend", "serial", "--set", "quantizer.params.bins=[0,0]"], ["quantizer.params"]),
+    (["--executor", "serial", "--set", "quantizer.params.bins=[0,0]"], ["quantizer.params"]),
 ])
 def test_benchmark_bad_input_writes_nothing(tmp_path, capsys, args, names):
     out = tmp_path / "bench"
@@ -66,7 +66,7 @@ def test_benchmark_corrupt_checkpoint_names_it_and_stores_no_result(tmp_path, ca
     ckpt = out / "work" / spec.key / "checkpoint.npz"
     ckpt.parent.mkdir(parents=True)
     ckpt.write_bytes(b"PK\x03\x04 not really a zip")
-    assert main(["benchmark", *TINY_BENCH, "--backend", backend, "--out", str(out)]) == 2
+    assert main(["benchmark", *TINY_BENCH, "--executor", backend, "--out", str(out)]) == 2
     _one_line_error(capsys, ckpt)
     _no_results(out)
     assert ckpt.read_bytes() == b"PK\x03\x04 not really a zip"  # left as it was
@@ -79,7 +79,7 @@ def test_benchmark_corrupt_result_file_names_it(tmp_path, capsys):
     stored.parent.mkdir(parents=True)
     stored.write_text('{"key": "')
     args = [a if a != "grid_K49" else "astar" for a in TINY_BENCH]
-    assert main(["benchmark", *args, "--backend", "serial", "--out", str(out)]) == 2
+    assert main(["benchmark", *args, "--executor", "serial", "--out", str(out)]) == 2
     _one_line_error(capsys, stored, "delete it")
     assert not (out / "results.md").exists() and not (out / "results.csv").exists()
 
@@ -236,11 +236,11 @@ def test_benchmark_tampered_result_record_names_it(tmp_path, capsys, change):
 
     out = tmp_path / "bench"
     args = [a if a != "grid_K49" else "astar" for a in TINY_BENCH]
-    assert main(["benchmark", *args, "--backend", "serial", "--out", str(out)]) == 0
+    assert main(["benchmark", *args, "--executor", "serial", "--out", str(out)]) == 0
     capsys.readouterr()
     (stored,) = (out / "runs").glob("*.json")
     stored.write_text(json.dumps(change(json.loads(stored.read_text()))))
-    assert main(["benchmark", *args, "--backend", "serial", "--out", str(out)]) == 2
+    assert main(["benchmark", *args, "--executor", "serial", "--out", str(out)]) == 2
     _one_line_error(capsys, stored, "delete it")
 
 
@@ -253,12 +253,11 @@ def test_benchmark_on_a_scenario_path_names_files_by_its_stem(tmp_path, capsys):
     hall.write_text((data_dir() / "open_hall.toml").read_text())
     out = tmp_path / "bench"
     args = ["--scenarios", str(hall), "--methods", "astar", "--seeds", "1", "--no-progress",
-            "--backend", "serial", "--out", str(out)]
+            "--executor", "serial", "--out", str(out)]
     assert main(["benchmark", *args, "--no-figures"]) == 0
     table = (out / "results.md").read_text()
     rows = [line for line in table.splitlines() if line.startswith("|")]
     assert "| my_hall | astar |" in table and not any(str(hall) in r for r in rows)
-    pytest.importorskip("matplotlib")
     assert main(["benchmark", *args]) == 0
     assert (out / "curves_my_hall.png").is_file()
     assert (out / "trajectories_my_hall.png").is_file()
@@ -266,7 +265,7 @@ def test_benchmark_on_a_scenario_path_names_files_by_its_stem(tmp_path, capsys):
 
 def test_atomic_write_into_an_unwritable_directory_names_the_target(tmp_path):
     """Issue #15 item 13: the error named the temporary file."""
-    from camp_mujoco.io.atomic import OutputPathError, atomic_write_text
+    from camp_mujoco.files.atomic import OutputPathError, atomic_write_text
 
     target = _unwritable_dir(tmp_path) / "report.json"
     with pytest.raises(OutputPathError) as info:

@@ -76,21 +76,12 @@ def test_aggregate_by_hand(tmp_path):
     assert "| thesis | oda | blind | 4 | 115 | 25.0 [" in md and "| 0.50 | 0.75 |" in md
 
 
-def test_figures_are_skipped_without_matplotlib(tmp_path, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
-    assert benchmark.pyplot_or_none() is None
-    assert write_figures([_record("oda", 0, 1.0)], tmp_path) == []
-    out = capsys.readouterr().out
-    assert "matplotlib is not installed" in out and "camp-mujoco[plot]" in out
-    assert not list(tmp_path.iterdir())
-
-
 def test_wrapper_script_is_camp_benchmark():
     run = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "grid_vs_oda.py"), "--help"],
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     text = " ".join(run.stdout.split())
-    assert "benchmarks/results/grid_vs_oda" in text and "--backend" in text
+    assert "benchmarks/results/grid_vs_oda" in text and "--executor" in text
 
 
 def test_oda_is_compared_with_the_grid_nearest_in_k(tmp_path):

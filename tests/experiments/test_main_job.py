@@ -6,12 +6,13 @@ import math
 import subprocess
 import sys
 
+import cv2
 import numpy as np
 import pytest
 
 from camp_mujoco.agents import HybridQAgent
 from camp_mujoco.experiments.metrics import iqm
-from camp_mujoco.experiments.report import QUICK
+from camp_mujoco.cli.run import QUICK, VIDEO, VIDEO_FILE, VIDEO_STILL
 
 LABELS = ["value-aware Q-ODA", "Q-ODA", "grid Q-learning", "A*", "oracle"]
 
@@ -113,6 +114,22 @@ def test_camp_run_quick_report_matches_records(tmp_path):
 
     for name in ("trajectories.png", "oda_codebook.png", "curves.png"):
         assert (out / name).stat().st_size > 5000 and f"]({name})" in md
+        assert cv2.imread(str(out / name)).shape[0] > 200  # a real PNG
+    # the video of the MuJoCo rollout: the capped episode, every frame decodable
+    clip = doc["video"]
+    assert clip["file"] == VIDEO_FILE and clip["decisions"] == QUICK["mujoco_decisions"]
+    assert clip["frames"] == math.floor(clip["sim_time_s"] * VIDEO["fps"] + 1e-9)
+    reader = cv2.VideoCapture(str(out / VIDEO_FILE))
+    frames = []
+    while True:
+        ok, frame = reader.read()
+        if not ok:
+            break
+        frames.append(frame)
+    reader.release()
+    assert len(frames) == clip["frames"] and frames[0].shape == (300, 800, 3)
+    still = cv2.imread(str(out / VIDEO_STILL))
+    assert still.shape == (300, 800, 3) and f"]({VIDEO_FILE})" in md and f"]({VIDEO_STILL})" in md
     assert doc["wall_s"]["total"] > 0 and "Wall time:" in md
 
     # a second call resumes: nothing is trained again
@@ -123,3 +140,4 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     doc2 = json.loads((out / "report.json").read_text())
     assert doc2["rows"] == doc["rows"] and "mujoco" not in doc2["rollout_backends"]
     assert "MuJoCo run skipped" in (out / "report.md").read_text()
+    assert doc2["video"] is None and "No video" in (out / "report.md").read_text()

@@ -164,8 +164,7 @@ def test_monotonicity_finds_violations_by_hand():
 
 
 def test_pareto_figure_draws_oracle_astar_and_learners(tmp_path):
-    pytest.importorskip("matplotlib")
-    from camp_mujoco.experiments.benchmark import pyplot_or_none
+    from camp_mujoco.experiments.figures import pyplot
     from camp_mujoco.experiments.tradeoff_figures import pareto_figure
 
     records = [_record("a", "astar", None, None, 90.0, -89.0),
@@ -176,6 +175,6 @@ def test_pareto_figure_draws_oracle_astar_and_learners(tmp_path):
     for seed in range(3):
         _write_run(d, f"v{seed}", "voda", seed, [], mean_time_s=120.0 + seed)
     learners = learner_points([d])
-    path = pareto_figure(records, "thesis", tmp_path / "pareto_thesis.png", pyplot_or_none(),
+    path = pareto_figure(records, "thesis", tmp_path / "pareto_thesis.png", pyplot(),
                          learners)
     assert path.is_file() and path.stat().st_size > 10_000

@@ -154,7 +154,7 @@ def thesis_agent(tmp_path_factory):
                                                ("open_hall", "other content")])
 def test_checkpoint_refuses_another_hall_in_video_and_record(thesis_agent, scenario, message):
     """Issue #15 item 5: a thesis (40 x 40) agent ran on long_hall (60 x 15) without error."""
-    from camp_mujoco.io.rollout import make_policy
+    from camp_mujoco.recording.rollout import make_policy
 
     with pytest.raises(CheckpointError, match=message):
         make_policy(checkpoint=thesis_agent, scenario=scenario, backend="kinematic")
@@ -183,7 +183,7 @@ def test_resume_removes_temporaries_of_a_killed_checkpoint_write(tmp_path):
 
     train(load_config("grid", TINY[:4]), tmp_path, progress=False, stop_after=1)
     script = ("import os, sys\n"
-              "from camp_mujoco.io.atomic import atomic_path\n"
+              "from camp_mujoco.files.atomic import atomic_path\n"
               "with atomic_path(sys.argv[1]) as tmp:\n"
               "    tmp.write_bytes(b'x' * 1000)\n"
               "    with atomic_path(tmp) as inner:\n"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from camp_mujoco.resources import models_dir
-from camp_mujoco.robot.calibrate import heading_step_response, open_loop_yaw_ratio
+from camp_mujoco.sim.calibrate import heading_step_response, open_loop_yaw_ratio
 from camp_mujoco.robot.params import RobotParams
 
 SPINS = ((0.0, 1.0), (0.3, -1.2))
@@ -36,7 +36,7 @@ def test_step_response_mujoco():
 
 @pytest.mark.slow
 def test_full_calibration_reproduces_recorded_multiplier():
-    from camp_mujoco.robot.calibrate import calibrate_track_multiplier
+    from camp_mujoco.sim.calibrate import calibrate_track_multiplier
 
     m, hist = calibrate_track_multiplier(RobotParams())
     assert m == pytest.approx(RobotParams().track_multiplier, rel=0.03)

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from camp_mujoco.io.foxglove_schemas import SCHEMAS
-from camp_mujoco.io.mcap_log import TOPICS, write_mcap
-from camp_mujoco.io.rollout import RecordingError, make_policy
+from camp_mujoco.recording.foxglove_schemas import SCHEMAS
+from camp_mujoco.recording.mcap_log import TOPICS, write_mcap
+from camp_mujoco.recording.rollout import RecordingError, make_policy
 
 N_DECISIONS = 4
 START = (5.0, 5.0, 0.3)

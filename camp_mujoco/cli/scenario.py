@@ -1,28 +1,10 @@
-"""The ``camp`` command.
-
-    camp run [--scenario NAME|PATH] [--out DIR] [--episodes N] [--seed S] [--no-mujoco]
-             [--quick]                              the main job: Q-ODA vs grid, A*, oracle
-    camp benchmark [--scenarios ...] [--methods ...] [--seeds N] ...   the grid-vs-ODA sweep
-    camp train / camp eval                          one learner run / evaluate a checkpoint
-    camp video / camp record                        a rollout as a video / an MCAP log
-    camp scenario list                              shipped scenarios, one line each
-    camp scenario show NAME|PATH                    summary of layout and radio map
-    camp scenario render NAME|PATH -o FILE.png      heatmap picture of the scenario
-    camp scenario build [NAME|PATH ...] [--all]     regenerate the stored radio maps
-
-Errors in user input (a malformed scenario or config, an unknown method, an unreadable
-checkpoint, a missing file) print one line naming the file and field and exit with status
-2; anything else is a bug and shows its traceback.
-"""
+"""``camp scenario list|show|render|build``: argparse definitions and implementations."""
 
 from __future__ import annotations
 
 import argparse
-import sys
 
-from camp_mujoco import __version__
-
-__all__ = ["main", "build_parser", "run_guarded"]
+__all__ = ["add_scenario_parser"]
 
 
 def _scenario_summary(scenario) -> dict:
@@ -75,7 +57,7 @@ def _cmd_scenario_show(args) -> int:
 
 
 def _cmd_scenario_render(args) -> int:
-    from camp_mujoco.io.atomic import check_output_file
+    from camp_mujoco.files.atomic import check_output_file
     from camp_mujoco.scenario import load_scenario
     from camp_mujoco.viz.map_view import render_scenario_png
 
@@ -98,22 +80,7 @@ def _cmd_scenario_build(args) -> int:
     return 0
 
 
-def _cmd_run(args) -> int:
-    from camp_mujoco.experiments.report import cmd_run
-
-    return cmd_run(args)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="camp", description="Communication-aware motion planning in a MuJoCo warehouse.")
-    parser.add_argument("--version", action="version", version=f"camp-mujoco {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    from camp_mujoco.experiments.report import add_run_parser
-
-    add_run_parser(commands, func=_cmd_run)
-
+def add_scenario_parser(commands) -> argparse.ArgumentParser:
     scenario = commands.add_parser("scenario", help="inspect and render scenarios")
     sub = scenario.add_subparsers(dest="scenario_command", required=True, metavar="ACTION")
     lst = sub.add_parser("list", help="list the shipped scenarios")
@@ -131,55 +98,4 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("scenarios", nargs="*", help="names or TOML paths (default: all shipped)")
     build.add_argument("--all", action="store_true", help="every shipped scenario")
     build.set_defaults(func=_cmd_scenario_build)
-
-    from camp_mujoco.experiments.benchmark import add_benchmark_parser
-    from camp_mujoco.experiments.commands import add_eval_parser, add_train_parser
-
-    add_train_parser(commands)
-    add_eval_parser(commands)
-    add_benchmark_parser(commands)
-
-    from camp_mujoco.io.commands import add_record_parser, add_video_parser
-
-    add_video_parser(commands)
-    add_record_parser(commands)
-    return parser
-
-
-def _error(exc: BaseException) -> None:
-    text = " ".join(str(exc).split())  # one line, whatever the message
-    print(f"camp: error: {text}", file=sys.stderr)
-
-
-def run_guarded(args) -> int:
-    """Run ``args.func(args)``; user errors become one line on stderr and status 2."""
-    from camp_mujoco.scenario import ScenarioError
-
-    try:
-        return args.func(args)
-    except (ScenarioError, FileNotFoundError, NotADirectoryError, IsADirectoryError) as exc:
-        _error(exc)
-        return 2
-    except ValueError as exc:
-        # ConfigError, CheckpointError, SweepError, RadioMapError and the other input errors
-        # of the library are ValueErrors with a message naming the file and field.
-        if type(exc).__module__.startswith("camp_mujoco"):
-            _error(exc)
-            return 2
-        raise
-    except OSError as exc:  # e.g. a disk that filled up or a path made unwritable meanwhile
-        _error(exc)
-        return 2
-    except KeyboardInterrupt:
-        print("camp: interrupted (finished runs are kept; re-run the command to resume)",
-              file=sys.stderr)
-        return 130
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``camp`` console script; returns the exit status."""
-    return run_guarded(build_parser().parse_args(argv))
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    return scenario

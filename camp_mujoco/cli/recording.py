@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from camp_mujoco.experiments.benchmark import int_at_least
+from camp_mujoco.cli.types import int_at_least
+from camp_mujoco.cli.types import positive_float as _positive_float
 
 __all__ = ["add_video_parser", "add_record_parser", "cmd_video", "cmd_record"]
 
@@ -32,19 +33,6 @@ def _add_policy_args(p: argparse.ArgumentParser) -> None:
                    help="stop after N decisions (default: until the episode ends)")
     p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
                    help="no progress bar")
-
-
-def _positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
 
 
 def add_video_parser(commands) -> argparse.ArgumentParser:
@@ -100,9 +88,9 @@ def add_record_parser(commands) -> argparse.ArgumentParser:
 
 
 def _size(text: str) -> tuple[int, int]:
-    from camp_mujoco.io.rollout import RecordingError
+    from camp_mujoco.recording.rollout import RecordingError
 
-    from camp_mujoco.io.video import check_video_size
+    from camp_mujoco.recording.video import check_video_size
 
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -116,8 +104,8 @@ def cmd_video(args) -> int:
     import sys
     import warnings
 
-    from camp_mujoco.io.rollout import RecordingError, check_output, make_policy
-    from camp_mujoco.io.video import VIDEO_SUFFIXES, resolve_encoder, write_video
+    from camp_mujoco.recording.rollout import RecordingError, check_output, make_policy
+    from camp_mujoco.recording.video import VIDEO_SUFFIXES, resolve_encoder, write_video
 
     # check the output and the options before loading a checkpoint or solving a planner
     resolve_encoder(check_output(args.output, VIDEO_SUFFIXES, "video"), args.encoder)
@@ -152,8 +140,8 @@ def cmd_video(args) -> int:
 
 
 def cmd_record(args) -> int:
-    from camp_mujoco.io.mcap_log import write_mcap
-    from camp_mujoco.io.rollout import check_output, make_policy
+    from camp_mujoco.recording.mcap_log import write_mcap
+    from camp_mujoco.recording.rollout import check_output, make_policy
 
     check_output(args.output, (".mcap",), "MCAP")
     spec = make_policy(checkpoint=args.checkpoint, planner=args.planner,

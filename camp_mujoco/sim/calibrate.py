@@ -25,22 +25,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from camp_mujoco.robot.params import RobotParams
-from camp_mujoco.world.layout import Goal, Layout, Rect
+from camp_mujoco.sim.agreement import empty_hall
 
-__all__ = ["CalibrationResult", "StepResponse", "empty_hall", "open_loop_yaw_ratio",
+__all__ = ["CalibrationResult", "StepResponse", "open_loop_yaw_ratio",
            "calibrate_track_multiplier", "heading_step_response", "run_calibration",
            "identify_kinematic_lags",
            "CALIBRATION_COMMANDS"]
 
 #: (v [m/s], omega [rad/s]) commands used for the yaw-rate ratio
 CALIBRATION_COMMANDS = ((0.0, 0.5), (0.0, 1.0), (0.0, 1.5), (0.3, 0.8), (0.5, 0.5), (0.3, -1.2))
-
-
-def empty_hall(size: float = 40.0) -> Layout:
-    """An obstacle-free square hall for calibration runs."""
-    return Layout(width=size, depth=size, resolution=0.2, obstacles=(),
-                  start_region=Rect(1, 1, size - 1, size - 1), goal=Goal(size - 2, size - 2, 1),
-                  robot_radius=0.6)
 
 
 def open_loop_yaw_ratio(params: RobotParams, commands=CALIBRATION_COMMANDS,

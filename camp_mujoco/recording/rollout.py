@@ -94,7 +94,6 @@ def make_policy(*, checkpoint: str | os.PathLike | None = None, planner: str | N
     """
     import gymnasium as gym
 
-    import camp_mujoco  # noqa: F401  (registers the env ids)
 
     if (checkpoint is None) == (planner is None):
         raise RecordingError("give exactly one of a checkpoint or a planner")

@@ -18,10 +18,12 @@ On one scenario (default: the default one), in this order:
 3. the report in ``--out``: ``report.md`` (the table below, the MuJoCo comparison, the
    wall time), ``report.json`` (the same numbers), ``configs/<method>.json`` (the resolved
    training configs), ``trajectories.csv`` and ``rollout.json`` (the kinematic and MuJoCo
-   rollouts, decision by decision) and, with matplotlib, ``trajectories.png`` (every
-   method from the first three evaluation starts over the RSRP map, and the MuJoCo track),
-   ``oda_codebook.png`` (the value-aware codevectors, Voronoi cells, greedy actions) and ``curves.png``
-   (greedy learning curves).
+   rollouts, decision by decision), the figures ``trajectories.png`` (every method from
+   the first three evaluation starts over the RSRP map, and the MuJoCo track),
+   ``oda_codebook.png`` (the value-aware codevectors, Voronoi cells, greedy actions) and
+   ``curves.png`` (greedy learning curves), and a video of the MuJoCo rollout,
+   ``mujoco_rollout.webm`` (VP9; the follow camera beside the map, `VIDEO` settings: at
+   most `VIDEO_DECISIONS` decisions) with its last frame as ``mujoco_rollout.png``.
 
 Table columns, per method, over the evaluation starts: success rate; mean full-reward
 return, and its IQM with a 95 % percentile-bootstrap CI over the starts (one training seed:
@@ -48,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from camp_mujoco.experiments.benchmark import int_at_least
+from camp_mujoco.cli.types import int_at_least
 from camp_mujoco.experiments.sweep import RunSpec, SweepError
 
 __all__ = ["QUICK", "METHOD_LABELS", "main_job_specs", "run_main_job", "add_run_parser",
@@ -68,6 +70,15 @@ PRIMARY = "value-aware Q-ODA"
 ROLLOUT_FIELDS = ("backend", "decision", "time_s", "x_m", "y_m", "yaw_rad", "serving_cell",
                   "serving_rsrp_dbm", "handovers", "full_reward", "goal_reached", "collided")
 _CONFIG_FILES = {"value-aware Q-ODA": "voda", "Q-ODA": "oda", "grid Q-learning": "grid"}
+#: The main job's video of the MuJoCo rollout (`camp_mujoco.recording.video.write_video`): 2.5
+#: frames per simulated second (every 20th 50 Hz tick, 7.5 frames per 3 s decision) played
+#: 8x faster (20 frames/s), 800 x 300 px, the follow camera. Without the ``video`` extra
+#: OpenCV encodes VP9 at ~30-50 ms a frame of this size on this machine, so a 50-decision
+#: episode (375 frames) costs ~15-20 s; `VIDEO_DECISIONS` bounds it for a policy that
+#: wanders.
+VIDEO = {"fps": 2.5, "speed": 8.0, "size": (800, 300), "camera": "follow"}
+VIDEO_DECISIONS = 80
+VIDEO_FILE, VIDEO_STILL = "mujoco_rollout.webm", "mujoco_rollout.png"
 
 
 def _fmt(value, digits: int = 1) -> str:
@@ -228,7 +239,7 @@ def _compare_rollouts(config, agent, start, shortest_m: float, mujoco_decisions:
 
 
 def _write_rollouts(out: Path, rollout: dict) -> None:
-    from camp_mujoco.io.atomic import atomic_write_text
+    from camp_mujoco.files.atomic import atomic_write_text
 
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=ROLLOUT_FIELDS, lineterminator="\n")
@@ -261,13 +272,11 @@ def _figures(out: Path, scenario: str, specs: dict[str, RunSpec], agent, rollout
              ) -> list[Path]:
     import gymnasium as gym
 
-    from camp_mujoco.experiments.benchmark import (codebook_figure, draw_map, draw_tracks,
-                                                   pyplot_or_none, save_figure)
+    from camp_mujoco.experiments.figures import (codebook_figure, draw_map, draw_tracks, pyplot,
+                                                 save_figure)
     from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
 
-    plt = pyplot_or_none("report figures")
-    if plt is None:
-        return []
+    plt = pyplot()
     env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
     u = env.unwrapped
     tracks, styles = {}, {}
@@ -311,18 +320,38 @@ def _figures(out: Path, scenario: str, specs: dict[str, RunSpec], agent, rollout
     return written
 
 
+def _video(out: Path, config, agent, start, max_decisions: int, progress: bool | None) -> dict:
+    """Roll the primary learner's greedy policy out in MuJoCo from ``start`` again (the
+    same deterministic episode as the comparison, at most ``max_decisions`` decisions) and
+    write it as `VIDEO_FILE`, its last frame as `VIDEO_STILL`; returns `write_video`'s
+    summary."""
+    import gymnasium as gym
+
+    from camp_mujoco.recording.video import write_video
+
+    env = gym.make("camp_mujoco/CampNavMujoco-v0", **config.env.make_kwargs())
+    try:
+        return write_video(out / VIDEO_FILE, env, agent.greedy_action, start=start,
+                           max_decisions=max_decisions, fps=VIDEO["fps"], speed=VIDEO["speed"],
+                           size=VIDEO["size"], camera=VIDEO["camera"], progress=progress,
+                           still=out / VIDEO_STILL)
+    finally:
+        env.close()
+
+
 # ---------------------------------------------------------------------------- the job
 def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_results",
                  episodes: int | None = None, seed: int = 0, mujoco: bool = True,
                  quick: bool = False, workers: int | None = None,
                  mujoco_decisions: int | None = None, figures: bool = True,
-                 progress: bool | None = None, command: str = "camp run") -> dict:
+                 video: bool = True, progress: bool | None = None,
+                 command: str = "camp run") -> dict:
     """The main job (module docstring); returns the report document (``report.json``)."""
     from camp_mujoco.experiments.benchmark import machine_line
     from camp_mujoco.experiments.evaluation import shortest_length_m
     from camp_mujoco.experiments.sweep import check_specs, learner_config, run_sweep
     from camp_mujoco.experiments.training import load_checkpoint
-    from camp_mujoco.io.atomic import atomic_write_text
+    from camp_mujoco.files.atomic import atomic_write_text
     from camp_mujoco.scenario import DEFAULT_SCENARIO, load_scenario
 
     t_start = time.perf_counter()
@@ -385,6 +414,16 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
     t0 = time.perf_counter()
     written = _figures(out, scene.name, specs, agent, rollout) if figures else []
     figures_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    clip = None
+    if video and mujoco:
+        print(f"  video of the MuJoCo rollout -> {out / VIDEO_FILE} ...")
+        clip = _video(out, config, agent, starts[0], min(mujoco_decisions, VIDEO_DECISIONS),
+                      progress)
+        clip = {k: clip[k] for k in ("frames", "fps", "speed", "playback_fps", "size",
+                                     "camera", "encoder", "decisions", "bytes", "sim_time_s")}
+        clip.update(file=VIDEO_FILE, still=VIDEO_STILL)
+    video_s = time.perf_counter() - t0
     rows = _table_rows(records)
     wall_s = time.perf_counter() - t_start
     doc = {
@@ -395,8 +434,9 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
         "rows": rows, "rollout": {k: v for k, v in rollout.items() if k != "backends"},
         "rollout_backends": {name: {k: v for k, v in b.items() if k not in ("rows", "trail_xy")}
                              for name, b in rollout["backends"].items()},
-        "figures": [p.name for p in written],
-        "wall_s": {"total": wall_s, "runs": sweep_s, "rollouts": rollout_s, "figures": figures_s},
+        "figures": [p.name for p in written], "video": clip,
+        "wall_s": {"total": wall_s, "runs": sweep_s, "rollouts": rollout_s, "figures": figures_s,
+                   "video": video_s},
         "machine": machine_line(), "cores": os.cpu_count(),
     }
     doc = _finite_tree(doc)
@@ -428,6 +468,16 @@ def _rollout_sentence(doc: dict) -> str:
             f"{cmp_['max_deviation_m']:.2f} m).")
 
 
+def _video_lines(clip: dict | None) -> list[str]:
+    if clip is None:
+        return ["No video (--no-video or --no-mujoco).", ""]
+    return [f"Video: [`{clip['file']}`]({clip['file']}) ({clip['decisions']} decisions, "
+            f"{clip['sim_time_s']:.0f} s simulated, {clip['frames']} frames "
+            f"{clip['size'][0]}x{clip['size'][1]} at {clip['playback_fps']:g} frames/s, "
+            f"{clip['speed']:g}x; {clip['encoder']}, {clip['bytes'] / 1e6:.2f} MB); its last "
+            "frame:", "", f"![MuJoCo rollout, last frame]({clip['still']})", ""]
+
+
 def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
     rows = doc["rows"]
     n = len(doc["eval_starts"])
@@ -440,7 +490,8 @@ def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
         f"Machine: {doc['machine']}.", "",
         f"Wall time: {w['total']:.0f} s ({w['runs']:.0f} s for the runs, {len(doc['computed'])} "
         f"computed and {len(doc['reused'])} reused; {w['rollouts']:.0f} s for the {PRIMARY} "
-        f"rollouts; {w['figures']:.0f} s for the figures).", "",
+        f"rollouts; {w['figures']:.0f} s for the figures; {w['video']:.0f} s for the video).",
+        "",
         f"Learners trained on the kinematic env (training seed {doc['seed']}); every method "
         f"evaluated greedily on the same {n} fixed evaluation starts and scored with the full "
         "reward (all terms weighted 1). IQM and its 95 % percentile-bootstrap CI are over the "
@@ -452,6 +503,7 @@ def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
         _rollout_sentence(doc), "",
         "Decision-by-decision poses of both rollouts: `trajectories.csv`; metrics and the "
         "per-tick tracks: `rollout.json`.", "",
+        *_video_lines(doc.get("video")),
         "## Files", "",
         "- `report.json`: the numbers above; `configs/voda.json`, `configs/oda.json`, "
         "`configs/grid.json`: the resolved training configs",
@@ -481,7 +533,8 @@ def add_run_parser(commands, func=None) -> argparse.ArgumentParser:
                     "value-aware Q-ODA policy for one episode in the "
                     "MuJoCo env from the first start, and write report.md (table, MuJoCo "
                     "comparison, wall time), report.json, the resolved configs, the rollouts "
-                    "(trajectories.csv, rollout.json) and figures (with matplotlib) into --out. "
+                    "(trajectories.csv, rollout.json), three figures (PNG) and a video of the "
+                    "MuJoCo rollout (mujoco_rollout.webm) into --out. "
                     "Runs are stored under --out/runs: re-running resumes and reuses them.")
     p.add_argument("--scenario", default="default", metavar="NAME|PATH",
                    help="shipped scenario name or path to a TOML file (default: %(default)s, "
@@ -506,7 +559,9 @@ def add_run_parser(commands, func=None) -> argparse.ArgumentParser:
                         f"{QUICK['eval_starts']} evaluation starts, {QUICK['mujoco_decisions']} "
                         "MuJoCo decisions (the oracle is still solved, ~20 s)")
     p.add_argument("--no-figures", dest="figures", action="store_false",
-                   help="no figures (they need matplotlib: pip install 'camp-mujoco[plot]')")
+                   help="no figures")
+    p.add_argument("--no-video", dest="video", action="store_false",
+                   help=f"no video of the MuJoCo rollout ({VIDEO_FILE})")
     p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
                    help="no progress bars")
     p.set_defaults(func=func or cmd_run)
@@ -524,15 +579,17 @@ def _command_line(args) -> str:
         parts += ["--mujoco-decisions", str(args.mujoco_decisions)]
     if args.quick:
         parts.append("--quick")
+    if not args.video:
+        parts.append("--no-video")
     return " ".join(parts)
 
 
 def cmd_run(args) -> int:
-    from camp_mujoco.io.atomic import check_output_dir
+    from camp_mujoco.files.atomic import check_output_dir
 
     check_output_dir(args.out)
     run_main_job(scenario=args.scenario, out=args.out, episodes=args.episodes, seed=args.seed,
                  mujoco=args.mujoco, quick=args.quick, workers=args.workers,
                  mujoco_decisions=args.mujoco_decisions, figures=args.figures,
-                 progress=args.progress, command=_command_line(args))
+                 video=args.video, progress=args.progress, command=_command_line(args))
     return 0

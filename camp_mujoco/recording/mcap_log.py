@@ -14,7 +14,7 @@
 
 Log and publish times are the simulated time in integer nanoseconds (the episode starts at
 0). Poses between decision ends use the env's per-tick positions with reconstructed
-headings (see `camp_mujoco.io.rollout`); decision-end poses are the env's exact ones.
+headings (see `camp_mujoco.recording.rollout`); decision-end poses are the env's exact ones.
 Metadata record ``camp_mujoco``: scenario, env id, policy, seed, start, package version.
 """
 
@@ -28,9 +28,9 @@ import time
 
 import numpy as np
 
-from camp_mujoco.io.atomic import atomic_path
-from camp_mujoco.io.foxglove_schemas import NUMERIC_TYPE_FLOAT32, schema_bytes
-from camp_mujoco.io.rollout import RecordingError, check_output, iter_rollout
+from camp_mujoco.files.atomic import atomic_path
+from camp_mujoco.recording.foxglove_schemas import NUMERIC_TYPE_FLOAT32, schema_bytes
+from camp_mujoco.recording.rollout import RecordingError, check_output, iter_rollout
 
 __all__ = ["write_mcap", "TOPICS", "grid_message", "scene_message", "MAP_FRAME", "BASE_FRAME"]
 
@@ -214,7 +214,7 @@ def write_mcap(path: str | os.PathLike, env, policy, *, policy_name: str = "poli
     from mcap.writer import CompressionType, Writer
     from tqdm import tqdm
 
-    from camp_mujoco import __version__
+    from camp_mujoco._version import __version__
 
     path = check_output(path, (".mcap",), "MCAP")
     if isinstance(pose_stride, bool) or not isinstance(pose_stride, int) or pose_stride < 1:

@@ -12,7 +12,7 @@ import json
 import math
 from pathlib import Path
 
-from camp_mujoco.experiments.benchmark import int_at_least
+from camp_mujoco.cli.types import int_at_least
 
 __all__ = ["add_train_parser", "add_eval_parser", "cmd_train", "cmd_eval"]
 
@@ -69,7 +69,7 @@ def add_eval_parser(commands) -> argparse.ArgumentParser:
 def cmd_train(args) -> int:
     from camp_mujoco.experiments.config import load_config
     from camp_mujoco.experiments.training import train
-    from camp_mujoco.io.atomic import check_output_dir
+    from camp_mujoco.files.atomic import check_output_dir
 
     config = load_config(args.config, args.overrides)
     out = Path(args.out) if args.out else Path("runs") / config.run_name()
@@ -102,7 +102,7 @@ def cmd_eval(args) -> int:
     from camp_mujoco.experiments.config import config_from_dict
     from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
     from camp_mujoco.experiments.training import check_agent_fits_env, greedy_policy, load_checkpoint
-    from camp_mujoco.io.atomic import atomic_write_text, check_output_file
+    from camp_mujoco.files.atomic import atomic_write_text, check_output_file
 
     if args.out:  # before the evaluation, not after it
         check_output_file(args.out, (".json",), create_parent=True)

@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from camp_mujoco.io.atomic import atomic_path
-from camp_mujoco.io.rollout import RecordingError, check_output, iter_rollout
+from camp_mujoco.files.atomic import atomic_path
+from camp_mujoco.recording.rollout import RecordingError, check_output, iter_rollout
 
 __all__ = ["write_video", "write_frames", "open_video_writer", "resolve_encoder",
            "check_video_size", "VIDEO_SUFFIXES", "ENCODERS", "VIDEO_CAMERAS", "DEFAULT_FPS",
@@ -364,7 +364,7 @@ def write_video(path: str | os.PathLike, env, policy, *, seed: int | None = None
             sampler.detach()
             writer.close()
     if still is not None and last is not None:
-        from camp_mujoco.io.atomic import atomic_write_bytes
+        from camp_mujoco.files.atomic import atomic_write_bytes
 
         ok, png = cv2.imencode(".png", cv2.cvtColor(last, cv2.COLOR_RGB2BGR))
         atomic_write_bytes(still, png.tobytes())

@@ -6,8 +6,8 @@ import sys
 import cv2
 import pytest
 
-from camp_mujoco.io.rollout import RecordingError, make_policy
-from camp_mujoco.io.video import write_video
+from camp_mujoco.recording.rollout import RecordingError, make_policy
+from camp_mujoco.recording.video import write_video
 
 
 @pytest.fixture(scope="module")

@@ -14,8 +14,8 @@ import pytest
 import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.envs.camp_nav import HEADINGS_RAD
 from camp_mujoco.envs.rendering import ContinuousFrames, ticks_per_frame
-from camp_mujoco.io.rollout import RecordingError, make_policy
-from camp_mujoco.io.video import write_frames, write_video
+from camp_mujoco.recording.rollout import RecordingError, make_policy
+from camp_mujoco.recording.video import write_frames, write_video
 from camp_mujoco.scenario import load_scenario
 from camp_mujoco.sim import make_backend
 
@@ -228,7 +228,7 @@ def test_video_frames_equal_simulated_time_times_fps(mujoco_spec, tmp_path, fps,
 
 
 def test_video_poses_match_a_rollout_without_video(mujoco_spec, tmp_path):
-    from camp_mujoco.io.rollout import iter_rollout
+    from camp_mujoco.recording.rollout import iter_rollout
 
     env, policy = mujoco_spec.env, mujoco_spec.policy
     plain = [(s.pose, s.positions.copy()) for s in iter_rollout(env, policy, start=START,
@@ -352,7 +352,7 @@ def test_camp_video_rejects_non_positive_rates_at_parse_time(tmp_path, capsys, f
 
 
 def test_encoder_choice_with_and_without_pyav(monkeypatch):
-    from camp_mujoco.io.video import resolve_encoder
+    from camp_mujoco.recording.video import resolve_encoder
 
     if importlib.util.find_spec("av") is not None:
         assert resolve_encoder("a.webm") == resolve_encoder("a.mp4") == "pyav"
