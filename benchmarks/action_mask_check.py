@@ -35,7 +35,7 @@ from camp_mujoco.scenario import list_scenarios  # noqa: E402
 from camp_mujoco.sim import make_backend  # noqa: E402
 from camp_mujoco.sim.lidar import make_lidar  # noqa: E402
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 
 
 def random_walk(scenario: str, decisions: int, masked: bool, seed: int = 0) -> dict:

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import camp_mujoco  # noqa: E402,F401  (MUJOCO_GL=egl before mujoco)
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from _machine import cpu_model  # noqa: E402
+from camp_mujoco.experiments.provenance import cpu_model  # noqa: E402
 from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 from camp_mujoco.sim.calibrate import CALIBRATION_COMMANDS, run_calibration  # noqa: E402

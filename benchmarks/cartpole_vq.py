@@ -50,7 +50,7 @@ from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 
 from camp_mujoco.agents import HybridQAgent, make_quantizer  # noqa: E402
 from camp_mujoco.files.atomic import atomic_write_bytes  # noqa: E402
@@ -240,7 +240,7 @@ def load_rows(path: Path) -> dict:
 
 
 def machine() -> str:
-    """The machine line of the result files (``benchmarks/_machine.py``; also used by oda_peer_check.py)."""
+    """The machine line of the result files (`camp_mujoco.experiments.provenance`; also used by oda_peer_check.py)."""
     return machine_line()
 
 

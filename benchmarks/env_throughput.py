@@ -43,7 +43,7 @@ import camp_mujoco  # noqa: E402,F401  (registers the envs)
 from camp_mujoco.envs.camp_nav import HEADINGS_RAD  # noqa: E402
 from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 
 
 def warm_up(env) -> None:

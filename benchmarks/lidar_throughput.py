@@ -39,7 +39,7 @@ from camp_mujoco.sim import make_backend  # noqa: E402
 from camp_mujoco.sim.lidar import make_lidar  # noqa: E402
 from camp_mujoco.world.lidar import LidarParams, cast_rays  # noqa: E402
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 
 
 def env_rate(scenario: str, decisions: int, seed: int = 0, **kwargs) -> tuple[float, list]:

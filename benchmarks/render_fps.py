@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 from physics_throughput import render_fps  # noqa: E402  (one implementation of the burst timing)
 
 

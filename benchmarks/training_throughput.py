@@ -57,7 +57,7 @@ from camp_mujoco.experiments.sweep import learner_config  # noqa: E402
 from camp_mujoco.experiments.training import train  # noqa: E402
 from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 
 SCENARIO = "thesis"
 QUALITY = (("grid_K121", 400), ("voda", 500))

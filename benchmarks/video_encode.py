@@ -39,7 +39,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 
 START = "8,6,0"
 WRITERS = [  # (label, suffix, encoder); the writer's name comes from the writer itself

@@ -20,7 +20,8 @@ import sys
 from pathlib import Path
 
 from camp_mujoco.cli.types import int_at_least
-from camp_mujoco.experiments.benchmark import build_specs, machine_line, run_benchmark
+from camp_mujoco.experiments.benchmark import build_specs, run_benchmark
+from camp_mujoco.experiments.provenance import machine_line
 from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
 from camp_mujoco.experiments.sweep import load_results
 from camp_mujoco.files.atomic import atomic_write_text

@@ -26,7 +26,9 @@ __all__ = ["ENV_IDS", "__version__"]
 
 
 def _register() -> None:
-    from camp_mujoco.envs import register_envs
+    # registration imports no gymnasium at module level, so this works even when
+    # gymnasium's first import comes from inside camp_mujoco.envs (partially imported then)
+    from camp_mujoco.envs.registration import register_envs
 
     register_envs()
 
@@ -71,7 +73,7 @@ elif not any(isinstance(f, _RegisterWithGymnasium) for f in sys.meta_path):
 
 def __getattr__(name):
     if name == "ENV_IDS":  # the env ids, without importing gymnasium at package import
-        from camp_mujoco.envs import ENV_IDS
+        from camp_mujoco.envs.registration import ENV_IDS
 
         return ENV_IDS
     raise AttributeError(f"module 'camp_mujoco' has no attribute {name!r}")

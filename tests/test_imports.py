@@ -19,7 +19,11 @@ def test_radio_and_agents_import_neither_gymnasium_nor_mujoco():
     assert run.returncode == 0, run.stderr
 
 
-@pytest.mark.parametrize("order", ["camp_mujoco, gymnasium", "gymnasium, camp_mujoco"])
+@pytest.mark.parametrize("order", [
+    "camp_mujoco, gymnasium", "gymnasium, camp_mujoco",
+    # gymnasium's first import from inside our own modules (the hook fires mid-import)
+    "camp_mujoco.envs", "camp_mujoco.envs.camp_nav", "camp_mujoco.experiments.config",
+    "camp_mujoco.sim.mujoco_backend"])
 def test_import_camp_mujoco_registers_the_envs_in_either_order(order):
     run = _python(
         f"import sys, {order}\n"

@@ -58,9 +58,10 @@ def add_video_parser(commands) -> argparse.ArgumentParser:
                    help="deprecated alias of --fps N/3 (frames per 3 s decision)")
     p.add_argument("--camera", choices=("follow", "top_down"), default="follow",
                    help="MuJoCo camera of the left panel (default: %(default)s)")
-    p.add_argument("--encoder", choices=("auto", "pyav", "opencv"), default="auto",
-                   help="auto: PyAV if installed, else OpenCV (.webm only) (default: "
-                        "%(default)s)")
+    p.add_argument("--encoder", choices=("auto", "pyav", "opencv", "opencv-vp8"),
+                   default="auto",
+                   help="auto: PyAV if installed, else OpenCV VP9 (.webm only); opencv-vp8: "
+                        "OpenCV's VP8, faster than its VP9 (default: %(default)s)")
     p.add_argument("--size", default="1280x480", metavar="WxH",
                    help="frame size in pixels (default: %(default)s)")
     p.add_argument("--still", default=None, metavar="FILE.png",

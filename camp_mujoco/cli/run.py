@@ -28,7 +28,8 @@ On one scenario (default: the default one), in this order:
 Table columns, per method, over the evaluation starts: success rate; mean full-reward
 return, and its IQM with a 95 % percentile-bootstrap CI over the starts (one training seed:
 the interval is over starts, not seeds; ``camp benchmark`` does seeds); fraction of the
-oracle's return (mean / the oracle's mean, when the oracle's mean is positive); path length
+oracle's return (`camp_mujoco.experiments.metrics.fraction_of_oracle`: IQM over the starts /
+the oracle's IQM over the same starts, when positive); path length
 ratio (over the shortest collision-free path, successful episodes only); handovers; mean
 serving RSRP; time below -100 dBm; K codevectors (the Q-table rows of a learner).
 
@@ -72,10 +73,10 @@ ROLLOUT_FIELDS = ("backend", "decision", "time_s", "x_m", "y_m", "yaw_rad", "ser
 _CONFIG_FILES = {"value-aware Q-ODA": "voda", "Q-ODA": "oda", "grid Q-learning": "grid"}
 #: The main job's video of the MuJoCo rollout (`camp_mujoco.recording.video.write_video`): 2.5
 #: frames per simulated second (every 20th 50 Hz tick, 7.5 frames per 3 s decision) played
-#: 8x faster (20 frames/s), 800 x 300 px, the follow camera. Without the ``video`` extra
-#: OpenCV encodes VP9 at ~30-50 ms a frame of this size on this machine, so a 50-decision
-#: episode (375 frames) costs ~15-20 s; `VIDEO_DECISIONS` bounds it for a policy that
-#: wanders.
+#: 8x faster (20 frames/s), 800 x 300 px, the follow camera, encoded by
+#: `fast_webm_encoder` (PyAV's real-time VP9 with the ``video`` extra, else OpenCV's VP8:
+#: on this 2-core machine under load OpenCV's VP9 took ~250 ms a frame of this size, its
+#: VP8 ~60 ms). `VIDEO_DECISIONS` bounds the clip for a policy that wanders.
 VIDEO = {"fps": 2.5, "speed": 8.0, "size": (800, 300), "camera": "follow"}
 VIDEO_DECISIONS = 80
 VIDEO_FILE, VIDEO_STILL = "mujoco_rollout.webm", "mujoco_rollout.png"
@@ -128,9 +129,9 @@ def main_job_specs(scenario: str, seed: int = 0, episodes: int | None = None,
 
 # ---------------------------------------------------------------------------- table
 def _table_rows(records: dict[str, dict]) -> list[dict]:
-    from camp_mujoco.experiments.metrics import iqm_ci
+    from camp_mujoco.experiments.metrics import fraction_of_oracle, iqm, iqm_ci
 
-    oracle_mean = records["oracle"]["summary"]["mean_full_return"]
+    oracle_iqm = iqm(np.array([p["full_return"] for p in records["oracle"]["per_start"]], float))
     rows = []
     for label, record in records.items():
         s = record["summary"]
@@ -142,8 +143,7 @@ def _table_rows(records: dict[str, dict]) -> list[dict]:
             "success_rate": s["success_rate"],
             "mean_full_return": s["mean_full_return"],
             "iqm_full_return": point, "iqm_ci_low": low, "iqm_ci_high": high,
-            "fraction_of_oracle": (s["mean_full_return"] / oracle_mean if oracle_mean > 0
-                                   else float("nan")),
+            "fraction_of_oracle": fraction_of_oracle(point, oracle_iqm),
             "path_length_ratio": s["mean_relative_path_length"],
             "mean_handovers": s["mean_handovers"],
             "mean_rsrp_dbm": s["mean_rsrp_dbm"],
@@ -327,13 +327,14 @@ def _video(out: Path, config, agent, start, max_decisions: int, progress: bool |
     summary."""
     import gymnasium as gym
 
-    from camp_mujoco.recording.video import write_video
+    from camp_mujoco.recording.video import fast_webm_encoder, write_video
 
     env = gym.make("camp_mujoco/CampNavMujoco-v0", **config.env.make_kwargs())
     try:
         return write_video(out / VIDEO_FILE, env, agent.greedy_action, start=start,
                            max_decisions=max_decisions, fps=VIDEO["fps"], speed=VIDEO["speed"],
-                           size=VIDEO["size"], camera=VIDEO["camera"], progress=progress,
+                           size=VIDEO["size"], camera=VIDEO["camera"],
+                           encoder=fast_webm_encoder(), progress=progress,
                            still=out / VIDEO_STILL)
     finally:
         env.close()
@@ -347,7 +348,7 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
                  video: bool = True, progress: bool | None = None,
                  command: str = "camp run") -> dict:
     """The main job (module docstring); returns the report document (``report.json``)."""
-    from camp_mujoco.experiments.benchmark import machine_line
+    from camp_mujoco.experiments.provenance import machine_line
     from camp_mujoco.experiments.evaluation import shortest_length_m
     from camp_mujoco.experiments.sweep import check_specs, learner_config, run_sweep
     from camp_mujoco.experiments.training import load_checkpoint
@@ -495,7 +496,8 @@ def _markdown(doc: dict, records: dict, figures: list[Path]) -> str:
         f"Learners trained on the kinematic env (training seed {doc['seed']}); every method "
         f"evaluated greedily on the same {n} fixed evaluation starts and scored with the full "
         "reward (all terms weighted 1). IQM and its 95 % percentile-bootstrap CI are over the "
-        "starts; fraction of oracle = mean return / the oracle's mean return (when positive); "
+        "starts; fraction of oracle = IQM return / the oracle's IQM return over the same "
+        "starts (when positive); "
         "path length ratio over the shortest collision-free path, successful episodes only; "
         "handovers, RSRP and time below -100 dBm are means over the starts.", "",
         *_markdown_table(rows), "",

@@ -23,6 +23,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 
+from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.viz.map_view import MapCanvas
 
 __all__ = ["render_frame", "map_frame", "draw_hud", "fit", "hud_lines", "ticks_per_frame",
@@ -170,7 +171,7 @@ def reconstruct_yaws(positions: np.ndarray, start_xy, yaw0: float, yaw1: float) 
     idx = np.concatenate(([-1.0], np.flatnonzero(moving).astype(float), [n - 1.0]))
     vals = np.concatenate(([yaw0], np.arctan2(d[moving, 1], d[moving, 0]), [yaw1]))
     vals = np.unwrap(vals)
-    return (np.interp(np.arange(n, dtype=float), idx, vals) + math.pi) % (2 * math.pi) - math.pi
+    return wrap_angle(np.interp(np.arange(n, dtype=float), idx, vals))
 
 
 def rsrp_at(times, info: dict) -> np.ndarray:

@@ -38,7 +38,6 @@ import csv
 import io
 import math
 import os
-import platform
 from collections import defaultdict
 from pathlib import Path
 
@@ -47,7 +46,8 @@ import numpy as np
 from camp_mujoco.experiments.deep_rl import track_of
 from camp_mujoco.experiments.figures import (codebook_figure, draw_map, draw_tracks, pyplot,
                                              save_figure)
-from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci
+from camp_mujoco.experiments.metrics import fraction_of_oracle, iqm_ci, iqm_difference_ci
+from camp_mujoco.experiments.provenance import machine_line
 from camp_mujoco.experiments.sweep import (DEEP_RL_METHODS, PLANNERS, RunSpec, SweepError,
                                           load_results, run_sweep)
 from camp_mujoco.files.atomic import atomic_write_text
@@ -55,7 +55,7 @@ from camp_mujoco.scenario import scenario_label
 
 __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
            "build_specs", "aggregate", "attach_training_info", "write_tables", "write_figures",
-           "run_benchmark", "machine_line"]
+           "run_benchmark"]
 
 #: Learners on the masked track: ``masked_<method>`` is ``<method>`` acting, bootstrapping
 #: and exploring over the headings the env's lidar mask allows (``agent.use_action_mask``;
@@ -179,8 +179,9 @@ def _final_k(runs: list[dict]) -> float:
 
 def aggregate(records: list[dict]) -> list[dict]:
     """One row per (scenario, label): IQM over seeds of each seed's mean full return, with
-    a 95 % bootstrap CI, mean success rate and mean final K; ``fraction_of_oracle`` is the
-    row's IQM over the oracle's (NaN without an oracle row or when it is 0)."""
+    a 95 % bootstrap CI, mean success rate and mean final K; ``fraction_of_oracle`` is
+    `camp_mujoco.experiments.metrics.fraction_of_oracle` of the row's IQM and the oracle
+    row's (NaN without an oracle row or when the oracle's IQM is not positive)."""
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in records:
         groups[(scenario_label(r["scenario"]), r["label"] or r["method"])].append(r)
@@ -199,8 +200,8 @@ def aggregate(records: list[dict]) -> list[dict]:
     oracle = {r["scenario"]: r["iqm_full_return"] for r in rows if r["method"] == "oracle"}
     for row in rows:
         ref = oracle.get(row["scenario"])
-        row["fraction_of_oracle"] = (row["iqm_full_return"] / ref
-                                     if ref not in (None, 0) else float("nan"))
+        row["fraction_of_oracle"] = (fraction_of_oracle(row["iqm_full_return"], ref)
+                                     if ref is not None else float("nan"))
     return rows
 
 
@@ -240,23 +241,6 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
                             "oda_success": oda["success_rate"], "grid_success": grid["success_rate"],
                             "oda_seeds": oda["seeds"], "grid_seeds": grid["seeds"]})
     return out
-
-
-def machine_line() -> str:
-    """One line: CPU model, logical cores, Python and key package versions."""
-    import gymnasium
-    import mujoco
-
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f
-                        if line.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return (f"{cpu}, {os.cpu_count()} logical cores, Python {platform.python_version()}, "
-            f"numpy {np.__version__}, mujoco {mujoco.__version__}, "
-            f"gymnasium {gymnasium.__version__}")
 
 
 CSV_FIELDS = ("key", "scenario", "label", "method", "seed", "success_rate", "mean_full_return",

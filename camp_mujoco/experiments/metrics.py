@@ -28,7 +28,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["EpisodeMetrics", "episode_metrics", "iqm", "iqm_ci", "iqm_difference_ci", "full_return",
+__all__ = ["EpisodeMetrics", "episode_metrics", "iqm", "iqm_ci", "iqm_difference_ci",
+           "fraction_of_oracle", "full_return",
            "weighted_percentile", "link_metrics", "POOR_RSRP_DBM", "HANDOVER_INTERRUPTION_S",
            "THROUGHPUT_PERCENTILE"]
 
@@ -206,6 +207,22 @@ def episode_metrics(infos: Sequence[dict], shortest_length_m: float | None = Non
 def iqm(values: np.ndarray) -> float:
     """Interquartile mean: the mean of the middle 50 % (``trim_mean(x, 0.25)``)."""
     return float(stats.trim_mean(np.asarray(values, float).ravel(), 0.25))
+
+
+def fraction_of_oracle(method_iqm: float, oracle_iqm: float) -> float:
+    """A method's full-reward return as a fraction of the oracle's, both as IQMs of the
+    same kind of sample: ``method_iqm / oracle_iqm``, NaN unless ``oracle_iqm > 0`` (a
+    ratio to a non-positive reference means nothing).
+
+    The one definition of every table's "fraction of oracle": in ``camp benchmark`` the
+    IQM over seeds of each seed's mean return on the fixed evaluation starts (the oracle,
+    deterministic, has one seed: its mean return); in ``camp run`` (one training seed) the
+    IQM over the evaluation starts of the per-start return. 1.0 is the oracle's return.
+    """
+    method_iqm, oracle_iqm = float(method_iqm), float(oracle_iqm)
+    if not math.isfinite(oracle_iqm) or oracle_iqm <= 0:
+        return float("nan")
+    return method_iqm / oracle_iqm
 
 
 def iqm_ci(values: np.ndarray, confidence: float = 0.95, n_resamples: int = 2000,

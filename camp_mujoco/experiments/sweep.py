@@ -43,12 +43,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from camp_mujoco.files.atomic import atomic_write_text
+from camp_mujoco.planners.policy import PLANNERS, planner_policy
 
 __all__ = ["PLANNERS", "DEEP_RL_METHODS", "PLANNER_EVAL", "BACKENDS", "RunSpec", "SweepError", "check_specs",
            "learner_config", "planner_policy", "run_one", "run_sweep", "load_results",
            "result_path", "process_pool"]
 
-PLANNERS = ("astar", "oracle")
 #: Deep-RL baselines (`camp_mujoco.experiments.deep_rl`; needs the ``sb3`` extra).
 DEEP_RL_METHODS = ("dqn", "ppo", "maskable_ppo")
 #: Evaluation starts of planner runs, matching the shipped training configs.
@@ -107,25 +107,6 @@ class RunSpec:
     @property
     def name(self) -> str:
         return self.label or self.method
-
-
-def planner_policy(name: str, env):
-    """The map-aware planner ``name`` (`PLANNERS`) as a policy for ``env`` (the oracle is
-    solved here: 5-60 s per scenario on this 2-core machine, and its evaluation simulates
-    every start twice, so it is the slowest planner to evaluate)."""
-    if name == "astar":
-        from camp_mujoco.planners.astar import AStarPolicy
-
-        return AStarPolicy(env)
-    from camp_mujoco.planners.decision_model import DecisionModel
-    from camp_mujoco.planners.oracle import OraclePolicy, solve_oracle
-
-    u = env.unwrapped
-    model = DecisionModel.from_backend("kinematic", step_length=u.step_length,
-                                       params=u.robot_params)
-    solution = solve_oracle(u.layout, u.radio_map, u.scenario.radio_config, model,
-                            weights=u.reward_weights, params=u.reward_params)
-    return OraclePolicy(env, solution)
 
 
 def run_one(spec: RunSpec, work_dir: str | os.PathLike, progress: bool | None = False,

@@ -181,7 +181,7 @@ def run_point(point: TradeoffPoint, out, eval_starts: int = EVAL_STARTS,
     import gymnasium as gym
 
     from camp_mujoco.experiments.evaluation import evaluation_starts
-    from camp_mujoco.experiments.sweep import planner_policy
+    from camp_mujoco.planners.policy import planner_policy
 
     env = gym.make("camp_mujoco/CampNav-v0", scenario=point.scenario,
                    reward_weights=point.weights)

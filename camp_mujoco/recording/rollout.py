@@ -24,12 +24,11 @@ from typing import Callable, Iterator
 import numpy as np
 
 from camp_mujoco.envs.rendering import reconstruct_yaws
+from camp_mujoco.planners.policy import PLANNERS
 
 __all__ = ["RecordingError", "RolloutStep", "PolicySpec", "make_policy", "iter_rollout",
            "check_output", "reconstruct_yaws", "PLANNERS", "BACKEND_ENV_IDS"]
 
-#: Planners ``--planner`` accepts.
-PLANNERS = ("astar", "oracle")
 #: Env id per ``--backend``.
 BACKEND_ENV_IDS = {"mujoco": "camp_mujoco/CampNavMujoco-v0", "kinematic": "camp_mujoco/CampNav-v0"}
 
@@ -122,20 +121,10 @@ def make_policy(*, checkpoint: str | os.PathLike | None = None, planner: str | N
 
     if planner not in PLANNERS:
         raise RecordingError(f"planner {planner!r}: use one of {', '.join(PLANNERS)}")
+    from camp_mujoco.planners.policy import planner_policy
+
     env = gym.make(env_id, scenario=scenario or "default", **kwargs)
-    if planner == "astar":
-        from camp_mujoco.planners.astar import AStarPolicy
-
-        return PolicySpec(AStarPolicy(env), "astar", env)
-    from camp_mujoco.planners.decision_model import DecisionModel
-    from camp_mujoco.planners.oracle import OraclePolicy, solve_oracle
-
-    u = env.unwrapped
-    model = DecisionModel.from_backend("kinematic", step_length=u.step_length,
-                                       params=u.robot_params)
-    solution = solve_oracle(u.layout, u.radio_map, u.scenario.radio_config, model,
-                            weights=u.reward_weights, params=u.reward_params)
-    return PolicySpec(OraclePolicy(env, solution), "oracle", env)
+    return PolicySpec(planner_policy(planner, env), planner, env)
 
 
 @dataclass

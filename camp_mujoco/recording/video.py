@@ -17,9 +17,11 @@ is VP9 with libvpx's real-time settings (``deadline=realtime``, ``cpu-used=8``,
 ``row-mt=1``, constant quality ``crf=32``), ``.mp4`` is H.264 (libx264 ``preset=veryfast``,
 ``crf=23``, yuv420p, ``+faststart``), both play in browsers. ``"opencv"``: ``.webm`` VP9
 from the headless OpenCV wheel, no extra needed but libvpx's default (slow) settings,
-which OpenCV does not expose (opencv/opencv#24570); it cannot write H.264. ``"auto"``
-(default): PyAV when it is installed, else OpenCV for ``.webm``. Measured speeds:
-``benchmarks/results/video_encode.md``.
+which OpenCV does not expose (opencv/opencv#24570); it cannot write H.264.
+``"opencv-vp8"``: ``.webm`` VP8 from the same wheel, about 4-10x faster than its VP9 and
+still browser-playable, at larger files (`fast_webm_encoder` picks it when PyAV is
+missing). ``"auto"`` (default): PyAV when it is installed, else OpenCV VP9 for ``.webm``.
+Measured speeds: ``benchmarks/results/video_encode.md``.
 """
 
 from __future__ import annotations
@@ -37,11 +39,11 @@ from camp_mujoco.files.atomic import atomic_path
 from camp_mujoco.recording.rollout import RecordingError, check_output, iter_rollout
 
 __all__ = ["write_video", "write_frames", "open_video_writer", "resolve_encoder",
-           "check_video_size", "VIDEO_SUFFIXES", "ENCODERS", "VIDEO_CAMERAS", "DEFAULT_FPS",
+           "check_video_size", "fast_webm_encoder", "VIDEO_SUFFIXES", "ENCODERS", "VIDEO_CAMERAS", "DEFAULT_FPS",
            "MAX_PLAYBACK_FPS", "VideoFrames"]
 
 VIDEO_SUFFIXES = (".webm", ".mp4")
-ENCODERS = ("auto", "pyav", "opencv")
+ENCODERS = ("auto", "pyav", "opencv", "opencv-vp8")
 VIDEO_CAMERAS = ("follow", "top_down")  #: the MuJoCo camera of the left panel
 DEFAULT_FPS = 10.0  #: frames per simulated second
 MAX_PLAYBACK_FPS = 240.0  #: frames per second of playback (fps x speed), at most
@@ -58,15 +60,15 @@ PYAV_CODECS = {
 
 
 class _OpenCVWriter:
-    name = "opencv:vp9"
-
-    def __init__(self, path: Path, fps: float, size: tuple[int, int]):
+    def __init__(self, path: Path, fps: float, size: tuple[int, int], codec: str = "vp9"):
         import cv2
 
+        self.name = f"opencv:{codec}"
         self._cv2 = cv2
-        self._w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"VP90"), fps, size)
-        if not self._w.isOpened():  # pragma: no cover - the wheel has VP9
-            raise RecordingError(f"{path}: OpenCV cannot open a VP9 writer")
+        fourcc = {"vp9": "VP90", "vp8": "VP80"}[codec]
+        self._w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, size)
+        if not self._w.isOpened():  # pragma: no cover - the wheel has VP8 and VP9
+            raise RecordingError(f"{path}: OpenCV cannot open a {codec.upper()} writer")
 
     def write(self, rgb: np.ndarray) -> None:
         self._w.write(self._cv2.cvtColor(rgb, self._cv2.COLOR_RGB2BGR))
@@ -128,19 +130,25 @@ def _has_pyav() -> bool:
     return True
 
 
+def fast_webm_encoder() -> str:
+    """The fastest ``.webm`` encoder installed: ``"pyav"`` (real-time VP9, the ``video``
+    extra) or else ``"opencv-vp8"`` (core dependencies only)."""
+    return "pyav" if _has_pyav() else "opencv-vp8"
+
+
 def resolve_encoder(path: str | os.PathLike, encoder: str = "auto") -> str:
-    """``"pyav"`` or ``"opencv"``: the encoder that writes ``path`` (its suffix) for
+    """``"pyav"``, ``"opencv"`` or ``"opencv-vp8"``: the encoder that writes ``path`` (its suffix) for
     ``encoder`` (one of `ENCODERS`). Raises `RecordingError` for an unknown encoder, a
     missing PyAV where it is needed (``.mp4``, or ``encoder="pyav"``) and OpenCV asked for
     ``.mp4`` (it has no H.264)."""
     suffix = Path(path).suffix.lower()
     if encoder not in ENCODERS:
         raise RecordingError(f"encoder {encoder!r}: use one of {', '.join(ENCODERS)}")
-    if encoder == "opencv":
+    if encoder in ("opencv", "opencv-vp8"):
         if suffix == ".mp4":
             raise RecordingError(f"{path}: OpenCV cannot write H.264 .mp4 (its wheel has no "
                                  "x264); use encoder 'pyav' or write .webm")
-        return "opencv"
+        return encoder
     if _has_pyav():
         return "pyav"
     if encoder == "pyav" or suffix == ".mp4":
@@ -159,9 +167,10 @@ def open_video_writer(path: str | os.PathLike, fps: float, size: tuple[int, int]
     if suffix not in VIDEO_SUFFIXES:
         raise RecordingError(f"{path}: unknown video extension {path.suffix or '(none)'!r}; "
                              f"use one of {', '.join(VIDEO_SUFFIXES)}")
-    if resolve_encoder(path, encoder) == "pyav":
+    kind = resolve_encoder(path, encoder)
+    if kind == "pyav":
         return _PyAVWriter(path, fps, size, suffix)
-    return _OpenCVWriter(path, fps, size)
+    return _OpenCVWriter(path, fps, size, codec="vp8" if kind == "opencv-vp8" else "vp9")
 
 
 def _check_rate(name: str, value, what: str) -> float:

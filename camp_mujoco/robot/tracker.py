@@ -73,8 +73,10 @@ __all__ = ["HeadingTracker", "TickCommand", "wrap_angle", "validate_decision"]
 TWO_PI = 2.0 * math.pi
 
 
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
+def wrap_angle(a):
+    """Wrap an angle [rad] to [-pi, pi): a float, or a numpy array element-wise (the one
+    angle wrap of the package; the same floating-point operations everywhere, so wrapped
+    poses agree bit for bit)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
@@ -175,7 +177,7 @@ class HeadingTracker:
         """
         p = self.params
         inp, out = self._inp, self._out
-        e = (self.heading - yaw + math.pi) % TWO_PI - math.pi
+        e = wrap_angle(self.heading - yaw)
         ae = abs(e)
         w_des = min(p.max_yaw_rate, p.heading_gain * ae, math.sqrt(self._omega_brake * ae),
                     self._yaw_brake * max(0.0, time_left - self._t_yaw))

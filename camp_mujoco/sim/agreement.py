@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.world.layout import Goal, Layout, Rect
 
 __all__ = ["Agreement", "compare_backends", "empty_hall", "random_decisions", "record_mujoco",
@@ -70,7 +71,7 @@ class Agreement:
 
 
 def _yaw_err(a: float, b: float) -> float:
-    return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+    return abs(wrap_angle(a - b))
 
 
 def record_mujoco(params: RobotParams, seqs, step_length_m: float = 1.0) -> list[list[tuple]]:

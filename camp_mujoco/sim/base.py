@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from camp_mujoco.robot.params import RobotConfigError, RobotParams
-from camp_mujoco.robot.tracker import HeadingTracker, validate_decision
+from camp_mujoco.robot.tracker import HeadingTracker, validate_decision, wrap_angle
 from camp_mujoco.world.layout import Layout
 
 __all__ = ["Backend", "DecisionResult", "Pose", "TickHook"]
@@ -170,7 +170,7 @@ class Backend(ABC):
             raise RobotConfigError(
                 f"start pose ({x:.3f}, {y:.3f}) is in collision: clearance {c:.3f} m < robot "
                 f"radius {self.layout.robot_radius:.3f} m (inside or touching a shelf/wall)")
-        return x, y, (yaw + math.pi) % (2 * math.pi) - math.pi
+        return x, y, wrap_angle(yaw)
 
     @abstractmethod
     def _reset(self, x: float, y: float, yaw: float) -> None: ...

@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from camp_mujoco.robot.tracker import HeadingTracker
+from camp_mujoco.robot.tracker import HeadingTracker, wrap_angle
 from camp_mujoco.sim.base import Backend, DecisionResult
 
 __all__ = ["KinematicBackend", "DecisionTable", "Decisions", "closed_loop", "table_pair",
@@ -167,7 +167,7 @@ class KinematicBackend(Backend):
         """Teleport (at rest) without the collision check of `reset` and without resetting
         the clock (used to compare single decisions against MuJoCo)."""
         x, y, yaw = (float(c) for c in pose)
-        yaw = (yaw + math.pi) % _TWO_PI - math.pi
+        yaw = wrap_angle(yaw)
         self._reset(x, y, yaw)
         self._pose = (x, y, yaw)
 
@@ -212,7 +212,7 @@ class KinematicBackend(Backend):
             out[8] = self._tick_t + self.time
             check, wrap = True, True
         else:
-            e0 = (heading - yaw0 + math.pi) % _TWO_PI - math.pi
+            e0 = wrap_angle(heading - yaw0)
             u = e0 / BIN_RAD
             k = math.floor(u)
             if k >= TABLE_HALF_BINS:  # rounding at e0 -> +pi
@@ -400,7 +400,7 @@ class DecisionTable:
                    ) -> "Decisions":
         """`lookup` of one robot from Python floats, element by element as there
         (``rows``: its (1,) x0, y0, yaw0 arrays, kept by the result)."""
-        u = ((heading - yaw0 + math.pi) % _TWO_PI - math.pi) / BIN_RAD
+        u = wrap_angle(heading - yaw0) / BIN_RAD
         k = min(math.floor(u), TABLE_HALF_BINS - 1)
         f = u - k
         k += TABLE_HALF_BINS
@@ -464,7 +464,7 @@ class Decisions:
                  else table._yaw_len[k:k + 1, t])
             out = np.matmul(w, m)
             if wrap:
-                out[0, 0, 0] = (out.item(0) + math.pi) % _TWO_PI - math.pi
+                out[0, 0, 0] = wrap_angle(out.item(0))
             return out[:, 0, 0], out[:, 1, 1]
         n = len(self.k)
         m = self.table._yaw_len[self.k, tick]  # (N, 3, 2)

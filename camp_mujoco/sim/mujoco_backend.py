@@ -24,6 +24,7 @@ import numpy as np
 import mujoco
 
 from camp_mujoco.robot.params import RobotConfigError
+from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.sim.base import Backend, DecisionResult
 from camp_mujoco.sim.scene import build_scene
 
@@ -204,7 +205,7 @@ class MujocoBackend(Backend):
         if not np.isfinite(out).all():
             raise FloatingPointError("MuJoCo state became non-finite during a decision")
         self._enc_prev = np.array(enc_prev)
-        oyaw = (oyaw + math.pi) % (2 * math.pi) - math.pi
+        oyaw = wrap_angle(oyaw)
         self._odo = [ox, oy, oyaw]
         self.odometry_pose = (ox, oy, oyaw)
         t = self.time + dt * np.arange(1, T + 1)

@@ -52,8 +52,8 @@ def test_camp_run_quick_report_matches_records(tmp_path):
         assert [p["start"] for p in record["per_start"]] == starts
 
     # the table is the records' numbers
-    oracle_mean = np.mean([p["full_return"] for p in records["oracle"]["per_start"]])
-    assert oracle_mean > 0
+    oracle_iqm = iqm(np.array([p["full_return"] for p in records["oracle"]["per_start"]]))
+    assert oracle_iqm > 0
     for row in doc["rows"]:
         per_start = records[row["method"]]["per_start"]
         returns = np.array([p["full_return"] for p in per_start])
@@ -61,7 +61,7 @@ def test_camp_run_quick_report_matches_records(tmp_path):
         assert row["iqm_full_return"] == pytest.approx(iqm(returns))
         assert row["iqm_ci_low"] <= row["iqm_full_return"] <= row["iqm_ci_high"]
         assert row["success_rate"] == pytest.approx(np.mean([p["success"] for p in per_start]))
-        assert row["fraction_of_oracle"] == pytest.approx(returns.mean() / oracle_mean)
+        assert row["fraction_of_oracle"] == pytest.approx(iqm(returns) / oracle_iqm)
         assert row["mean_handovers"] == pytest.approx(np.mean([p["handovers"] for p in per_start]))
         assert row["mean_rsrp_dbm"] == pytest.approx(np.mean([p["mean_rsrp_dbm"] for p in per_start]))
         assert row["mean_time_below_poor_s"] == pytest.approx(

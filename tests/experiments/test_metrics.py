@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from camp_mujoco.experiments.metrics import (episode_metrics, full_return, iqm, iqm_ci,
-                                             iqm_difference_ci)
+from camp_mujoco.experiments.metrics import (episode_metrics, fraction_of_oracle, full_return,
+                                             iqm, iqm_ci, iqm_difference_ci)
 
 
 def _info(delay, signal, handover, n_ho, dist, t, rsrp, dt, success=False, collided=False):
@@ -51,6 +51,14 @@ def test_iqm_by_hand():
     assert point == pytest.approx(4.5) and low <= point <= high
     assert iqm_ci([3.0, 3.0, 3.0]) == (3.0, 3.0, 3.0)
     assert iqm_ci(np.arange(1, 9), seed=1) == iqm_ci(np.arange(1, 9), seed=1)
+
+
+def test_fraction_of_oracle_by_hand():
+    # IQM / IQM: the middle halves of 1..8 (4.5) and of 2..16 (9.0)
+    assert fraction_of_oracle(iqm(np.arange(1, 9)), iqm(np.arange(2, 17, 2))) == pytest.approx(0.5)
+    assert fraction_of_oracle(-30.0, 120.0) == pytest.approx(-0.25)
+    for oracle in (0.0, -5.0, float("nan"), float("inf")):
+        assert math.isnan(fraction_of_oracle(10.0, oracle))
 
 
 def test_iqm_difference_ci_by_hand():

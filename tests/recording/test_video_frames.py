@@ -300,6 +300,7 @@ def _clip(n=12, size=(128, 64)):
     ("clip.webm", "pyav", "pyav:libvpx-vp9"),
     ("clip.mp4", "pyav", "pyav:libx264"),
     ("clip.webm", "opencv", "opencv:vp9"),
+    ("clip.webm", "opencv-vp8", "opencv:vp8"),
 ])
 def test_each_encoder_writes_a_readable_clip(tmp_path, name, encoder, codec):
     if encoder == "pyav":
@@ -352,13 +353,19 @@ def test_camp_video_rejects_non_positive_rates_at_parse_time(tmp_path, capsys, f
 
 
 def test_encoder_choice_with_and_without_pyav(monkeypatch):
-    from camp_mujoco.recording.video import resolve_encoder
+    from camp_mujoco.recording.video import fast_webm_encoder, resolve_encoder
 
     if importlib.util.find_spec("av") is not None:
         assert resolve_encoder("a.webm") == resolve_encoder("a.mp4") == "pyav"
     assert resolve_encoder("a.webm", "opencv") == "opencv"
+    assert resolve_encoder("a.webm", "opencv-vp8") == "opencv-vp8"
+    with pytest.raises(RecordingError, match="cannot write H.264"):
+        resolve_encoder("a.mp4", "opencv-vp8")
+    if importlib.util.find_spec("av") is not None:
+        assert fast_webm_encoder() == "pyav"
     monkeypatch.setitem(sys.modules, "av", None)  # `import av` now raises ImportError
     assert resolve_encoder("a.webm") == "opencv"  # the no-extra fallback
+    assert fast_webm_encoder() == "opencv-vp8"  # the main job's choice without the extra
     with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
         resolve_encoder("a.webm", "pyav")
     with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
