@@ -1,6 +1,8 @@
 """Learning core: quantizers (grid, SVQ, SOM, ODA, value-aware ODA), divergences, normalisation and the hybrid
-Q-learning agent. Imports nothing of the rest of camp_mujoco and nothing of MuJoCo; works on
-any Gymnasium environment with a 1-D Box observation and a Discrete action."""
+Q-learning agent. Imports nothing of the rest of camp_mujoco but the file helpers
+(`camp_mujoco.files`: atomic writes, .npz checks), nothing of MuJoCo, and gymnasium only when
+an agent is built or loaded (its spaces); works on any Gymnasium environment with a 1-D Box
+observation and a Discrete action. (pyproject.toml's import-linter contracts check this.)"""
 
 from .divergences import GeneralizedI, Mahalanobis, SquaredEuclidean, make_divergence
 from .errors import AgentConfigError, CheckpointError, ObservationError
