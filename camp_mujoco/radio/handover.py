@@ -30,7 +30,8 @@ import math
 
 import numpy as np
 
-__all__ = ["A3HandoverTracker", "a3_quiet_patches", "QUIET_MARGIN_DB", "NOT_HELD"]
+__all__ = ["A3HandoverTracker", "a3_along_paths", "a3_quiet_patches", "QUIET_MARGIN_DB",
+           "NOT_HELD"]
 
 _EPS = 1e-9
 
@@ -217,3 +218,90 @@ class A3HandoverTracker:
         if self.serving is None:
             raise RuntimeError("call reset() before skip_quiet()")
         self.timers_s[:] = NOT_HELD
+
+
+def a3_along_paths(rsrp: np.ndarray, serving: int, live: np.ndarray, dt: np.ndarray,
+                   hysteresis_db: float, offset_db: float, time_to_trigger_s: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The A3 rule of `A3HandoverTracker` along many paths at once, timers starting at zero.
+
+    Args:
+        rsrp: (C, N, S) RSRP of every cell at the S samples of N paths [dBm].
+        serving: serving cell at the start of every path.
+        live: (N, S) samples that exist (a path cut short ends early).
+        dt: (S,) time each sample stands for [s].
+
+    Returns:
+        (handovers (N,), serving cell after each sample (N, S)).
+
+    The entering condition of each neighbour is evaluated at every sample. With a constant
+    ``dt`` a timer reaches the time-to-trigger at sample k exactly when the condition held
+    at the last L samples (L the samples the tracker's timer needs), which a running count
+    gives; otherwise the timer is the time since the last sample where the condition
+    failed. The first sample where any timer is ready hands over to the strongest ready
+    neighbour and resets every timer; the loop repeats on the paths that handed over.
+    """
+    n_cells, n, s_len = rsrp.shape
+    k = np.arange(s_len)
+    dt = np.asarray(dt, dtype=float)
+    cum = np.cumsum(dt)
+    cum0 = np.concatenate([[0.0], cum])
+    steady = s_len < 2 or np.ptp(dt) <= 1e-12
+    need = int(np.searchsorted(cum - cum[:1], time_to_trigger_s - _EPS)) + 1  # samples from a reset
+    after = np.full((n, s_len), serving, dtype=np.int64)
+    handovers = np.zeros(n, dtype=np.int64)
+    if n_cells < 2 or n == 0 or (steady and need > s_len):
+        return handovers, after
+    rows = np.arange(n)
+    sub = rsrp
+    current = np.full(n, serving, dtype=np.int64)
+    start = np.zeros(n, dtype=np.int64)
+    first_pass = True
+    while rows.size:
+        m = rows.size
+        ar = np.arange(m)
+        rp = sub[serving] if first_pass else sub[current, ar]  # (m, S)
+        entering = sub - hysteresis_db > rp + offset_db  # the tracker's own expression
+        if first_pass:
+            entering[serving] = False
+        else:
+            entering[current, ar] = False
+        mask = live[rows]
+        if not first_pass:
+            mask = mask & (k[None, :] >= start[:, None])
+        entering &= mask
+        has = entering.any(axis=(0, 2))
+        if not has.all():
+            if not has.any():
+                break
+            rows, sub, entering, current = rows[has], sub[:, has], entering[:, has], current[has]
+            m = rows.size
+            ar = np.arange(m)
+        if steady:
+            # held on [k - need + 1, k] <=> the running count grew by `need` over it (a run
+            # cannot start before the last reset: entering is False before `start`)
+            run = np.cumsum(entering, axis=2, dtype=np.int32)
+            fire = np.zeros(entering.shape, dtype=bool)
+            fire[:, :, need - 1] = run[:, :, need - 1] == need
+            if need < s_len:
+                fire[:, :, need:] = (run[:, :, need:] - run[:, :, :-need]) == need
+        else:
+            last_off = np.maximum.accumulate(np.where(entering, -1, k), axis=2)
+            held_s = cum0[k + 1] - cum0[np.minimum(last_off + 2, k + 1)]  # since first held
+            fire = entering & (held_s >= time_to_trigger_s - _EPS)
+        fire_any = fire.any(axis=0)  # (m, S)
+        fired = fire_any.any(axis=1)
+        if not fired.any():
+            break
+        rows, sub, fire, fire_any = rows[fired], sub[:, fired], fire[:, fired], fire_any[fired]
+        m = rows.size
+        ar = np.arange(m)
+        first = fire_any.argmax(axis=1)
+        ready = fire[:, ar, first]  # (C, m)
+        best = np.argmax(np.where(ready, sub[:, ar, first], -np.inf), axis=0)
+        handovers[rows] += 1
+        after[rows] = np.where(k[None, :] >= first[:, None], best[:, None], after[rows])
+        current = best
+        start = first + 1
+        first_pass = False
+    return handovers, after

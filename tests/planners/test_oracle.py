@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from camp_mujoco.envs.reward import RewardParams, RewardWeights
-from camp_mujoco.planners import oracle as oracle_module
+from camp_mujoco.planners.oracle import mdp as oracle_module
 from camp_mujoco.planners.decision_model import DecisionModel
-from camp_mujoco.planners.oracle import (OraclePolicy, a3_along_paths, oracle_mdp,
-                                         solve_oracle)
+from camp_mujoco.planners.oracle import OraclePolicy, oracle_mdp, solve_oracle
+from camp_mujoco.radio.handover import a3_along_paths
 from camp_mujoco.radio import BaseStation, RadioConfig, RadioMap
 from camp_mujoco.radio.handover import A3HandoverTracker
 from camp_mujoco.world import Box, Goal, Layout, Rect
