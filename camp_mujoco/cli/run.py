@@ -268,58 +268,6 @@ def _finite_tree(obj):
 
 
 # ---------------------------------------------------------------------------- figures
-def _figures(out: Path, scenario: str, specs: dict[str, RunSpec], agent, rollout: dict | None
-             ) -> list[Path]:
-    import gymnasium as gym
-
-    from camp_mujoco.experiments.figures import (codebook_figure, draw_map, draw_tracks, pyplot,
-                                                 save_figure)
-    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
-
-    plt = pyplot()
-    env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
-    u = env.unwrapped
-    tracks, styles = {}, {}
-    for label, spec in specs.items():
-        path = out / "work" / spec.key / TRAJECTORIES
-        if path.is_file():
-            tracks[label] = load_trajectories(path)[1][:3]
-    if rollout is not None and "mujoco" in rollout["backends"]:
-        tracks[f"{PRIMARY} in MuJoCo (start 1)"] = [np.asarray(rollout["backends"]["mujoco"]["trail_xy"])]
-        styles[f"{PRIMARY} in MuJoCo (start 1)"] = "--"
-    written = []
-    fig, ax = plt.subplots(figsize=(7, 7 * u.layout.depth / u.layout.width + 0.4))
-    image = draw_map(ax, env, plt)
-    fig.colorbar(image, ax=ax, shrink=0.8, label="serving RSRP [dBm]")
-    draw_tracks(ax, tracks, styles=styles)
-    ax.set_title(f"{scenario}: greedy trajectories from the first evaluation starts", fontsize=9)
-    written.append(save_figure(fig, out / "trajectories.png", plt))
-
-    written.append(codebook_figure(
-        agent, env, out / "oda_codebook.png", plt,
-        f"{scenario}: {PRIMARY} codevectors (K = {agent.quantizer.K}), Voronoi cells, "
-        "greedy actions"))
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for label in (PRIMARY, "Q-ODA", "grid Q-learning"):
-        curve = out / "work" / specs[label].key / "curve.csv"
-        if curve.is_file():
-            with open(curve) as f:
-                rows = list(csv.DictReader(f))
-            ax.plot([float(r["episode"]) for r in rows],
-                    [float(r["eval_mean_full_return"]) for r in rows], "o-", ms=3, label=label)
-    for label, color in (("A*", "gray"), ("oracle", "k")):
-        record = json.loads((out / "runs" / f"{specs[label].key}.json").read_text())
-        ax.axhline(record["summary"]["mean_full_return"], ls="--", lw=1, color=color, label=label)
-    ax.set_xlabel("training episodes")
-    ax.set_ylabel("greedy mean full return")
-    ax.set_title(f"{scenario}: greedy evaluation during training (fixed starts)", fontsize=9)
-    ax.legend(fontsize=7)
-    written.append(save_figure(fig, out / "curves.png", plt))
-    env.close()
-    return written
-
-
 def _video(out: Path, config, agent, start, max_decisions: int, progress: bool | None) -> dict:
     """Roll the primary learner's greedy policy out in MuJoCo from ``start`` again (the
     same deterministic episode as the comparison, at most ``max_decisions`` decisions) and
@@ -350,6 +298,7 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
     """The main job (module docstring); returns the report document (``report.json``)."""
     from camp_mujoco.experiments.provenance import machine_line
     from camp_mujoco.experiments.evaluation import shortest_length_m
+    from camp_mujoco.experiments.figures import main_job_figures
     from camp_mujoco.experiments.sweep import check_specs, learner_config, run_sweep
     from camp_mujoco.experiments.training import load_checkpoint
     from camp_mujoco.files.atomic import atomic_write_text
@@ -413,7 +362,9 @@ def run_main_job(scenario: str = "default", out: str | os.PathLike = "camp_resul
                         out / "configs" / f"{name}.json")
     _write_rollouts(out, rollout)
     t0 = time.perf_counter()
-    written = _figures(out, scene.name, specs, agent, rollout) if figures else []
+    written = (main_job_figures(out, scene.name, specs, agent, rollout, PRIMARY,
+                                learners=(PRIMARY, "Q-ODA", "grid Q-learning"),
+                                planners=("A*", "oracle")) if figures else [])
     figures_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     clip = None

@@ -14,7 +14,8 @@ import numpy as np
 
 from camp_mujoco.files.atomic import atomic_write_bytes
 
-__all__ = ["pyplot", "save_figure", "draw_map", "draw_tracks", "codebook_figure"]
+__all__ = ["pyplot", "save_figure", "draw_map", "draw_tracks", "codebook_figure",
+           "main_job_figures"]
 
 
 def pyplot():
@@ -93,3 +94,64 @@ def codebook_figure(agent, env, path: Path, plt, title: str) -> Path:
     ax.plot(mu[:, 0], mu[:, 1], "k.", ms=4)
     ax.set_title(title, fontsize=9)
     return save_figure(fig, path, plt)
+
+
+def main_job_figures(out: Path, scenario: str, specs: dict, agent, rollout: dict | None,
+                     primary: str, learners: tuple[str, ...], planners: tuple[str, ...]
+                     ) -> list[Path]:
+    """The three figures of ``camp run`` in ``out``: ``trajectories.png`` (every method of
+    ``specs`` (label -> `RunSpec`) from the first three evaluation starts, stored by its run
+    under ``out/work/<key>``, over the RSRP map, and the MuJoCo track of ``rollout`` dashed),
+    ``oda_codebook.png`` (``agent``'s codevectors, Voronoi cells and greedy actions) and
+    ``curves.png`` (the greedy learning curves of ``learners``, the ``planners``' mean
+    returns as lines). Returns the paths written."""
+    import csv
+    import json
+
+    import gymnasium as gym
+
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
+
+    out = Path(out)
+    plt = pyplot()
+    env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
+    u = env.unwrapped
+    tracks, styles = {}, {}
+    for label, spec in specs.items():
+        path = out / "work" / spec.key / TRAJECTORIES
+        if path.is_file():
+            tracks[label] = load_trajectories(path)[1][:3]
+    if rollout is not None and "mujoco" in rollout["backends"]:
+        tracks[f"{primary} in MuJoCo (start 1)"] = [np.asarray(rollout["backends"]["mujoco"]["trail_xy"])]
+        styles[f"{primary} in MuJoCo (start 1)"] = "--"
+    written = []
+    fig, ax = plt.subplots(figsize=(7, 7 * u.layout.depth / u.layout.width + 0.4))
+    image = draw_map(ax, env, plt)
+    fig.colorbar(image, ax=ax, shrink=0.8, label="serving RSRP [dBm]")
+    draw_tracks(ax, tracks, styles=styles)
+    ax.set_title(f"{scenario}: greedy trajectories from the first evaluation starts", fontsize=9)
+    written.append(save_figure(fig, out / "trajectories.png", plt))
+
+    written.append(codebook_figure(
+        agent, env, out / "oda_codebook.png", plt,
+        f"{scenario}: {primary} codevectors (K = {agent.quantizer.K}), Voronoi cells, "
+        "greedy actions"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label in learners:
+        curve = out / "work" / specs[label].key / "curve.csv"
+        if curve.is_file():
+            with open(curve) as f:
+                rows = list(csv.DictReader(f))
+            ax.plot([float(r["episode"]) for r in rows],
+                    [float(r["eval_mean_full_return"]) for r in rows], "o-", ms=3, label=label)
+    for label, color in zip(planners, ("gray", "k")):
+        record = json.loads((out / "runs" / f"{specs[label].key}.json").read_text())
+        ax.axhline(record["summary"]["mean_full_return"], ls="--", lw=1, color=color, label=label)
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("greedy mean full return")
+    ax.set_title(f"{scenario}: greedy evaluation during training (fixed starts)", fontsize=9)
+    ax.legend(fontsize=7)
+    written.append(save_figure(fig, out / "curves.png", plt))
+    env.close()
+    return written
