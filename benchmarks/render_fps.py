@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _machine import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
 from physics_throughput import render_fps  # noqa: E402  (one implementation of the burst timing)
 
 
@@ -72,7 +72,7 @@ def main() -> None:
                   args.frames, load)
     print(text, end="")
     if args.out:
-        from camp_mujoco.io.atomic import atomic_write_text
+        from camp_mujoco.files.atomic import atomic_write_text
 
         atomic_write_text(args.out, text)
         print(f"wrote {args.out}")

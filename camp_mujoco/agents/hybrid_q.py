@@ -70,7 +70,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-from gymnasium import spaces
 
 from .checkpoint import (check_agent_arrays, json_array, load_npz, read_json, rng_from_json,
                          rng_to_json, save_npz)
@@ -133,6 +132,8 @@ class HybridQAgent:
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
                  loop_patience=10, seed=0):
+        from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
+
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
             raise AgentConfigError(f"observation_space must be a 1-D gymnasium Box, got {observation_space!r}")
         if not isinstance(action_space, spaces.Discrete):
@@ -657,6 +658,8 @@ class HybridQAgent:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "HybridQAgent":
         """Rebuild an agent saved by ``save``; continuing it equals never having stopped."""
+        from gymnasium import spaces
+
         arrays = load_npz(path)
         check_agent_arrays(arrays, path)  # NaN / inf tables, out-of-range counters, RNG names
         config = read_json(arrays, "config", path)

@@ -6,12 +6,13 @@ import math
 import subprocess
 import sys
 
+import cv2
 import numpy as np
 import pytest
 
 from camp_mujoco.agents import HybridQAgent
 from camp_mujoco.experiments.metrics import iqm
-from camp_mujoco.experiments.report import QUICK
+from camp_mujoco.cli.run import QUICK, VIDEO, VIDEO_FILE, VIDEO_STILL
 
 LABELS = ["value-aware Q-ODA", "Q-ODA", "grid Q-learning", "A*", "oracle"]
 
@@ -51,8 +52,8 @@ def test_camp_run_quick_report_matches_records(tmp_path):
         assert [p["start"] for p in record["per_start"]] == starts
 
     # the table is the records' numbers
-    oracle_mean = np.mean([p["full_return"] for p in records["oracle"]["per_start"]])
-    assert oracle_mean > 0
+    oracle_iqm = iqm(np.array([p["full_return"] for p in records["oracle"]["per_start"]]))
+    assert oracle_iqm > 0
     for row in doc["rows"]:
         per_start = records[row["method"]]["per_start"]
         returns = np.array([p["full_return"] for p in per_start])
@@ -60,7 +61,7 @@ def test_camp_run_quick_report_matches_records(tmp_path):
         assert row["iqm_full_return"] == pytest.approx(iqm(returns))
         assert row["iqm_ci_low"] <= row["iqm_full_return"] <= row["iqm_ci_high"]
         assert row["success_rate"] == pytest.approx(np.mean([p["success"] for p in per_start]))
-        assert row["fraction_of_oracle"] == pytest.approx(returns.mean() / oracle_mean)
+        assert row["fraction_of_oracle"] == pytest.approx(iqm(returns) / oracle_iqm)
         assert row["mean_handovers"] == pytest.approx(np.mean([p["handovers"] for p in per_start]))
         assert row["mean_rsrp_dbm"] == pytest.approx(np.mean([p["mean_rsrp_dbm"] for p in per_start]))
         assert row["mean_time_below_poor_s"] == pytest.approx(
@@ -113,6 +114,22 @@ def test_camp_run_quick_report_matches_records(tmp_path):
 
     for name in ("trajectories.png", "oda_codebook.png", "curves.png"):
         assert (out / name).stat().st_size > 5000 and f"]({name})" in md
+        assert cv2.imread(str(out / name)).shape[0] > 200  # a real PNG
+    # the video of the MuJoCo rollout: the capped episode, every frame decodable
+    clip = doc["video"]
+    assert clip["file"] == VIDEO_FILE and clip["decisions"] == QUICK["mujoco_decisions"]
+    assert clip["frames"] == math.floor(clip["sim_time_s"] * VIDEO["fps"] + 1e-9)
+    reader = cv2.VideoCapture(str(out / VIDEO_FILE))
+    frames = []
+    while True:
+        ok, frame = reader.read()
+        if not ok:
+            break
+        frames.append(frame)
+    reader.release()
+    assert len(frames) == clip["frames"] and frames[0].shape == (300, 800, 3)
+    still = cv2.imread(str(out / VIDEO_STILL))
+    assert still.shape == (300, 800, 3) and f"]({VIDEO_FILE})" in md and f"]({VIDEO_STILL})" in md
     assert doc["wall_s"]["total"] > 0 and "Wall time:" in md
 
     # a second call resumes: nothing is trained again
@@ -123,3 +140,4 @@ def test_camp_run_quick_report_matches_records(tmp_path):
     doc2 = json.loads((out / "report.json").read_text())
     assert doc2["rows"] == doc["rows"] and "mujoco" not in doc2["rollout_backends"]
     assert "MuJoCo run skipped" in (out / "report.md").read_text()
+    assert doc2["video"] is None and "No video" in (out / "report.md").read_text()

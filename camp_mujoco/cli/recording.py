@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from camp_mujoco.experiments.benchmark import int_at_least
+from camp_mujoco.cli.types import int_at_least
+from camp_mujoco.cli.types import positive_float as _positive_float
 
 __all__ = ["add_video_parser", "add_record_parser", "cmd_video", "cmd_record"]
 
@@ -32,19 +33,6 @@ def _add_policy_args(p: argparse.ArgumentParser) -> None:
                    help="stop after N decisions (default: until the episode ends)")
     p.add_argument("--no-progress", dest="progress", action="store_false", default=None,
                    help="no progress bar")
-
-
-def _positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
 
 
 def add_video_parser(commands) -> argparse.ArgumentParser:
@@ -70,9 +58,10 @@ def add_video_parser(commands) -> argparse.ArgumentParser:
                    help="deprecated alias of --fps N/3 (frames per 3 s decision)")
     p.add_argument("--camera", choices=("follow", "top_down"), default="follow",
                    help="MuJoCo camera of the left panel (default: %(default)s)")
-    p.add_argument("--encoder", choices=("auto", "pyav", "opencv"), default="auto",
-                   help="auto: PyAV if installed, else OpenCV (.webm only) (default: "
-                        "%(default)s)")
+    p.add_argument("--encoder", choices=("auto", "pyav", "opencv", "opencv-vp8"),
+                   default="auto",
+                   help="auto: PyAV if installed, else OpenCV VP9 (.webm only); opencv-vp8: "
+                        "OpenCV's VP8, faster than its VP9 (default: %(default)s)")
     p.add_argument("--size", default="1280x480", metavar="WxH",
                    help="frame size in pixels (default: %(default)s)")
     p.add_argument("--still", default=None, metavar="FILE.png",
@@ -100,9 +89,9 @@ def add_record_parser(commands) -> argparse.ArgumentParser:
 
 
 def _size(text: str) -> tuple[int, int]:
-    from camp_mujoco.io.rollout import RecordingError
+    from camp_mujoco.recording.rollout import RecordingError
 
-    from camp_mujoco.io.video import check_video_size
+    from camp_mujoco.recording.video import check_video_size
 
     try:
         w, h = (int(v) for v in text.lower().split("x"))
@@ -116,8 +105,8 @@ def cmd_video(args) -> int:
     import sys
     import warnings
 
-    from camp_mujoco.io.rollout import RecordingError, check_output, make_policy
-    from camp_mujoco.io.video import VIDEO_SUFFIXES, resolve_encoder, write_video
+    from camp_mujoco.recording.rollout import RecordingError, check_output, make_policy
+    from camp_mujoco.recording.video import VIDEO_SUFFIXES, resolve_encoder, write_video
 
     # check the output and the options before loading a checkpoint or solving a planner
     resolve_encoder(check_output(args.output, VIDEO_SUFFIXES, "video"), args.encoder)
@@ -152,8 +141,8 @@ def cmd_video(args) -> int:
 
 
 def cmd_record(args) -> int:
-    from camp_mujoco.io.mcap_log import write_mcap
-    from camp_mujoco.io.rollout import check_output, make_policy
+    from camp_mujoco.recording.mcap_log import write_mcap
+    from camp_mujoco.recording.rollout import check_output, make_policy
 
     check_output(args.output, (".mcap",), "MCAP")
     spec = make_policy(checkpoint=args.checkpoint, planner=args.planner,

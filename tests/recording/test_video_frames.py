@@ -14,8 +14,8 @@ import pytest
 import camp_mujoco  # noqa: F401  (registers the env ids)
 from camp_mujoco.envs.camp_nav import HEADINGS_RAD
 from camp_mujoco.envs.rendering import ContinuousFrames, ticks_per_frame
-from camp_mujoco.io.rollout import RecordingError, make_policy
-from camp_mujoco.io.video import write_frames, write_video
+from camp_mujoco.recording.rollout import RecordingError, make_policy
+from camp_mujoco.recording.video import write_frames, write_video
 from camp_mujoco.scenario import load_scenario
 from camp_mujoco.sim import make_backend
 
@@ -228,7 +228,7 @@ def test_video_frames_equal_simulated_time_times_fps(mujoco_spec, tmp_path, fps,
 
 
 def test_video_poses_match_a_rollout_without_video(mujoco_spec, tmp_path):
-    from camp_mujoco.io.rollout import iter_rollout
+    from camp_mujoco.recording.rollout import iter_rollout
 
     env, policy = mujoco_spec.env, mujoco_spec.policy
     plain = [(s.pose, s.positions.copy()) for s in iter_rollout(env, policy, start=START,
@@ -300,6 +300,7 @@ def _clip(n=12, size=(128, 64)):
     ("clip.webm", "pyav", "pyav:libvpx-vp9"),
     ("clip.mp4", "pyav", "pyav:libx264"),
     ("clip.webm", "opencv", "opencv:vp9"),
+    ("clip.webm", "opencv-vp8", "opencv:vp8"),
 ])
 def test_each_encoder_writes_a_readable_clip(tmp_path, name, encoder, codec):
     if encoder == "pyav":
@@ -352,13 +353,19 @@ def test_camp_video_rejects_non_positive_rates_at_parse_time(tmp_path, capsys, f
 
 
 def test_encoder_choice_with_and_without_pyav(monkeypatch):
-    from camp_mujoco.io.video import resolve_encoder
+    from camp_mujoco.recording.video import fast_webm_encoder, resolve_encoder
 
     if importlib.util.find_spec("av") is not None:
         assert resolve_encoder("a.webm") == resolve_encoder("a.mp4") == "pyav"
     assert resolve_encoder("a.webm", "opencv") == "opencv"
+    assert resolve_encoder("a.webm", "opencv-vp8") == "opencv-vp8"
+    with pytest.raises(RecordingError, match="cannot write H.264"):
+        resolve_encoder("a.mp4", "opencv-vp8")
+    if importlib.util.find_spec("av") is not None:
+        assert fast_webm_encoder() == "pyav"
     monkeypatch.setitem(sys.modules, "av", None)  # `import av` now raises ImportError
     assert resolve_encoder("a.webm") == "opencv"  # the no-extra fallback
+    assert fast_webm_encoder() == "opencv-vp8"  # the main job's choice without the extra
     with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
         resolve_encoder("a.webm", "pyav")
     with pytest.raises(RecordingError, match=r"camp-mujoco\[video\]"):
