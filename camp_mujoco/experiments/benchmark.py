@@ -46,7 +46,9 @@ import numpy as np
 from camp_mujoco.experiments.deep_rl import track_of
 from camp_mujoco.experiments.figures import (codebook_figure, draw_map, draw_tracks, pyplot,
                                              save_figure)
-from camp_mujoco.experiments.metrics import fraction_of_oracle, iqm_ci, iqm_difference_ci
+from camp_mujoco.experiments.evaluation import LINK_SUMMARY_FIELDS
+from camp_mujoco.experiments.metrics import (HANDOVER_INTERRUPTION_S, fraction_of_oracle, iqm_ci,
+                                             iqm_difference_ci)
 from camp_mujoco.experiments.provenance import machine_line
 from camp_mujoco.experiments.sweep import (DEEP_RL_METHODS, PLANNERS, RunSpec, SweepError,
                                           load_results, run_sweep)
@@ -177,6 +179,13 @@ def _final_k(runs: list[dict]) -> float:
     return float(np.mean(ks)) if ks else float("nan")
 
 
+def _mean_link(runs: list[dict], field: str) -> float:
+    """Mean over seeds of a link metric of the runs' summaries (NaN when a run was stored
+    before the link metrics existed)."""
+    values = [r["summary"].get(field) for r in runs]
+    return float(np.mean(values)) if values and all(v is not None for v in values) else float("nan")
+
+
 def aggregate(records: list[dict]) -> list[dict]:
     """One row per (scenario, label): IQM over seeds of each seed's mean full return, with
     a 95 % bootstrap CI, mean success rate and mean final K; ``fraction_of_oracle`` is
@@ -196,6 +205,8 @@ def aggregate(records: list[dict]) -> list[dict]:
             "mean_handovers": float(np.mean([r["summary"]["mean_handovers"] for r in runs])),
             "mean_rsrp_dbm": float(np.mean([r["summary"]["mean_rsrp_dbm"] for r in runs])),
             "K": _final_k(runs),
+            **{field: _mean_link(runs, field)
+               for field in (*LINK_SUMMARY_FIELDS, "mean_time_below_poor_s")},
         })
     oracle = {r["scenario"]: r["iqm_full_return"] for r in rows if r["method"] == "oracle"}
     for row in rows:
@@ -245,7 +256,8 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
 
 CSV_FIELDS = ("key", "scenario", "label", "method", "seed", "success_rate", "mean_full_return",
               "iqm_full_return", "collision_rate", "mean_decisions", "mean_relative_path_length",
-              "mean_rsrp_dbm", "mean_time_below_poor_s", "mean_handovers", "final_K", "wall_s")
+              "mean_rsrp_dbm", "mean_time_below_poor_s", "mean_handovers", *LINK_SUMMARY_FIELDS,
+              "final_K", "wall_s")
 
 
 def write_tables(records: list[dict], rows: list[dict], out: Path, command: str) -> None:
@@ -282,6 +294,23 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
             f"{row['iqm_full_return']:.1f} [{row['ci_low']:.1f}, {row['ci_high']:.1f}] | "
             f"{frac} | {row['success_rate']:.2f} | {row['mean_handovers']:.2f} | "
             f"{row['mean_rsrp_dbm']:.1f} |")
+    linked = [row for row in rows if not math.isnan(row["mean_throughput_mbps"])]
+    if linked:
+        lines += [
+            "", "## Link quality along the evaluated paths", "",
+            "Means over seeds of each seed's mean over the evaluation starts "
+            "(`camp_mujoco.experiments.metrics`): downlink throughput along the path "
+            "(time-weighted mean and 5th percentile of the radio samples), time in outage "
+            "(SINR below -10 dB), time with serving RSRP below -100 dBm, and the "
+            f"interruption the handovers cause ({HANDOVER_INTERRUPTION_S * 1000:.0f} ms each).", "",
+            "| scenario | method | mean throughput [Mbit/s] | 5th-percentile throughput [Mbit/s] | "
+            "outage [s] | time below -100 dBm [s] | handover interruption [s] |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        lines += [f"| {row['scenario']} | {row['method']} | {row['mean_throughput_mbps']:.0f} | "
+                  f"{row['mean_p5_throughput_mbps']:.0f} | {row['mean_outage_s']:.1f} | "
+                  f"{row['mean_time_below_poor_s']:.1f} | "
+                  f"{row['mean_handover_interruption_s']:.2f} |" for row in linked]
     comparison = oda_vs_equal_k_grid(records, rows)
     if comparison:
         lines += [

@@ -140,3 +140,23 @@ def test_report_only_tabulates_stored_runs_and_computes_none(tmp_path):
     assert result["computed"] == [] and result["missing"] == [specs[1].key]
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [f"{specs[0].key}.json"]
     assert "| thesis | grid_K49 | blind | 1 | 49 | 12.5 [12.5, 12.5] |" in (tmp_path / "results.md").read_text()
+
+
+def test_link_quality_table_from_the_summaries(tmp_path):
+    link = {"mean_throughput_mbps": 300.0, "mean_p5_throughput_mbps": 120.0, "mean_outage_s": 1.5,
+            "mean_handover_interruption_s": 0.04}
+    records = [_record("oda", s, 10.0 * s) for s in range(2)]
+    for i, r in enumerate(records):
+        r["summary"].update({k: v * (i + 1) for k, v in link.items()})
+    rows = aggregate(records)
+    assert rows[0]["mean_throughput_mbps"] == pytest.approx(450.0)  # mean of 300 and 600
+    write_tables(records, rows, tmp_path, "camp benchmark --test")
+    md = (tmp_path / "results.md").read_text()
+    assert "## Link quality along the evaluated paths" in md
+    assert "| thesis | oda | 450 | 180 | 2.2 | 0.0 | 0.06 |" in md
+    with open(tmp_path / "results.csv") as f:
+        assert [row["mean_p5_throughput_mbps"] for row in csv.DictReader(f)] == ["120.0", "240.0"]
+    # runs stored before the link metrics existed: no table, no made-up numbers
+    old = [_record("oda", s, 10.0 * s) for s in range(2)]
+    write_tables(old, aggregate(old), tmp_path, "camp benchmark --test")
+    assert "Link quality" not in (tmp_path / "results.md").read_text()
