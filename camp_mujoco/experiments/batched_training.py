@@ -58,20 +58,45 @@ from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT
                                               open_training_checkpoint, save_checkpoint)
 from camp_mujoco.io.atomic import remove_stale_temporaries
 
-__all__ = ["train_batched", "make_vector_env", "VECTOR_ENV_ID"]
+__all__ = ["train_batched", "make_vector_env", "check_batched_config", "VECTOR_ENV_ID"]
 
 #: The one env id with a native vector env.
 VECTOR_ENV_ID = "camp_mujoco/CampNav-v0"
+#: env.kwargs of the single env that the vector env lacks (local sensing: lidar, masks).
+SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin")
+#: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
+UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0}
 _IDLE = -1
 
 
-def make_vector_env(config: RunConfig, n_envs: int):
-    """The configured env as a native vector env of ``n_envs`` robots (1000-decision limit).
-    Raises ``ConfigError`` for an env id or env arguments the vector env does not take."""
+def check_batched_config(config: RunConfig) -> None:
+    """Raise ``ConfigError`` naming the first field of ``config`` that batched training does
+    not support: an env other than `VECTOR_ENV_ID` (e.g. the MuJoCo env), local sensing in
+    ``env.kwargs`` (`SENSING_KWARGS`; masked learners) or an agent option without a batched
+    path (`UNBATCHED_AGENT_OPTIONS`). Checks the config only; nothing is built."""
     if config.env.id != VECTOR_ENV_ID:
         raise ConfigError(config.source, "env.id", config.env.id,
                           f"batched training needs {VECTOR_ENV_ID!r} (the only env with a native "
                           "vector env); train the MuJoCo env without --batched")
+    for key in SENSING_KWARGS:
+        value = config.env.kwargs.get(key)
+        if value not in (None, False):
+            raise ConfigError(config.source, f"env.kwargs.{key}", value,
+                              "the native vector env has no local sensing (lidar scan, action "
+                              "mask); train this config without --batched")
+    for key, off in UNBATCHED_AGENT_OPTIONS.items():
+        value = config.agent.get(key, off)
+        if value != off:
+            raise ConfigError(config.source, f"agent.{key}", value,
+                              "has no batched path (HybridQAgent.act_batch / learn_batch); "
+                              "train this config without --batched")
+
+
+def make_vector_env(config: RunConfig, n_envs: int):
+    """The configured env as a native vector env of ``n_envs`` robots (1000-decision limit).
+    Raises ``ConfigError`` for a config batched training does not take
+    (`check_batched_config`) or env arguments the vector env rejects."""
+    check_batched_config(config)
     try:
         return gym.make_vec(config.env.id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             **config.env.make_kwargs())

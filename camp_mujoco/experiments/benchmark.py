@@ -2,7 +2,7 @@
 
     camp benchmark [--scenarios a,b] [--methods grid_K49,...,oracle] [--seeds 10]
         [--episodes 400] [--eval-starts 10] [--reward-variants] [--set KEY=VALUE]
-        [--backend process|ray|serial] [--workers N] [--no-figures] [--out DIR]
+        [--batched N] [--backend process|ray|serial] [--workers N] [--no-figures] [--out DIR]
 
 (``python benchmarks/grid_vs_oda.py`` is the same command with ``--out`` defaulting to
 ``benchmarks/results/grid_vs_oda``.)
@@ -12,7 +12,10 @@ run, keyed by the spec, so an interrupted sweep resumes where it stopped and a f
 is only re-aggregated). Learners are trained on the kinematic env with the shipped configs
 (grid-like quantizers span each hall; grids at three budgets, K = 49, 121, 400) and
 evaluated greedily on the same seeded starts as the planners; every method is scored with
-the thesis's full reward (all terms weighted 1). ``--reward-variants`` adds Q-ODA trained
+the thesis's full reward (all terms weighted 1). Learners train per sample (`training.train`)
+unless ``--batched N`` trains them on N parallel episodes (`batched_training.train_batched`;
+a different learner, so its runs are stored under other keys and the tables say which path
+produced them; the masked learners have no batched path). ``--reward-variants`` adds Q-ODA trained
 with the motion-only and motion + signal rewards (thesis Fig. 5.13 / 5.15), still scored
 with the full reward.
 
@@ -98,12 +101,14 @@ def _positive(name: str, value) -> int:
 
 def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 reward_variants: bool, overrides=(),
-                deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS) -> list[RunSpec]:
+                deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS, n_envs: int = 1) -> list[RunSpec]:
     """The runs of a benchmark: every scenario x method (x seed for learners).
 
     ``overrides`` (``KEY=VALUE``) are applied to every learner run after the benchmark's own
-    (not to the deep-RL baselines, which train ``deep_rl_steps`` decisions).
-    Raises `SweepError` for an unknown method or a bad count.
+    (not to the deep-RL baselines, which train ``deep_rl_steps`` decisions). ``n_envs``:
+    the Q-learners' training path (`RunSpec.n_envs`; 1 per sample, N > 1 batched).
+    Raises `SweepError` for an unknown method, a bad count or a masked learner with
+    ``n_envs > 1``.
     """
     scenarios, methods = list(scenarios), list(methods)
     unknown = [m for m in methods if m not in METHODS + DEEP_RL_METHODS]
@@ -111,6 +116,12 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
         raise SweepError(f"unknown methods {unknown}; known: "
                          f"{', '.join(METHODS + DEEP_RL_METHODS)}")
     deep_rl_steps = _positive("--deep-rl-steps", deep_rl_steps)
+    n_envs = _positive("--batched", n_envs)
+    masked = [m for m in methods if m.startswith(MASKED_PREFIX)]
+    if n_envs > 1 and masked:
+        raise SweepError(f"--batched {n_envs}: {', '.join(masked)} need the env's lidar action "
+                         "mask, which the native vector env does not have; run the masked "
+                         "learners without --batched")
     if not scenarios or not methods:
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
@@ -144,13 +155,13 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 extra += MASK_OVERRIDES
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
-                                     tuple(training + extra + list(overrides)), method))
+                                     tuple(training + extra + list(overrides)), method, n_envs))
         if reward_variants and "oda" in methods:
             for label, weights in REWARD_VARIANTS.items():
                 for seed in range(seeds):
                     specs.append(RunSpec("oda", scenario, seed,
                                          tuple(training + [f"env.reward_weights={weights}"]
-                                               + list(overrides)), label))
+                                               + list(overrides)), label, n_envs))
     return specs
 
 
@@ -275,6 +286,11 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         writer.writerow({**r, **r["summary"], "final_K": r.get("final_K", "")})
     atomic_write_text(out / "results.csv", buf.getvalue())
 
+    paths = sorted({r.get("n_envs", 1) for r in records
+                    if r["method"] not in PLANNERS + DEEP_RL_METHODS})
+    training_path = ("Learners trained " + " and ".join(
+        "per sample (`camp train`)" if n == 1 else f"batched on N = {n} parallel episodes "
+        "(`camp train --batched`)" for n in paths) + "." if paths else "")
     lines = [
         "# Q-ODA vs grid Q-learning vs map-aware planners (full reward)", "",
         f"Command: `{command}`", "",
@@ -282,7 +298,7 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         "IQM over seeds of each seed's mean full return on the fixed evaluation starts, "
         "with 95 % percentile-bootstrap CIs; success rate averaged over seeds; K = final "
         "number of codevectors (table rows for grids). Planners are deterministic (one row).",
-        "",
+        "", *([training_path, ""] if training_path else []),
         "Track: `blind` (the thesis task, no action mask) or `masked` (the learner acts on "
         "the headings the lidar mask allows; same dynamics and reward).", "",
         "| scenario | method | track | seeds | K | IQM full return [95 % CI] | "
@@ -511,7 +527,7 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
                   out: str | os.PathLike = DEFAULT_OUT, figures: bool = True,
                   command: str = "camp benchmark", progress: bool | None = None,
                   report_only: bool = False,
-                  deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS) -> dict:
+                  deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS, n_envs: int = 1) -> dict:
     """Build the specs, run the sweep (resuming), aggregate, write tables and figures.
 
     Everything is validated before any run starts or any file is written. Returns
@@ -522,7 +538,7 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
     for scenario in scenarios:
         load_scenario(scenario)  # ScenarioError names an unknown or malformed one
     specs = build_specs(scenarios, methods, seeds, episodes, eval_starts, reward_variants,
-                        overrides, deep_rl_steps)
+                        overrides, deep_rl_steps, n_envs)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {out}: exists and is not a directory")
@@ -594,6 +610,12 @@ def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override for every learner run, e.g. --set agent.alpha=0.3 "
                         "(checked before anything runs); repeatable")
+    p.add_argument("--batched", type=_positive_int, default=1, metavar="N",
+                   help="train the Q-learners on N parallel episodes of the native vector env "
+                        "(batched Q and quantizer updates; another learner than the per-sample "
+                        "one, stored under its own run keys; not for the masked learners). "
+                        "Default 1: the per-sample loop, which produced the published tables "
+                        "(batching changes what the grid learns, see README)")
     p.add_argument("--backend", default="process", choices=BACKENDS,
                    help="where runs execute: a local process pool (default), Ray (needs the "
                         "'ray' extra; connects to RAY_ADDRESS when set) or this process")
@@ -634,6 +656,8 @@ def _command_line(args) -> str:
         parts.append("--reward-variants")
     for item in args.overrides:
         parts += ["--set", item]
+    if args.batched > 1:
+        parts += ["--batched", str(args.batched)]
     parts += ["--backend", args.backend]
     if args.report_only:
         parts.append("--report-only")
@@ -650,7 +674,7 @@ def cmd_benchmark(args) -> int:
                            backend=args.backend, workers=args.workers, out=out,
                            figures=args.figures, command=_command_line(args),
                            progress=args.progress, report_only=args.report_only,
-                           deep_rl_steps=args.deep_rl_steps)
+                           deep_rl_steps=args.deep_rl_steps, n_envs=args.batched)
     print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
     if result["missing"]:
         print(f"{len(result['missing'])} runs of this selection are not stored yet (not in the tables)")

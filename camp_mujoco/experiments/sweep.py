@@ -1,6 +1,10 @@
 """Sweeps: many independent runs, stored one result file per run, resumable.
 
-A run is a `RunSpec` (method, scenario, seed, config overrides). `run_one(spec, work_dir)`
+A run is a `RunSpec` (method, scenario, seed, config overrides, and for a learner the
+number of parallel training episodes ``n_envs``: 1 is the per-sample loop
+`training.train`, N > 1 the batched loop `batched_training.train_batched` on N robots of
+the native vector env, which learns differently, so N is part of the run's key and a
+batched run never reuses a per-sample result or the reverse). `run_one(spec, work_dir)`
 is a pure function of the spec (training is seeded, evaluation starts are fixed), so a
 sweep can execute runs in any order, on any worker, and an interrupted sweep picks up
 where it stopped: `run_sweep` stores each result as ``<out>/runs/<key>.json`` (atomically,
@@ -72,6 +76,11 @@ class RunSpec:
             that every method has the same number of rows).
         overrides: extra ``key=value`` config overrides (e.g. a grid budget or reward weights).
         label: a readable name for reports (e.g. ``"grid_K49"``); part of the key.
+        n_envs: a learner's training path: 1 the per-sample loop, N > 1 batched training
+            on N parallel episodes (`camp_mujoco.experiments.batched_training`; kinematic
+            env, no local sensing). Part of the key when > 1 (so every key of a run with
+            ``n_envs = 1`` is what it was before the field existed). Planners and deep-RL
+            baselines take only 1.
     """
 
     method: str
@@ -79,6 +88,7 @@ class RunSpec:
     seed: int = 0
     overrides: tuple[str, ...] = ()
     label: str = ""
+    n_envs: int = 1
 
     @property
     def key(self) -> str:
@@ -90,6 +100,8 @@ class RunSpec:
         from camp_mujoco.scenario import ScenarioError, scenario_digest
 
         payload = asdict(self)
+        if payload["n_envs"] == 1:  # the per-sample path: keys as before n_envs existed
+            del payload["n_envs"]
         try:
             payload["scenario"] = scenario_digest(self.scenario)
         except (ScenarioError, OSError):  # check_specs reports it before any use
@@ -132,8 +144,9 @@ def run_one(spec: RunSpec, work_dir: str | os.PathLike, progress: bool | None = 
             position: int | None = None) -> dict:
     """Execute one run and return its result record (spec, summary, per-start metrics,
     final K and episodes for learners, wall time). Training artefacts and the evaluation
-    trajectories go to ``work_dir``. ``progress``/``position``: the training bar (see
-    `train`)."""
+    trajectories go to ``work_dir``. A learner trains with `train` (``spec.n_envs == 1``)
+    or `train_batched` on ``spec.n_envs`` robots. ``progress``/``position``: the training
+    bar (see `train`)."""
     import gymnasium as gym
 
     import camp_mujoco  # noqa: F401  (registers the envs)
@@ -160,8 +173,15 @@ def run_one(spec: RunSpec, work_dir: str | os.PathLike, progress: bool | None = 
         record["per_start"] = [{"start": list(s), **m.as_dict()} for s, m in zip(starts, metrics)]
     else:
         config = learner_config(spec)
-        final = train(config, Path(work_dir), resume=True, progress=progress, desc=spec.name,
-                      position=position)
+        if spec.n_envs == 1:
+            final = train(config, Path(work_dir), resume=True, progress=progress,
+                          desc=spec.name, position=position)
+        else:
+            from camp_mujoco.experiments.batched_training import train_batched
+
+            final = train_batched(config, Path(work_dir), spec.n_envs, resume=True,
+                                  progress=progress, desc=f"{spec.name} x{spec.n_envs}",
+                                  position=position)
         record["summary"] = final["summary"]
         record["per_start"] = final["per_start"]
         record["K"] = final["K"]
@@ -221,10 +241,12 @@ def _known_methods() -> str:
 def check_specs(specs: Iterable[RunSpec]) -> None:
     """Validate every spec without running it: method, seed, scenario and resolved config.
 
-    Raises `SweepError` (unknown method, bad seed, bad planner override), ``ScenarioError``
-    (unknown or malformed scenario) or ``ConfigError`` (unknown key or bad value in the
-    config or an override), each naming what is wrong. Specs that differ only in their
-    seed are checked once.
+    Raises `SweepError` (unknown method, bad seed or ``n_envs``, bad planner override,
+    ``n_envs > 1`` for a planner or deep-RL baseline), ``ScenarioError`` (unknown or
+    malformed scenario) or ``ConfigError`` (unknown key or bad value in the config or an
+    override; with ``n_envs > 1``, a config that batched training does not take, see
+    `batched_training.check_batched_config`), each naming what is wrong. Specs that differ
+    only in their seed are checked once.
     """
     from camp_mujoco.experiments.config import list_configs, load_config
     from camp_mujoco.scenario import load_scenario
@@ -236,6 +258,12 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
             raise SweepError(f"run {spec.name!r}: method {spec.method!r}; use {_known_methods()}")
         if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
             raise SweepError(f"run {spec.name!r}: seed {spec.seed!r} must be an integer >= 0")
+        if isinstance(spec.n_envs, bool) or not isinstance(spec.n_envs, int) or spec.n_envs < 1:
+            raise SweepError(f"run {spec.name!r}: n_envs {spec.n_envs!r} must be an integer >= 1")
+        if spec.n_envs > 1 and spec.method in PLANNERS + DEEP_RL_METHODS:
+            raise SweepError(f"run {spec.name!r}: n_envs = {spec.n_envs}, but batched training "
+                             "is for the Q-learners; planners and deep-RL baselines take "
+                             "n_envs = 1")
         if spec.scenario not in seen_scenarios:
             load_scenario(spec.scenario)
             seen_scenarios.add(spec.scenario)
@@ -252,9 +280,13 @@ def check_specs(specs: Iterable[RunSpec]) -> None:
             raise SweepError(f"unknown method {spec.method!r}; use {_known_methods()}")
         if is_path and not Path(spec.method).is_file():
             raise SweepError(f"method {spec.method!r}: no such config file")
-        check = (spec.method, spec.scenario, spec.overrides)
+        check = (spec.method, spec.scenario, spec.overrides, spec.n_envs > 1)
         if check not in seen_configs:
-            load_config(spec.method, _learner_overrides(spec))  # ConfigError names the field
+            config = load_config(spec.method, _learner_overrides(spec))  # ConfigError names the field
+            if spec.n_envs > 1:
+                from camp_mujoco.experiments.batched_training import check_batched_config
+
+                check_batched_config(config)
             seen_configs.add(check)
 
 
@@ -316,6 +348,9 @@ def _record_problem(record: dict) -> str | None:
         value = record["summary"].get(name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"summary.{name} = {value!r}, expected a number"
+    n = record.get("n_envs", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        return f"n_envs = {n!r}, expected an integer >= 1"
     k = record.get("K")
     if k is not None and (isinstance(k, bool) or not isinstance(k, (int, float))):
         return f"K = {k!r}, expected a number"

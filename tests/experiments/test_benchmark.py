@@ -149,3 +149,32 @@ def test_report_only_tabulates_stored_runs_and_computes_none(tmp_path):
     assert result["computed"] == [] and result["missing"] == [specs[1].key]
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [f"{specs[0].key}.json"]
     assert "| thesis | grid_K49 | blind | 1 | 49 | 12.5 [12.5, 12.5] |" in (tmp_path / "results.md").read_text()
+
+
+def test_batched_benchmark_trains_batched_and_says_so(tmp_path, capsys):
+    from camp_mujoco.cli import main
+
+    specs = build_specs(["open_hall"], ["grid_K49", "voda", "astar"], seeds=2, episodes=8,
+                        eval_starts=2, reward_variants=False, n_envs=4)
+    assert {(s.label, s.n_envs) for s in specs} == {("grid_K49", 4), ("voda", 4), ("astar", 1)}
+    per_sample = build_specs(["open_hall"], ["grid_K49"], 2, 8, 2, False)
+    assert {s.key for s in per_sample}.isdisjoint(s.key for s in specs)
+    with pytest.raises(SweepError, match="masked_voda.*without --batched"):
+        build_specs(["open_hall"], ["voda", "masked_voda"], 1, 8, 2, False, n_envs=4)
+    with pytest.raises(SweepError, match="--batched"):
+        build_specs(["open_hall"], ["voda"], 1, 8, 2, False, n_envs=0)
+
+    out = tmp_path / "bench"
+    common = ["benchmark", "--scenarios", "open_hall", "--methods", "grid_K49", "--seeds", "1",
+              "--episodes", "4", "--eval-starts", "2", "--backend", "serial", "--no-figures",
+              "--no-progress", "--out", str(out)]
+    assert main(common + ["--batched", "3"]) == 0
+    text = (out / "results.md").read_text()
+    assert "batched on N = 3 parallel episodes" in text and "--batched 3" in text
+    (run,) = (out / "runs").iterdir()
+    assert (out / "work" / run.stem / "final_eval.json").read_text().count('"n_envs": 3') == 1
+    assert main(common) == 0  # the per-sample run is another run, not the stored one
+    assert len(list((out / "runs").iterdir())) == 2
+    assert "Learners trained per sample (`camp train`)." in (out / "results.md").read_text()
+    assert main(common + ["--batched", "2", "--methods", "masked_grid_K121"]) == 2
+    assert "without --batched" in capsys.readouterr().err

@@ -219,3 +219,57 @@ def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
         assert not any(_alive(p) for p in workers)
     finally:
         parent.kill()
+
+
+# ------------------------------------------------------------------ batched runs (n_envs)
+def test_per_sample_keys_are_those_of_the_stored_results():
+    """n_envs = 1 leaves every key as it was: the committed benchmark results still resume."""
+    from pathlib import Path
+
+    runs = sorted((Path(__file__).resolve().parents[2] / "benchmarks" / "results"
+                   / "grid_vs_oda_2000ep" / "runs").glob("*.json"))
+    assert len(runs) >= 10
+    for path in runs[:: max(1, len(runs) // 10)]:
+        record = json.loads(path.read_text())
+        spec = RunSpec(record["method"], record["scenario"], record["seed"],
+                       tuple(record["overrides"]), record["label"])
+        assert spec.key == path.stem
+        assert RunSpec(**{**spec.__dict__, "n_envs": 1}).key == path.stem
+        if record["method"] not in ("astar", "oracle"):
+            assert RunSpec(**{**spec.__dict__, "n_envs": 4}).key != path.stem
+
+
+def test_batched_runs_train_batched_under_their_own_key(tmp_path):
+    from camp_mujoco.experiments.batched_training import train_batched
+    from camp_mujoco.experiments.sweep import learner_config
+
+    per_sample = _specs()[0]
+    batched = RunSpec(**{**per_sample.__dict__, "n_envs": 3})
+    assert batched.key != per_sample.key
+    result = run_sweep([per_sample, batched], tmp_path, backend="serial", progress=False)
+    assert result["computed"] == [per_sample.key, batched.key]  # neither reuses the other
+    rec_s, rec_b = result["results"]
+    assert (rec_s["n_envs"], rec_b["n_envs"]) == (1, 3)
+    direct = train_batched(learner_config(batched), tmp_path / "direct", 3, progress=False)
+    assert direct["n_envs"] == 3
+    assert rec_b["per_start"] == direct["per_start"] and rec_b["summary"] == direct["summary"]
+    again = run_sweep([batched], tmp_path, backend="serial", progress=False)
+    assert again["skipped"] == [batched.key] and again["computed"] == []
+
+
+@pytest.mark.parametrize("spec, match", [
+    (RunSpec("grid", "open_hall", overrides=TINY, n_envs=0), "n_envs 0"),
+    (RunSpec("grid", "open_hall", overrides=TINY, n_envs=True), "n_envs True"),
+    (RunSpec("astar", "open_hall", n_envs=2), "batched training is for the Q-learners"),
+    (RunSpec("grid", "open_hall", overrides=TINY + ("env.kwargs.action_mask=true",
+                                                    "agent.use_action_mask=true"), n_envs=2),
+     "env.kwargs.action_mask"),
+    (RunSpec("grid", "open_hall", overrides=TINY + ('env.id="camp_mujoco/CampNavMujoco-v0"',),
+             n_envs=2), "env.id"),
+    (RunSpec("grid", "open_hall", overrides=TINY + ("agent.hold_action=true",), n_envs=2),
+     "agent.hold_action"),
+])
+def test_batched_specs_without_a_batched_path_fail_first(tmp_path, spec, match):
+    with pytest.raises(ValueError, match=match):
+        run_sweep([_specs()[0], spec], tmp_path / "out", backend="serial", progress=False)
+    assert not (tmp_path / "out").exists()
