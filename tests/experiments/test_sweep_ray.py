@@ -39,5 +39,6 @@ def test_ray_sweep_equals_process_pool(tmp_path, monkeypatch):
         b = json.loads((tmp_path / "pool" / "runs" / f"{spec.key}.json").read_text())
         assert _strip(a) == _strip(b)
         assert set(a) - MACHINE_DEPENDENT == {"key", "method", "scenario", "seed", "overrides",
-                                              "label", "summary", "per_start", "K", "episodes"}
+                                              "label", "n_envs", "summary", "per_start", "K",
+                                              "episodes"}
         assert len(a["per_start"]) == 2 and a["episodes"] == 3
