@@ -65,7 +65,8 @@ VECTOR_ENV_ID = "camp_mujoco/CampNav-v0"
 #: env.kwargs of the single env that the vector env lacks (local sensing: lidar, masks).
 SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin")
 #: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
-UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0}
+UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0,
+                           "loop_split": False}
 _IDLE = -1
 
 
