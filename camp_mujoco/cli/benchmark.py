@@ -64,6 +64,12 @@ def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override for every learner run, e.g. --set agent.alpha=0.3 "
                         "(checked before anything runs); repeatable")
+    p.add_argument("--batched", type=_positive_int, default=1, metavar="N",
+                   help="train the Q-learners on N parallel episodes of the native vector env "
+                        "(batched Q and quantizer updates; another learner than the per-sample "
+                        "one, stored under its own run keys; not for the masked learners). "
+                        "Default 1: the per-sample loop, which produced the published tables "
+                        "(batching changes what the grid learns, see README)")
     p.add_argument("--executor", default="process", choices=EXECUTORS,
                    help="where runs execute: a local process pool (default), Ray (needs the "
                         "'ray' extra; connects to RAY_ADDRESS when set) or this process")
@@ -107,6 +113,8 @@ def _command_line(args) -> str:
         parts.append("--reward-variants")
     for item in args.overrides:
         parts += ["--set", item]
+    if args.batched > 1:
+        parts += ["--batched", str(args.batched)]
     parts += ["--executor", args.executor]
     if args.report_only:
         parts.append("--report-only")
@@ -125,7 +133,7 @@ def cmd_benchmark(args) -> int:
                            backend=args.executor, workers=args.workers, out=out,
                            figures=args.figures, command=_command_line(args),
                            progress=args.progress, report_only=args.report_only,
-                           deep_rl_steps=args.deep_rl_steps)
+                           deep_rl_steps=args.deep_rl_steps, n_envs=args.batched)
     print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
     if result["missing"]:
         print(f"{len(result['missing'])} runs of this selection are not stored yet (not in the tables)")
