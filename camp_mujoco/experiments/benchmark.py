@@ -318,7 +318,9 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
             "(`camp_mujoco.experiments.metrics`): downlink throughput along the path "
             "(time-weighted mean and 5th percentile of the radio samples), time in outage "
             "(SINR below -10 dB), time with serving RSRP below -100 dBm, and the "
-            f"interruption the handovers cause ({HANDOVER_INTERRUPTION_S * 1000:.0f} ms each).", "",
+            f"interruption the handovers cause ({HANDOVER_INTERRUPTION_S * 1000:.0f} ms each). "
+            "A method whose runs were stored before the link metrics existed has no row "
+            "(re-running them adds it).", "",
             "| scenario | method | mean throughput [Mbit/s] | 5th-percentile throughput [Mbit/s] | "
             "outage [s] | time below -100 dBm [s] | handover interruption [s] |",
             "|---|---|---|---|---|---|---|",
