@@ -60,28 +60,38 @@ _STRIDE = 5  #: the body check looks at every 5th control tick of the predicted 
 _CREEP_M = 0.02
 
 
+def _link_pairs(beams: int, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays (first, next) of the consecutive beam pairs of a scan of ``beams`` beams
+    (``closed``: the last beam neighbours the first)."""
+    if closed:
+        first = np.arange(beams if beams >= 2 else 0)
+        return first, (first + 1) % max(beams, 1)
+    first = np.arange(max(beams - 1, 0))
+    return first, first + 1
+
+
 def seen_segments(origin: np.ndarray, yaw: float, ranges: np.ndarray, angles: np.ndarray,
-                  range_max: float, link_m: float, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+                  range_max: float, link_m: float, closed: bool,
+                  pairs: tuple[np.ndarray, np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The seen geometry of one scan as segments (S, 2) start and (S, 2) end points [m],
     world frame: a degenerate segment per hit point and one per pair of consecutive hits at
-    most ``link_m`` apart (``closed``: the last beam neighbours the first, a 360 deg scan)."""
+    most ``link_m`` apart (``closed``: the last beam neighbours the first, a 360 deg scan).
+    ``pairs`` is `_link_pairs` of the scan, precomputed by a caller that scans often."""
     ranges = np.asarray(ranges, dtype=float)
     theta = yaw + angles
-    pts = np.asarray(origin, float)[:2] + ranges[:, None] * np.stack(
-        [np.cos(theta), np.sin(theta)], axis=1)
+    pts = np.empty((len(ranges), 2))
+    pts[:, 0] = ranges * np.cos(theta)
+    pts[:, 1] = ranges * np.sin(theta)
+    pts += np.asarray(origin, float)[:2]
     hit = ranges < range_max
-    if closed:
-        nxt = np.roll(np.arange(len(ranges)), -1)
-        if len(ranges) < 2:
-            nxt = nxt[:0]
-        first = np.arange(len(nxt))
-    else:
-        first = np.arange(len(ranges) - 1)
-        nxt = first + 1
+    first, nxt = _link_pairs(len(ranges), closed) if pairs is None else pairs
     link = hit[first] & hit[nxt]
-    link &= np.hypot(*(pts[nxt] - pts[first]).T) <= link_m
-    a = np.concatenate([pts[hit], pts[first[link]]])
-    b = np.concatenate([pts[hit], pts[nxt[link]]])
+    gap = pts[nxt] - pts[first]
+    link &= np.hypot(gap[:, 0], gap[:, 1]) <= link_m
+    seen = pts[hit]
+    a = np.concatenate([seen, pts[first[link]]])
+    b = np.concatenate([seen, pts[nxt[link]]])
     return a, b
 
 
@@ -89,21 +99,57 @@ def distance_to_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray,
                          per_segment: bool = False) -> np.ndarray:
     """Distance [m] from each of ``points`` (N, 2) to the nearest segment ``a[j] -> b[j]``
     (S, 2 each): (N,) float, ``inf`` when there is no segment; with ``per_segment`` the
-    (N, S) distances to every segment."""
+    (N, S) distances to every segment.
+
+    Without ``per_segment``, degenerate segments (``a[j] == b[j]``: a lidar hit) are
+    measured as points, which is the same arithmetic the segment formula does for them
+    (projection 0), so the distances are bit-identical, for a third of the work."""
     points = np.asarray(points, float)
     if len(a) == 0:
         return np.full((len(points), 0) if per_segment else len(points), np.inf)
     ux, uy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]  # (S,)
     den = ux * ux + uy * uy
-    inv = np.divide(1.0, den, out=np.zeros_like(den), where=den > 0)
-    px = points[:, 0:1] - a[:, 0]  # (N, S)
+    if per_segment:
+        inv = np.divide(1.0, den, out=np.zeros_like(den), where=den > 0)
+        px = points[:, 0:1] - a[:, 0]  # (N, S)
+        py = points[:, 1:2] - a[:, 1]
+        t = (px * ux + py * uy) * inv
+        np.clip(t, 0.0, 1.0, out=t)
+        px -= t * ux
+        py -= t * uy
+        return np.sqrt(px * px + py * py)
+    best = None  # (N,) squared distance to the nearest point segment
+    point = den == 0.0
+    if point.any():
+        px = points[:, 0:1] - a[point, 0]  # (N, P)
+        py = points[:, 1:2] - a[point, 1]
+        px *= px
+        py *= py
+        px += py
+        best = px.min(axis=1)
+        line = ~point
+        if not line.any():
+            return np.sqrt(best)
+        a, ux, uy, den = a[line], ux[line], uy[line], den[line]
+    px = points[:, 0:1] - a[:, 0]  # (N, S) with S the proper segments
     py = points[:, 1:2] - a[:, 1]
-    t = (px * ux + py * uy) * inv
-    np.clip(t, 0.0, 1.0, out=t)
-    px -= t * ux
-    py -= t * uy
-    sq = px * px + py * py
-    return np.sqrt(sq if per_segment else sq.min(axis=1))
+    t = px * ux
+    tmp = py * uy
+    t += tmp
+    t *= 1.0 / den
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
+    np.multiply(t, ux, out=tmp)
+    px -= tmp
+    np.multiply(t, uy, out=tmp)
+    py -= tmp
+    px *= px
+    py *= py
+    px += py
+    sq = px.min(axis=1)
+    if best is not None:
+        np.minimum(sq, best, out=sq)
+    return np.sqrt(sq)
 
 
 class ActionMasker:
@@ -121,6 +167,10 @@ class ActionMasker:
             to skip the grid check.
         lags: (lag_v_s, lag_omega_s) of the decision table [s] (the kinematic backend's).
         link_m: join consecutive hits at most this far apart [m] (default 2 x radius).
+
+    The thresholds derived from these are computed once here: to change a parameter, build
+    a new masker. The decision paths of the table bins are cached on first use (at most
+    720 bins x 2 x 2 x T floats, ~3.5 MB; not pickled).
     """
 
     def __init__(self, robot_params: RobotParams, step_length: float, lidar: LidarParams,
@@ -152,18 +202,42 @@ class ActionMasker:
         self.link_m = 2.0 * self.robot_radius if link_m is None else float(link_m)
         self.angles = beam_angles(self.lidar)
         self._full_circle = self.lidar.fov >= _TWO_PI - 1e-12
-        self._paths: dict[int, np.ndarray] = {}
+        self._pairs = _link_pairs(len(self.angles), self._full_circle)
+        # the clearance asked for and the reach of a decision [m] (see `clearances`)
+        self._need = self.robot_radius + self.margin + self.beam_gap_allowance
+        cell_diag = 0.0 if self.grid_resolution is None else self.grid_resolution * math.sqrt(2)
+        self._reach = self.step_length * 1.5 + self._need + cell_diag
+        # every `_STRIDE`-th tick is checked: a skipped tick is within `slack` of a checked one
+        self._slack = 0.5 * _STRIDE * robot_params.max_speed * robot_params.control_dt
+        self._table: np.ndarray | None = None  # (2 * TABLE_HALF_BINS, 2, 2, T), filled lazily
+        self._filled = np.zeros(0, dtype=bool)
+
+    def __getstate__(self) -> dict:
+        """Pickled without the path table (a few MB once warm; refilled on use)."""
+        state = dict(self.__dict__)
+        state["_table"], state["_filled"] = None, np.zeros(0, dtype=bool)
+        return state
 
     # ------------------------------------------------------------ prediction
-    def _bin_path(self, k: int) -> np.ndarray:
-        """(2, 2, T) body-frame x, y of bin k and its increment to bin k + 1 (cached)."""
-        p = self._paths.get(k)
-        if p is None:
-            from camp_mujoco.sim.kinematic import table_pair
+    def _bin_paths(self, k: np.ndarray) -> np.ndarray:
+        """(A, 2, 2, T) body-frame x, y of the bins ``k`` (A,) and their increments to bin
+        k + 1, from the kinematic decision table (cached per bin)."""
+        from camp_mujoco.sim.kinematic import TABLE_HALF_BINS, table_pair
 
-            pair = table_pair(self.robot_params, self.step_length, self.lags[0], self.lags[1], k)
-            p = self._paths[k] = np.stack([pair[0:2], pair[8:10]])
-        return p
+        index = k + TABLE_HALF_BINS
+        if len(self._filled) == 0:
+            self._filled = np.zeros(2 * TABLE_HALF_BINS, dtype=bool)
+        if self._filled[index].all():
+            return self._table[index]
+        for i in np.unique(index[~self._filled[index]]):
+            pair = table_pair(self.robot_params, self.step_length, self.lags[0], self.lags[1],
+                              int(i) - TABLE_HALF_BINS)
+            if self._table is None:
+                self._table = np.zeros((2 * TABLE_HALF_BINS, 2, 2, pair.shape[1]))
+            self._table[i, 0] = pair[0:2]
+            self._table[i, 1] = pair[8:10]
+            self._filled[i] = True
+        return self._table[index]
 
     def predicted_paths(self, pose) -> np.ndarray:
         """(A, T, 2) predicted robot positions [m] at every control tick of the decision
@@ -175,7 +249,7 @@ class ActionMasker:
         u = e0 / BIN_RAD
         k = np.minimum(np.floor(u), TABLE_HALF_BINS - 1).astype(int)
         f = (u - k)[:, None, None]
-        p = np.stack([self._bin_path(int(kk)) for kk in k])  # (A, 2, 2, T)
+        p = self._bin_paths(k)  # (A, 2, 2, T)
         body = p[:, 0] + f * p[:, 1]  # (A, 2, T) body-frame x, y
         c, s = math.cos(yaw0), math.sin(yaw0)
         out = np.empty((len(k), body.shape[2], 2))
@@ -206,42 +280,39 @@ class ActionMasker:
                              f"{ranges.shape}")
         x0, y0, yaw0 = (float(v) for v in pose)
         a, b = seen_segments((x0, y0), yaw0, ranges, self.angles, self.lidar.range_max,
-                             self.link_m, self._full_circle)
-        need = self.robot_radius + self.margin + self.beam_gap_allowance
-        paths = self.predicted_paths(pose)  # (A, T, 2)
-        n_a = paths.shape[0]
-        res = self.grid_resolution
-        cell_diag = 0.0 if res is None else res * math.sqrt(2)
-        reach = self.step_length * 1.5 + need + cell_diag
+                             self.link_m, self._full_circle, self._pairs)
+        n_a = len(self.headings)
         if len(a) == 0:
             return np.full(n_a, math.inf)
+        need, reach, res = self._need, self._reach, self.grid_resolution
         d_seg = distance_to_segments(np.array([[x0, y0]]), a, b, per_segment=True)[0]  # (S,)
         d0 = float(d_seg.min())
         near = d_seg <= reach
         if not near.any():  # nothing seen within reach of any decision
             return np.full(n_a, d0 - reach)
         a, b = a[near], b[near]
-        # every `_STRIDE`-th tick: a skipped tick is within `slack` of a checked one
+        paths = self.predicted_paths(pose)  # (A, T, 2)
         pts = paths[:, _STRIDE - 1::_STRIDE]
-        d = distance_to_segments(pts.reshape(-1, 2), a, b).reshape(n_a, -1)
-        slack = 0.5 * _STRIDE * self.robot_params.max_speed * self.robot_params.control_dt
-        value = d.min(axis=1) - min(need + slack, d0 - _CREEP_M)
+        n_pts = pts.shape[0] * pts.shape[1]
+        query = [pts.reshape(-1, 2)]
         if res is not None:
-            # the distinct (heading, cell) pairs the ticks visit: ~10 cells per heading
+            # the cells the ticks visit, one row per entry into a cell (~10 per heading; a
+            # cell entered twice counts twice, which leaves each heading's minimum as is)
             cells = np.floor(paths * (1.0 / res)).astype(np.int64)  # (A, T, 2)
-            key = ((np.arange(n_a)[:, None] << 42) + ((cells[..., 0] + 2**20) << 21)
-                   + (cells[..., 1] + 2**20)).ravel()
-            key = np.unique(key)
-            heading = key >> 42
-            ix = ((key >> 21) & (2**21 - 1)) - 2**20
-            iy = (key & (2**21 - 1)) - 2**20
-            centres = (np.stack([ix, iy], axis=1) + 0.5) * res
-            dc = distance_to_segments(centres, a, b)
-            starts = np.flatnonzero(np.r_[True, heading[1:] != heading[:-1]])
-            per_heading = np.full(n_a, np.inf)
-            per_heading[heading[starts]] = np.minimum.reduceat(dc, starts)
-            c0 = float(distance_to_segments(
-                (np.floor(np.array([[x0, y0]]) / res) + 0.5) * res, a, b)[0])
+            entered = np.empty(cells.shape[:2], dtype=bool)
+            entered[:, 0] = True
+            np.any(cells[:, 1:] != cells[:, :-1], axis=2, out=entered[:, 1:])
+            starts = np.zeros(n_a, dtype=np.int64)
+            np.cumsum(entered.sum(axis=1)[:-1], out=starts[1:])
+            query += [(cells[entered] + 0.5) * res,
+                      (np.floor(np.array([[x0, y0]]) / res) + 0.5) * res]
+        # one distance evaluation for the body ticks, the visited cell centres and the
+        # start cell's centre
+        d = distance_to_segments(np.concatenate(query) if len(query) > 1 else query[0], a, b)
+        value = d[:n_pts].reshape(n_a, -1).min(axis=1) - min(need + self._slack, d0 - _CREEP_M)
+        if res is not None:
+            per_heading = np.minimum.reduceat(d[n_pts:-1], starts)
+            c0 = float(d[-1])
             value = np.minimum(value, per_heading - min(need, c0 - _CREEP_M))
         return value
 
