@@ -32,10 +32,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 
 import camp_mujoco  # noqa: E402,F401
-from camp_mujoco.io.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 from camp_mujoco.scenario import list_scenarios  # noqa: E402
-
-from _machine import machine_line  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 
