@@ -50,6 +50,7 @@ import math
 import numpy as np
 
 from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.world.lidar import LidarParams, beam_angles
 
 __all__ = ["ActionMasker", "seen_segments", "distance_to_segments"]
@@ -245,7 +246,7 @@ class ActionMasker:
         from camp_mujoco.sim.kinematic import BIN_RAD, TABLE_HALF_BINS
 
         x0, y0, yaw0 = (float(v) for v in pose)
-        e0 = (self.headings - yaw0 + math.pi) % _TWO_PI - math.pi
+        e0 = wrap_angle(self.headings - yaw0)
         u = e0 / BIN_RAD
         k = np.minimum(np.floor(u), TABLE_HALF_BINS - 1).astype(int)
         f = (u - k)[:, None, None]

@@ -17,6 +17,7 @@ from camp_mujoco.envs.readout import (STEP_INFO_TYPES, info_arrays, observation_
 from camp_mujoco.envs.reward import FULL_REWARD, RewardParams, RewardWeights
 from camp_mujoco.envs.task_model import HEADINGS_RAD, TaskModel, TaskState
 from camp_mujoco.robot.params import RobotParams
+from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
 
@@ -214,7 +215,7 @@ class CampNavVectorEnv(VectorEnv):
                 rng = self._rngs[i]
                 x, y = self.layout.sample_free(rng, 1)[0]
                 yaw = float(rng.uniform(-math.pi, math.pi))
-                poses[j] = (float(x), float(y), (yaw + math.pi) % (2 * math.pi) - math.pi)
+                poses[j] = (float(x), float(y), wrap_angle(yaw))
         fresh, rsrp = self.model.reset(poses[:, 0], poses[:, 1], poses[:, 2])
         if self._state is None:
             self._state = fresh
