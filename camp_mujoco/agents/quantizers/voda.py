@@ -460,28 +460,25 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             d = self.divergence.one_to_many(x, self.mu)
             if float(d.min()) <= sep2:
                 continue
-            parent = int(d[:K0].argmin())
-            self.rho[parent] *= 0.5
-            self.mu = np.vstack([self.mu, x[None, :]])
-            self.rho = np.append(self.rho, self.rho[parent])
-            ev = Split(parent, self.K - 1)
-            self._follow([ev])
-            events.append(ev)
+            events.append(self._add_codevector(x, int(d[:K0].argmin()), Split))
             self.n_loop_splits += 1
-        if events:
-            self.sigma = self.mu * self.rho[:, None]
         return events
 
     def _grow(self, x: np.ndarray) -> list[Event]:
         """A codevector at a state farther than the novelty radius from its nearest one."""
-        parent = int(self.divergence.one_to_many(x, self.mu).argmin())
+        return [self._add_codevector(x, int(self.divergence.one_to_many(x, self.mu).argmin()), Grow)]
+
+    def _add_codevector(self, x: np.ndarray, parent: int, event: type) -> Event:
+        """Append a codevector at x that takes half of ``parent``'s mass rho; the TD
+        statistics follow. Returns ``event(parent, new index)`` (Grow or Split: what the
+        Q-table does with the new row)."""
         self.rho[parent] *= 0.5
         self.mu = np.vstack([self.mu, x[None, :]])
         self.rho = np.append(self.rho, self.rho[parent])
         self.sigma = self.mu * self.rho[:, None]
-        ev = Grow(parent, self.K - 1)
+        ev = event(parent, self.K - 1)
         self._follow([ev])
-        return [ev]
+        return ev
 
     def _refine(self) -> list[Event]:
         """Split value-inhomogeneous cells of the frozen codebook in place (mechanism 3)."""
