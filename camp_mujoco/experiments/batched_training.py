@@ -49,12 +49,11 @@ from tqdm.auto import tqdm
 
 from camp_mujoco.agents import CheckpointError
 from camp_mujoco.experiments.config import ConfigError, RunConfig
-from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
-                                                save_trajectories, summarize)
-from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, _json_safe,
-                                              _write_csv, _write_json, check_same_config,
+from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
+from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, check_same_config,
                                               curve_row, episode_seed, greedy_policy, make_env,
-                                              open_training_checkpoint, save_checkpoint)
+                                              open_training_checkpoint, save_checkpoint,
+                                              write_curve, write_final_outputs, write_json)
 from camp_mujoco.files.atomic import remove_stale_temporaries
 
 __all__ = ["train_batched", "make_vector_env", "check_batched_config", "VECTOR_ENV_ID"]
@@ -270,7 +269,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
 
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out, ARTEFACTS)
-    _write_json(out / "config.json", {**resolved, "source": config.source,
+    write_json(out / "config.json", {**resolved, "source": config.source,
                                       "overrides": list(config.overrides), "n_envs": n_envs})
 
     def loop_state() -> dict:
@@ -329,7 +328,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
             curve.append(curve_row(done, summary, agent, counters))
             counters["returns_since_eval"] = []
-            _write_csv(out / "curve.csv", curve)
+            write_curve(out / "curve.csv", curve)
             bar.set_postfix(success=f"{summary['success_rate']:.2f}", K=agent.quantizer.K,
                             ret=f"{summary['mean_full_return']:.0f}")
         stopped = done >= limit and limit < tr.episodes
@@ -350,20 +349,8 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
     counters["wall_s"] = wall0 + time.perf_counter() - t_call
     save_checkpoint(out / FINAL_AGENT, agent, loop_state())
     save_checkpoint(ckpt, agent, loop_state())
-    _write_csv(out / "curve.csv", curve)
-    final = {
-        "run": config.run_name(), "env_id": config.env.id, "scenario": config.env.scenario,
-        "episodes": agent.episodes, "K": int(agent.quantizer.K),
-        "train_decisions": int(counters["train_decisions"]),
-        "train_wall_s": round(counters["train_wall_s"], 3),
-        "decisions_per_s": round(counters["train_decisions"] / max(counters["train_wall_s"], 1e-9), 1),
-        "n_envs": n_envs,
-        "summary": {k: _json_safe(v) for k, v in summary.items()},
-        "per_start": [{"start": list(s), **{k: _json_safe(v) for k, v in m.as_dict().items()}}
-                      for s, m in zip(starts, metrics)],
-    }
-    save_trajectories(out / TRAJECTORIES, starts, trajectories)
-    _write_json(out / "final_eval.json", final)
+    final = write_final_outputs(out, config, agent, counters, curve, summary, starts, metrics,
+                                trajectories, extra={"n_envs": n_envs})
     env.close()
     eval_env.close()
     return final

@@ -53,7 +53,8 @@ from camp_mujoco.files.atomic import atomic_path, atomic_write_text, remove_stal
 __all__ = ["train", "train_episode", "greedy_policy", "episode_seed", "make_env", "load_checkpoint",
            "save_checkpoint", "check_scenario", "check_training_state",
            "check_agent_fits_env", "curve_row", "open_training_checkpoint",
-           "check_same_config", "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
+           "check_same_config", "write_curve", "write_json", "write_final_outputs",
+           "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
@@ -119,7 +120,8 @@ def train_episode(agent, env, seed: int) -> tuple[float, int]:
 
 
 # ----------------------------------------------------------------------------- files
-def _write_csv(path: Path, rows: list[dict]) -> None:
+def write_curve(path: Path, rows: list[dict]) -> None:
+    """Write the learning-curve rows (`CURVE_FIELDS`) to ``path`` as CSV, atomically."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=CURVE_FIELDS, lineterminator="\n")
     writer.writeheader()
@@ -127,7 +129,8 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def _write_json(path: Path, obj) -> None:
+def write_json(path: Path, obj) -> None:
+    """Write ``obj`` as indented JSON to ``path``, atomically."""
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
 
 
@@ -244,6 +247,29 @@ def _config_changes(old: dict, new: dict) -> list[str]:
     return changes
 
 
+def write_final_outputs(out: Path, config: RunConfig, agent, counters: dict, curve: list[dict],
+                        summary: dict, starts, metrics, trajectories, extra: dict | None = None) -> dict:
+    """The end of a training run, for both loops: ``curve.csv``, the final greedy
+    rollouts (``TRAJECTORIES``) and ``final_eval.json`` (run name, env, K, training
+    decisions and wall time, ``extra`` entries, the evaluation summary and per-start
+    metrics; non-finite floats as null). Returns the final record."""
+    write_curve(out / "curve.csv", curve)
+    final = {
+        "run": config.run_name(), "env_id": config.env.id, "scenario": config.env.scenario,
+        "episodes": agent.episodes, "K": int(agent.quantizer.K),
+        "train_decisions": int(counters["train_decisions"]),
+        "train_wall_s": round(counters["train_wall_s"], 3),
+        "decisions_per_s": round(counters["train_decisions"] / max(counters["train_wall_s"], 1e-9), 1),
+        **(extra or {}),
+        "summary": {k: _json_safe(v) for k, v in summary.items()},
+        "per_start": [{"start": list(s), **{k: _json_safe(v) for k, v in m.as_dict().items()}}
+                      for s, m in zip(starts, metrics)],
+    }
+    save_trajectories(out / TRAJECTORIES, starts, trajectories)
+    write_json(out / "final_eval.json", final)
+    return final
+
+
 def _json_safe(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -330,7 +356,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
 
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out, ARTEFACTS)  # left by a run killed while writing
-    _write_json(out / "config.json", {**resolved, "source": config.source,
+    write_json(out / "config.json", {**resolved, "source": config.source,
                                       "overrides": list(config.overrides)})
 
     def loop_state(episode: int) -> dict:
@@ -361,7 +387,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
             curve.append(curve_row(done, summary, agent, counters))
             counters["returns_since_eval"] = []
-            _write_csv(out / "curve.csv", curve)
+            write_curve(out / "curve.csv", curve)
             bar.set_postfix(success=f"{summary['success_rate']:.2f}", K=agent.quantizer.K,
                             ret=f"{summary['mean_full_return']:.0f}")
 
@@ -380,19 +406,8 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     counters["wall_s"] = wall0 + time.perf_counter() - t_call
     save_checkpoint(out / FINAL_AGENT, agent, loop_state(agent.episodes))
     save_checkpoint(ckpt, agent, loop_state(agent.episodes))
-    _write_csv(out / "curve.csv", curve)
-    final = {
-        "run": config.run_name(), "env_id": config.env.id, "scenario": config.env.scenario,
-        "episodes": agent.episodes, "K": int(agent.quantizer.K),
-        "train_decisions": int(counters["train_decisions"]),
-        "train_wall_s": round(counters["train_wall_s"], 3),
-        "decisions_per_s": round(counters["train_decisions"] / max(counters["train_wall_s"], 1e-9), 1),
-        "summary": {k: _json_safe(v) for k, v in summary.items()},
-        "per_start": [{"start": list(s), **{k: _json_safe(v) for k, v in m.as_dict().items()}}
-                      for s, m in zip(starts, metrics)],
-    }
-    save_trajectories(out / TRAJECTORIES, starts, trajectories)
-    _write_json(out / "final_eval.json", final)
+    final = write_final_outputs(out, config, agent, counters, curve, summary, starts, metrics,
+                                trajectories)
     env.close()
     eval_env.close()
     return final
