@@ -47,6 +47,14 @@ broken; the p states of the cycle go to ``quantizer.split_at``, which gives each
 codevector (a ``Split`` child: a copy of its cell's Q row), and the history restarts. See the
 quantizer's docstring for why this breaks the cycle.
 
+Greedy probes (``greedy_every = g >= 2``): every g-th training episode (episode index e with
+e % g == g - 1) runs at epsilon 0: the agent acts greedily from a training start and learns
+as always. A greedy cycle that exploration would break at random (and the loop detector
+would then rarely see ``loop_patience`` closures in a row) persists in a probe, so with
+``loop_split`` the cycles of the current greedy policy from the training start distribution
+get split during training. The probes are training episodes: they count against the budget,
+and they never use evaluation starts.
+
 Exploration: with probability epsilon a uniform action; otherwise the greedy action, plus,
 when ``explore_bonus = c > 0`` and exploring, a count bonus: argmax_a Q[k, a] + c /
 sqrt(1 + visit_counts[k, a]) (optimism for rarely tried actions of a cell; greedy
@@ -54,7 +62,7 @@ evaluation never adds it).
 
 Schedules, e = number of finished episodes (``end_episode``):
 
-    epsilon_e = max(epsilon_min, epsilon * epsilon_decay ** e)
+    epsilon_e = max(epsilon_min, epsilon * epsilon_decay ** e)   (0 in a greedy probe)
     alpha_e   = max(alpha_min,   alpha   * alpha_decay   ** e)
     beta_e    = vq_step * vq_step_decay ** e      (SVQ / SOM step size; ODA has its own)
 
@@ -122,6 +130,7 @@ class HybridQAgent:
     loop_tol : float >= 0           return distance that closes a cycle [feature units]
     loop_patience : int >= 1        consecutive greedy decisions that close a cycle before
                                     its cells split (a persistent cycle, not a transient)
+    greedy_every : int, 0 or >= 2   every n-th training episode a greedy probe (0: none)
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -131,7 +140,7 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, seed=0):
+                 loop_patience=10, greedy_every=0, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -198,6 +207,10 @@ class HybridQAgent:
         if self.loop_split and not hasattr(quantizer, "split_at"):
             raise AgentConfigError(f"loop_split needs a quantizer that can split at given states "
                                    f"(voda), got {quantizer.name!r}")
+        self.greedy_every = check_int("greedy_every", greedy_every, minimum=0)
+        if self.greedy_every == 1:
+            raise AgentConfigError("greedy_every must be 0 (no greedy probes) or >= 2 (every "
+                                   "n-th episode greedy), got 1: no episode would explore")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -468,7 +481,7 @@ class HybridQAgent:
         top = int(e.max()) + 1 if e.size else 0
         if top > table.shape[1]:  # the same Python float arithmetic as end_episode
             grow = range(table.shape[1], max(top, 2 * table.shape[1]))
-            more = np.array([[max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** i) for i in grow],
+            more = np.array([[self._epsilon_at(i) for i in grow],
                              [max(self.alpha_min, self.alpha0 * self.alpha_decay ** i) for i in grow]])
             table = self._schedule_table = np.concatenate([table, more.reshape(2, -1)], axis=1)
         return table[0, e], table[1, e]
@@ -603,6 +616,12 @@ class HybridQAgent:
                 self._version += 1
         return td
 
+    def _epsilon_at(self, e: int) -> float:
+        """Epsilon of episode index ``e``: the decayed schedule, or 0 in a greedy probe."""
+        if self.greedy_every and e % self.greedy_every == self.greedy_every - 1:
+            return 0.0
+        return max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** e)
+
     def end_episode(self) -> None:
         """Advance the per-episode schedules of epsilon, alpha and beta (module docstring)."""
         self.episodes += 1
@@ -610,7 +629,7 @@ class HybridQAgent:
         self._loop_states.clear()
         self._loop_run = (0, 0)
         e = self.episodes
-        self.epsilon = max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** e)
+        self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
         self.vq_step = self.vq_step0 * self.vq_step_decay ** e
 
@@ -627,7 +646,8 @@ class HybridQAgent:
             "hold_action": self.hold_action, "hold_max": self.hold_max,
             "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
-            "loop_patience": self.loop_patience, "seed": self.seed,
+            "loop_patience": self.loop_patience, "greedy_every": self.greedy_every,
+            "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

@@ -31,8 +31,11 @@ The clearance asked for is ``robot_radius + margin + beam_gap_allowance``: ``mar
 between two beams; 0.18 m at 32 beams).
 
 A mask is information only: the dynamics are unchanged, a masked heading can still be
-stepped and still collides. When every heading is blocked (e.g. a start right against a
-rack) the mask is all zeros; callers decide what to do (`SafetyFilter` keeps the action).
+stepped and still collides. When every heading is blocked (e.g. right against a rack
+corner) the mask is all zeros by default; with ``least_bad=True`` it allows instead the
+heading(s) of largest clearance, the one whose predicted path comes least far inside its
+threshold (measured: `benchmarks/empty_mask.py`, where that heading collided far less often
+than the others; `benchmarks/results/empty_mask.md`).
 
 **What is measured, and what is assumed.** With exact ranges, a uniformly random policy
 over the allowed headings made no collision on the kinematic backend in 10^4 decisions on
@@ -317,7 +320,13 @@ class ActionMasker:
             value = np.minimum(value, per_heading - min(need, c0 - _CREEP_M))
         return value
 
-    def mask(self, pose, ranges) -> np.ndarray:
+    def mask(self, pose, ranges, least_bad: bool = False) -> np.ndarray:
         """int8 (A,): 1 where the heading's decision stays clear of everything the scan
-        ``ranges`` (B,) [m] taken at ``pose`` (x, y, yaw) shows, else 0."""
-        return (self.clearances(pose, ranges) >= 0).astype(np.int8)
+        ``ranges`` (B,) [m] taken at ``pose`` (x, y, yaw) shows, else 0. When no heading
+        is clear and ``least_bad`` is set, 1 for the heading(s) of largest clearance
+        instead, so the mask is never empty."""
+        clearance = self.clearances(pose, ranges)
+        allowed = clearance >= 0
+        if least_bad and not allowed.any():
+            allowed = clearance == clearance.max()
+        return allowed.astype(np.int8)

@@ -149,8 +149,9 @@ class CampNavEnv(gym.Env):
     time of 0 s (so time-weighted means, minima and time-below statistics over the whole
     arrays equal those over the valid samples).
     ``action_mask`` (``action_mask=True``): int8 (8,), 1 for each heading whose decision
-    would not hit an obstacle the lidar sees (`camp_mujoco.envs.action_mask`); the same as
-    `action_masks()`. The mask is information: a masked heading can still be stepped and
+    would not hit an obstacle the lidar sees (`camp_mujoco.envs.action_mask`); with
+    ``empty_mask="least_bad"``, when none is clear, 1 for the heading(s) of largest
+    clearance instead; the same as `action_masks()`. The mask is information: a masked heading can still be stepped and
     still collides (`camp_mujoco.envs.safety.SafetyFilter` replaces it).
 
     ## Starting State
@@ -197,6 +198,7 @@ class CampNavEnv(gym.Env):
     | ``lidar`` | LidarParams, dict or None | 32 beams, 360 deg, 10 m, no noise | the lidar (`camp_mujoco.world.lidar.LidarParams`) |
     | ``action_mask`` | bool | False | put ``info["action_mask"]`` in every info (`action_masks()` works either way) |
     | ``mask_margin`` | float | 0.05 | extra clearance of the mask [m], >= 0, beyond the robot radius and the beam-gap allowance (plus 3 x the range noise std) |
+    | ``empty_mask`` | str | ``"zeros"`` | the mask when every heading is blocked: all zeros, or ``"least_bad"``: the heading(s) of largest clearance (never empty) |
     | ``robot_params`` | RobotParams or None | defaults | robot limits and tracker timing |
     | ``render_view`` | str or None | ``"map"`` | ``"map"`` (top-down OpenCV view); MuJoCo env also ``"follow"``, ``"top_down"``, ``"follow+map"`` |
     | ``render_width``, ``render_height`` | int | 640, 480 | frame size [px] |
@@ -208,8 +210,8 @@ class CampNavEnv(gym.Env):
       the per-path info arrays are padded to a fixed length with ``path_samples``,
       ``render_fps`` is the 12x time-lapse (was 1/3), ``close()`` is not final, ``"human"``
       fails at make time without pygame, bad actions are a ``ValueError``;
-      ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin`` and `action_masks()`
-      added as opt-in options (defaults unchanged).
+      ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin``, ``empty_mask`` and
+      `action_masks()` added as opt-in options (defaults unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_TIME_LAPSE / 3.0}
@@ -225,14 +227,15 @@ class CampNavEnv(gym.Env):
                  robot_params: RobotParams | None = None, render_view: str | None = None,
                  render_width: int = 640, render_height: int = 480,
                  observe_scan: bool = False, lidar: LidarParams | dict | None = None,
-                 action_mask: bool = False, mask_margin: float = DEFAULT_MASK_MARGIN_M):
+                 action_mask: bool = False, mask_margin: float = DEFAULT_MASK_MARGIN_M,
+                 empty_mask: str = "zeros"):
         self._init_kwargs = dict(
             scenario=scenario, render_mode=render_mode, step_length=step_length,
             reward_weights=reward_weights, reward_params=reward_params,
             observe_heading=observe_heading, observe_radio=observe_radio,
             robot_params=robot_params, render_view=render_view, render_width=render_width,
             render_height=render_height, observe_scan=observe_scan, lidar=lidar,
-            action_mask=action_mask, mask_margin=mask_margin)
+            action_mask=action_mask, mask_margin=mask_margin, empty_mask=empty_mask)
         self.lidar = LidarParams.from_value(lidar)  # ValueError names a bad field
         mask_margin = float(mask_margin)
         if not math.isfinite(mask_margin) or mask_margin < 0:
@@ -273,7 +276,7 @@ class CampNavEnv(gym.Env):
         # the lidar scan and action mask of the current decision (on `backend`, rebound
         # when a closed MuJoCo backend is rebuilt)
         self.sensing = LocalSensing(self.backend, self.lidar, HEADINGS_RAD, step_length,
-                                    margin=mask_margin)
+                                    margin=mask_margin, empty_mask=empty_mask)
         self.metadata = dict(self.metadata,
                              render_fps=RENDER_TIME_LAPSE / self.robot_params.decision_duration_s)
         self.model = TaskModel(self.scenario, step_length=self.step_length,

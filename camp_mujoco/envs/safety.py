@@ -4,7 +4,8 @@
 step it reads the env's action mask (`CampNavEnv.action_masks`, from the lidar only) and,
 when the requested heading is blocked, executes the allowed heading nearest to it in angle
 (ties: the counter-clockwise one). When no heading is allowed, the requested one is executed
-unchanged. ``info`` gains ``safety_requested`` (the action asked for), ``safety_action``
+unchanged; an env made with ``empty_mask="least_bad"`` has no empty mask (its least-bad
+heading is then the allowed one). ``info`` gains ``safety_requested`` (the action asked for), ``safety_action``
 (the one executed) and ``safety_filtered`` (True when they differ). The reward, dynamics
 and observation are the env's own; a learner trained through the filter learns on the
 filtered transitions (the executed action is in ``info``).

@@ -19,6 +19,8 @@ __all__ = ["LocalSensing", "DEFAULT_MASK_MARGIN_M"]
 
 #: Default extra clearance of the action mask [m] (see `camp_mujoco.envs.action_mask`).
 DEFAULT_MASK_MARGIN_M = 0.05
+#: What the mask is when every heading is blocked: all zeros, or the least-bad heading(s).
+EMPTY_MASK_MODES = ("zeros", "least_bad")
 
 
 class LocalSensing:
@@ -31,10 +33,16 @@ class LocalSensing:
         step_length: decision length [m].
         margin: the mask's extra clearance [m] (beyond the beam-gap allowance);
             ``3 * lidar.noise_std`` is added to it.
+        empty_mask: one of `EMPTY_MASK_MODES`: when every heading is blocked, an all-zero
+            mask (``"zeros"``) or the heading(s) of largest clearance (``"least_bad"``,
+            `ActionMasker.mask`).
     """
 
     def __init__(self, backend, lidar: LidarParams, headings, step_length: float,
-                 margin: float = DEFAULT_MASK_MARGIN_M) -> None:
+                 margin: float = DEFAULT_MASK_MARGIN_M, empty_mask: str = "zeros") -> None:
+        if empty_mask not in EMPTY_MASK_MODES:
+            raise ValueError(f"empty_mask must be one of {EMPTY_MASK_MODES}, got {empty_mask!r}")
+        self.least_bad = empty_mask == "least_bad"
         self.backend = backend
         self.params = LidarParams.from_value(lidar)
         layout = backend.layout
@@ -74,5 +82,5 @@ class LocalSensing:
         """int8 (A,) action mask of the current decision (from `scan`); a copy."""
         if self._mask is None:
             ranges = self.scan(rng, copy=False)
-            self._mask = self.masker.mask(self.backend.pose, ranges)
+            self._mask = self.masker.mask(self.backend.pose, ranges, self.least_bad)
         return self._mask.copy()

@@ -61,7 +61,7 @@ __all__ = ["train_batched", "make_vector_env", "check_batched_config", "VECTOR_E
 #: The one env id with a native vector env.
 VECTOR_ENV_ID = "camp_mujoco/CampNav-v0"
 #: env.kwargs of the single env that the vector env lacks (local sensing: lidar, masks).
-SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin")
+SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin", "empty_mask")
 #: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
 UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0,
                            "loop_split": False}

@@ -1,4 +1,5 @@
-"""Loop splits (voda mechanism 4, ``HybridQAgent(loop_split=True)``): a persistent greedy
+"""Loop splits (voda mechanism 4, ``HybridQAgent(loop_split=True)``) and greedy probes
+(``greedy_every``; at the end of this file): a persistent greedy
 cycle gives its states cells of their own; exploring decisions, transient cycles, an
 annealing codebook and a spent budget do not."""
 
@@ -132,3 +133,84 @@ def test_loop_state_survives_save_and_load(tmp_path):
     loaded = HybridQAgent.load(agent.save(tmp_path / "a.npz"))
     assert loaded.quantizer.n_loop_splits == 2 and loaded.loop_split and loaded.loop_patience == 6
     np.testing.assert_array_equal(loaded.q_table, agent.q_table)
+
+
+# ------------------------------------------------------------------ greedy probes
+# (``greedy_every = g``: every g-th training episode at epsilon 0, in the per-sample and the
+# batched schedule alike; with loop splits, a cycle exploration would break persists in a probe)
+
+
+def _agent(**kw):
+    return HybridQAgent(BOX, spaces.Discrete(4), make_quantizer("grid", bins=4, low=[0, 0],
+                                                                high=[10, 10]),
+                        epsilon=1.0, epsilon_decay=0.9, epsilon_min=0.05, **kw)
+
+
+def test_every_gth_episode_is_greedy_and_the_others_follow_the_schedule():
+    agent = _agent(greedy_every=3)
+    plain = _agent()
+    seen = [agent.epsilon]
+    for _ in range(9):
+        agent.end_episode()
+        plain.end_episode()
+        seen.append(agent.epsilon)
+    expected = [0.0 if e % 3 == 2 else max(0.05, 0.9 ** e) for e in range(10)]
+    assert seen == expected
+    # the batched path's schedule is the same function of the episode index
+    eps, _ = agent.schedules(np.arange(10))
+    assert eps.tolist() == expected
+    assert plain.schedules(np.arange(10))[0].tolist() == [max(0.05, 0.9 ** e) for e in range(10)]
+
+
+def test_a_probe_episode_acts_greedily_even_when_exploring():
+    agent = _agent(greedy_every=2)
+    agent.q_table[:, 3] = 1.0
+    agent.end_episode()  # episode index 1: a probe
+    assert agent.epsilon == 0.0
+    x = np.array([3.0, 4.0])
+    assert {agent.act(x) for _ in range(200)} == {3}
+    agent.end_episode()  # index 2: exploring again at the decayed epsilon
+    assert agent.epsilon == pytest.approx(0.81)
+    assert len({agent.act(x) for _ in range(200)}) > 1
+
+
+def test_probes_let_the_loop_detector_see_a_cycle_that_exploration_keeps_breaking():
+    def agent(greedy_every):
+        q = _frozen([[2.0, 5.0], [8.0, 5.0]], loop_reserve=4)
+        a = HybridQAgent(BOX, spaces.Discrete(2), q, epsilon=0.5, epsilon_decay=1.0,
+                         epsilon_min=0.5, vq_every=0, alpha=1e-9, loop_split=True,
+                         loop_patience=10, greedy_every=greedy_every, seed=3)
+        a.q_table[:] = [[10.0, 0.0], [0.0, 10.0]]
+        return a, q
+
+    explorer, q_explorer = agent(0)
+    prober, q_prober = agent(2)
+    for a in (explorer, prober):
+        for _ in range(2):  # two episodes of 12 decisions at the cell boundary
+            _bounce(a, 12)
+            a.end_episode()
+    assert q_explorer.n_loop_splits == 0  # at epsilon 0.5, 10 greedy closures in a row are rare
+    assert q_prober.n_loop_splits == 2 and q_prober.K == 4  # the probe (episode 1) split it
+
+
+@pytest.mark.parametrize("value, message", [
+    (1, r"greedy_every must be 0 \(no greedy probes\) or >= 2"),
+    (-2, "greedy_every"),
+    (2.5, "greedy_every"),
+])
+def test_bad_greedy_every(value, message):
+    with pytest.raises(AgentConfigError, match=message):
+        _agent(greedy_every=value)
+
+
+def test_save_and_load_keep_the_probe_schedule(tmp_path):
+    agent = _agent(greedy_every=4)
+    for _ in range(3):
+        agent.end_episode()
+    assert agent.epsilon == 0.0
+    path = agent.save(tmp_path / "agent.npz")
+    back = HybridQAgent.load(path)
+    assert back.greedy_every == 4 and back.epsilon == 0.0
+    back.end_episode()
+    agent.end_episode()
+    assert back.epsilon == agent.epsilon > 0.0

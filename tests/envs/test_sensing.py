@@ -112,6 +112,7 @@ def test_action_masks_before_reset_is_an_error():
     ({"lidar": {"rays": 3}}, "unknown lidar keys ['rays']"),
     ({"mask_margin": -0.1}, "mask_margin must be a finite number >= 0 [m], got -0.1"),
     ({"mask_margin": float("nan")}, "mask_margin must be a finite number >= 0 [m], got nan"),
+    ({"empty_mask": "all"}, "empty_mask must be one of ('zeros', 'least_bad'), got 'all'"),
 ])
 def test_bad_sensing_arguments(kwargs, message):
     with pytest.raises(ValueError) as err:
@@ -224,6 +225,45 @@ def test_masked_random_policy_never_collides(scenario):
         if terminated or truncated:
             _, info = env.reset()
     assert collisions == 0 and empty == 0
+
+
+#: A pose of `dense_aisles` (x, y, yaw) [m, m, rad] next to a rack end at which the lidar
+#: mask blocks every heading (found by `benchmarks/empty_mask.py`); heading 2 (north) has
+#: the largest clearance, and the kinematic robot stepping it does not collide.
+BLOCKED_EVERYWHERE = (6.3129462488106025, 14.91206756337264, -1.5383179257130841)
+
+
+def test_empty_mask_modes_at_a_pose_where_every_heading_is_blocked():
+    zeros = gym.make(KINEMATIC, scenario="dense_aisles", action_mask=True)
+    _, info = zeros.reset(options={"start": BLOCKED_EVERYWHERE})
+    assert not info["action_mask"].any() and not zeros.unwrapped.action_masks().any()
+    least_bad = gym.make(KINEMATIC, scenario="dense_aisles", action_mask=True,
+                         empty_mask="least_bad")
+    _, info = least_bad.reset(options={"start": BLOCKED_EVERYWHERE})
+    sensing = least_bad.unwrapped.sensing
+    clearance = sensing.masker.clearances(least_bad.unwrapped.pose, sensing.scan(None))
+    assert (clearance < 0).all()
+    assert info["action_mask"].tolist() == (clearance == clearance.max()).astype(int).tolist()
+    assert info["action_mask"].tolist() == [0, 0, 1, 0, 0, 0, 0, 0]
+    # the safety filter over the least-bad mask takes that heading, and it does not collide
+    filtered = SafetyFilter(least_bad)
+    filtered.reset(options={"start": BLOCKED_EVERYWHERE})
+    _, _, terminated, _, info = filtered.step(6)  # south, into the rack
+    assert info["safety_action"] == 2 and not info["collided"] and not terminated
+    # over the all-zero mask the filter keeps the heading asked for
+    _, _, _, _, info = SafetyFilter(zeros).step(6)
+    assert info["safety_action"] == 6 and not info["safety_filtered"]
+
+
+def test_least_bad_mask_equals_the_plain_mask_where_some_heading_is_clear(corridor):
+    lidar = LidarParams()
+    masker = ActionMasker(RobotParams(), 1.0, lidar, HEADINGS_RAD, corridor.robot_radius,
+                          grid_resolution=corridor.resolution)
+    for pose in [(6.4, 4.2, 0.0), (2.0, 2.0, 1.0), (9.0, 4.0, -2.0)]:
+        ranges = cast_rays(corridor, pose, lidar)
+        plain = masker.mask(pose, ranges)
+        assert plain.any()
+        assert masker.mask(pose, ranges, least_bad=True).tolist() == plain.tolist()
 
 
 # -------------------------------------------------------------------- safety filter
