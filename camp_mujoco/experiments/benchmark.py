@@ -68,7 +68,7 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
 MASKED_LEARNERS = ("grid_K121", "oda", "voda")
 MASKED_PREFIX = "masked_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
-           "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
+           "voda_probe", "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS))
 #: Overrides that put a learner on the masked track.
 MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
@@ -78,7 +78,9 @@ GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
 #: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
-VQ_LEARNERS = ("oda", "voda", "voda_loop", *MATCHED_BUDGETS)
+#: Learners whose codebook is drawn (codevector-count curves, Voronoi figures).
+CODEBOOK_LEARNERS = ("oda", "voda", "voda_loop", "voda_probe")
+VQ_LEARNERS = (*CODEBOOK_LEARNERS, *MATCHED_BUDGETS)
 REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
 DEFAULT_OUT = "camp_results/benchmark"
 
@@ -394,7 +396,7 @@ def write_figures(records: list[dict], out: Path) -> list[Path]:
         ax.set_title(f"{name}: learning curves (mean, 95 % CI over seeds)")
         ax.legend(fontsize=7)
         written.append(save_figure(fig, out / f"curves_{name}.png", plt))
-        for learner in ("oda", "voda", "voda_loop"):
+        for learner in CODEBOOK_LEARNERS:
             ks = [r for r in runs if r["label"] == learner and r.get("curve")]
             if not ks:
                 continue
@@ -438,7 +440,7 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     ax.set_title(f"{name}: greedy trajectories from the same starts (seed 0)")
     paths = [save_figure(fig, out / f"trajectories_{name}.png", plt)]
 
-    for learner in ("oda", "voda", "voda_loop"):
+    for learner in CODEBOOK_LEARNERS:
         oda = [r for r in runs if r["label"] == learner and r["seed"] == 0]
         agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
         if agent_path is not None and agent_path.is_file():
