@@ -26,6 +26,9 @@ __all__ = ["CampNavVectorEnv"]
 #: info entries present only after a decision (False in their ``_key`` mask on a reset).
 STEP_ONLY_KEYS = tuple(STEP_INFO_TYPES)
 
+#: `Layout.sample_free` for one position: candidates drawn per try and the number of tries.
+_START_CANDIDATES, _START_TRIES = 16, 10_000
+
 
 class CampNavVectorEnv(VectorEnv):
     """``num_envs`` independent CampNav robots on one scenario, stepped together.
@@ -162,6 +165,9 @@ class CampNavVectorEnv(VectorEnv):
         self._reached = np.zeros(n, dtype=bool)
         self._collided = np.zeros(n, dtype=bool)
         self._autoreset = np.zeros(n, dtype=bool)
+        region = self.layout.start_region
+        self._start_low = np.array([region.xmin, region.ymin], dtype=float)
+        self._start_high = np.array([region.xmax, region.ymax], dtype=float)
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
@@ -207,15 +213,11 @@ class CampNavVectorEnv(VectorEnv):
         """Draw (or take) start poses of ``rows`` and begin their episodes."""
         if not rows.size:
             return
-        poses = np.empty((len(rows), 3))
-        for j, i in enumerate(rows.tolist()):
-            if starts is not None:  # checked (finite, collision-free) as the single env does
-                poses[j] = self._validator.reset(*(float(v) for v in starts[i]))
-            else:  # collision-free by construction; the yaw wrapped as Backend.reset does
-                rng = self._rngs[i]
-                x, y = self.layout.sample_free(rng, 1)[0]
-                yaw = float(rng.uniform(-math.pi, math.pi))
-                poses[j] = (float(x), float(y), wrap_angle(yaw))
+        if starts is not None:  # checked (finite, collision-free) as the single env does
+            poses = np.array([self._validator.reset(*(float(v) for v in starts[i]))
+                              for i in rows.tolist()], dtype=float).reshape(-1, 3)
+        else:
+            poses = self._draw_starts(rows)
         fresh, rsrp = self.model.reset(poses[:, 0], poses[:, 1], poses[:, 2])
         if self._state is None:
             self._state = fresh
@@ -228,6 +230,38 @@ class CampNavVectorEnv(VectorEnv):
         self._handover_count[rows] = 0
         self._reached[rows] = False
         self._collided[rows] = False
+
+    def _draw_starts(self, rows: np.ndarray) -> np.ndarray:
+        """(R, 3) start poses (x, y, yaw) [m, m, rad] of ``rows`` (R,), each from its robot's
+        generator exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` then
+        ``rng.uniform(-pi, pi)`` wrapped as ``Backend.reset`` does. ``sample_free`` draws
+        16 candidates a try and keeps the first collision-free one; here every robot's
+        first try is drawn from its own generator and the candidates of all robots are
+        tested in one `Layout.in_collision` call (a per-point test, so the same verdicts);
+        a robot without a free candidate draws its further tries alone, as there."""
+        layout, rngs = self.layout, self._rngs
+        low, high = self._start_low, self._start_high
+        tries = [rngs[i].uniform(low, high, size=(_START_CANDIDATES, 2)) for i in rows.tolist()]
+        cand = np.stack(tries)  # (R, 16, 2)
+        free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(len(rows), -1)
+        first = free.argmax(axis=1)
+        xy = cand[np.arange(len(rows)), first]  # (R, 2)
+        for j in (~free.any(axis=1)).nonzero()[0].tolist():
+            rng = rngs[rows[j]]
+            for _ in range(_START_TRIES - 1):
+                c = rng.uniform(low, high, size=(_START_CANDIDATES, 2))
+                ok = ~layout.in_collision(c)
+                if ok.any():
+                    xy[j] = c[ok.argmax()]
+                    break
+            else:
+                raise ValueError(f"no collision-free position found in "
+                                 f"{layout.start_region} after {_START_TRIES} tries")
+        poses = np.empty((len(rows), 3))
+        poses[:, :2] = xy
+        poses[:, 2] = [wrap_angle(float(rngs[i].uniform(-math.pi, math.pi)))
+                       for i in rows.tolist()]
+        return poses
 
     # ------------------------------------------------------------------- step
     def step(self, actions):

@@ -375,8 +375,9 @@ class TaskModel:
             cut_paths.append(path)
         hit = np.asarray(collided, dtype=bool) & ~reached
         nxt = (poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy())
+        # the physics' path length is not proven to bound its samples' distances: clamp
         return self._finish(state, nxt, sxy, st, n_samples, d_before, d_after, reached,
-                            hit, distance, cut_paths)
+                            hit, distance, cut_paths, within_length=False)
 
     # ---------------------------------------------------------------- helpers
     def _cut_at_goal(self, path, times, x0, y0, d_before, length):
@@ -408,9 +409,17 @@ class TaskModel:
         return k
 
     def _finish(self, state, nxt, sxy, st, n_samples, d_before, d_after, reached,
-                collided, distance, paths) -> tuple[TaskState, StepOutcome]:
+                collided, distance, paths, within_length: bool = True
+                ) -> tuple[TaskState, StepOutcome]:
         """Radio, A3 rule and reward from the radio samples (N, 2, S) [m] of every robot
-        at times ``st`` (N, S) [s]."""
+        at times ``st`` (N, S) [s]. ``within_length``: every sample lies within
+        ``distance`` of its robot's start (true of the table's paths), which lets the
+        radio lookup skip a no-op edge clamp.
+
+        The serving cell's RSRP is interpolated at every sample, every cell's only at the
+        last sample and along the paths where the A3 rule must run (some sample in a patch
+        where a neighbour may meet the entering condition): elsewhere the other cells'
+        values are not used (the same numbers as interpolating every cell everywhere)."""
         n, _, s_max = sxy.shape
         if n == 1:
             return self._finish_one(state, float(nxt[0][0]), float(nxt[1][0]), nxt[2], sxy, st,
@@ -419,30 +428,32 @@ class TaskModel:
         dt = st.copy()
         dt[:, 1:] -= st[:, :-1]
         dt[:, 0] -= state.time_s
-        rsrp, patch = self.radio_map.rsrp_along(
-            np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1))
-        rsrp = rsrp.reshape(self.n_cells, n, s_max)
-        patch = patch.reshape(n, s_max)
+        radio_map = self.radio_map
+        patch, t = radio_map.bilinear_patches(
+            np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1),
+            (state.x, state.y, distance) if within_length else None)
         serving = state.serving
         rows = np.arange(n)
-        path_rsrp = rsrp[serving, rows]  # (N, S)
+        # (N, S) flat (serving cell, patch) index of every sample: the serving cell's RSRP
+        # and the A3 quiet test read the same index
+        cell_patch = patch.reshape(n, s_max) + (serving * self._n_patches)[:, None]
+        path_rsrp = radio_map.cell_rsrp_in_patches(cell_patch.reshape(-1), t).reshape(n, s_max)
+        end = n_samples - 1
+        last = rows * s_max + end
+        rsrp_end = radio_map.rsrp_in_patches(patch[last], t[:, last])  # (C, N)
         new_serving = serving.copy()
         timers = np.full(state.timers.shape, NOT_HELD)
         handovers = np.zeros(n, dtype=int)
-        loud = self._a3_loud_flat.take(patch + (serving * self._n_patches)[:, None])
-        loud = loud.any(axis=1).nonzero()[0]
-        tracker = self._tracker
-        for i in loud.tolist():
-            k = int(n_samples[i])
-            tracker.serving = int(serving[i])
-            tracker.timers_s = np.array(state.timers[i], dtype=float)
-            tracker.n_handovers = 0
-            handovers[i], after = tracker.update_path(rsrp[:, i, :k].T, dt[i, :k])
-            if handovers[i]:
-                path_rsrp[i, :k] = rsrp[after, i, np.arange(k)]
-                path_rsrp[i, k:] = path_rsrp[i, k - 1]
-            new_serving[i] = tracker.serving
-            timers[i] = tracker.timers_s
+        loud = self._a3_loud_flat.take(cell_patch).any(axis=1).nonzero()[0]
+        if loud.size:  # every cell's RSRP along the paths where the A3 rule must run
+            cols = (loud[:, None] * s_max + np.arange(s_max)).reshape(-1)
+            rsrp = radio_map.rsrp_in_patches(patch[cols], t[:, cols]).reshape(
+                self.n_cells, loud.size, s_max)
+            ho, after, new_serving[loud], timers[loud] = self._tracker.update_paths(
+                rsrp, dt[loud], n_samples[loud], serving[loud], state.timers[loud])
+            handovers[loud] = ho
+            for j in ho.nonzero()[0].tolist():  # the serving cell changed along the path
+                path_rsrp[loud[j]] = rsrp[after[j], j, np.arange(s_max)]
         total = path_rsrp.sum(axis=1)
         cut = (n_samples < s_max).nonzero()[0]
         if cut.size:  # the padding does not count
@@ -454,13 +465,12 @@ class TaskModel:
                                    collided=collided, mean_rsrp_dbm=mean_rsrp,
                                    handovers=handovers, params=self.reward_params)
         reward = combine(terms, self.reward_weights)
-        end = n_samples - 1
         time_s = st[rows, end]
         x, y, yaw = nxt
         next_state = TaskState(x, y, yaw, time_s, new_serving, timers)
         outcome = StepOutcome(reward, terms["delay"], terms["signal"], terms["handover"],
                               reached, collided, handovers, distance,
-                              np.ascontiguousarray(rsrp[:, rows, end].T), path_rsrp, dt,
+                              np.ascontiguousarray(rsrp_end.T), path_rsrp, dt,
                               n_samples, paths)
         return next_state, outcome
 

@@ -184,6 +184,68 @@ class A3HandoverTracker:
         self._update_rows(r[first:].tolist(), dt[first:].tolist(), serving[first:])
         return self.n_handovers - before, serving
 
+    def update_paths(self, rsrp: np.ndarray, dt_s: np.ndarray, n_samples: np.ndarray,
+                     serving: np.ndarray, timers_s: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`update_path` of M independent paths, each from its own state, bit for bit.
+
+        Args:
+            rsrp: (C, M, S) RSRP along the paths [dBm]; path ``j`` uses its first
+                ``n_samples[j]`` samples (the rest, padding, is ignored).
+            dt_s: (M, S) time since the previous sample [s] (>= 0; the first: since the
+                path's last update).
+            n_samples: (M,) int valid samples of each path, 1..S.
+            serving: (M,) int serving cell at each path's start.
+            timers_s: (M, C) A3 timers [s] at each path's start (`NOT_HELD`: stopped).
+
+        Returns:
+            (handovers (M,) int, serving cell after each sample (M, S) int (the padding
+            repeats the last), serving cell at the end (M,) int, timers at the end (M, C)
+            [s]). Paths on which no neighbour meets the entering condition at any valid
+            sample (the common case) cost one vectorised comparison for all of them; the
+            others run `update_path`'s plain-float loop from their first entering sample.
+            The tracker's own state is used as scratch and left undefined.
+        """
+        r = np.asarray(rsrp, dtype=float)
+        n_cells, m, s_len = r.shape
+        dt = np.asarray(dt_s, dtype=float)
+        k = np.asarray(n_samples).reshape(-1)
+        p = np.asarray(serving).reshape(-1)
+        t0 = np.asarray(timers_s, dtype=float)
+        if n_cells != self.n_cells or dt.shape != (m, s_len) or k.shape != (m,) \
+                or p.shape != (m,) or t0.shape != (m, n_cells):
+            raise ValueError(f"update_paths: expected rsrp (C={self.n_cells}, M, S), dt_s "
+                             f"(M, S), n_samples (M,), serving (M,), timers_s (M, C); got "
+                             f"{r.shape}, {dt.shape}, {k.shape}, {p.shape}, {t0.shape}")
+        if m and (k.min() < 1 or k.max() > s_len or p.min() < 0 or p.max() >= n_cells):
+            raise ValueError(f"update_paths: n_samples must be in 1..{s_len} and serving in "
+                             f"0..{n_cells - 1}, got {k!r} and {p!r}")
+        if m and (not np.isfinite(r.sum()) or dt.min() < 0):
+            raise ValueError("update_paths: rsrp must be finite and dt_s >= 0")
+        rows = np.arange(m)
+        valid = np.arange(s_len)[None, :] < k[:, None]  # (M, S)
+        entering = r - self.hysteresis_db > r[p, rows] + self.offset_db  # (C, M, S)
+        entering[p, rows] = False
+        held = entering.any(axis=0)
+        held &= valid
+        handovers = np.zeros(m, dtype=int)
+        after = np.repeat(p[:, None], s_len, axis=1)
+        end_serving = p.copy()
+        timers = np.full((m, n_cells), NOT_HELD)
+        active = held.any(axis=1).nonzero()[0]
+        for j in active.tolist():  # the others: every update stops the timers
+            kj = int(k[j])
+            first = int(held[j].argmax())
+            self.serving = int(p[j])
+            self.timers_s = t0[j] if first == 0 else np.full(n_cells, NOT_HELD)
+            self.n_handovers = 0
+            self._update_rows(r[:, j, first:kj].T.tolist(), dt[j, first:kj].tolist(),
+                              after[j, first:kj])
+            after[j, kj:] = after[j, kj - 1]
+            handovers[j], end_serving[j], timers[j] = self.n_handovers, self.serving, \
+                self.timers_s
+        return handovers, after, end_serving, timers
+
     def _update_rows(self, rows: list[list[float]], dts: list[float],
                      serving_out: np.ndarray) -> None:
         """`update` for each row of ``rows`` (C floats [dBm]) and ``dts`` [s], in plain

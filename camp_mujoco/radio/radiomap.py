@@ -336,6 +336,65 @@ class RadioMap:
         patch, t = self._patches(xy_t, clamp)
         return self._interpolate("rsrp", patch, t), patch
 
+    def bilinear_patches(self, xy_t: np.ndarray, within: tuple | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The bilinear patch of each of N points given as rows ``xy_t`` (2, N) [m], for
+        `rsrp_in_patches` and `cell_rsrp_in_patches` (the first half of `rsrp_along`).
+
+        ``within = (x, y, r)``, each a float or an (M,) array [m], may state that every
+        point lies within ``r[j]`` of ``(x[j], y[j])`` for some j; when all M discs are
+        inside the grid's centres the edge clamp is skipped, as it would change nothing.
+
+        Returns ``(patch (N,) intp, t (2, N) float64)``: the flat index ``iy * nx + ix`` of
+        each point's lower-left cell centre (the index of
+        `camp_mujoco.radio.handover.a3_quiet_patches`) and its fractions ``(tx, ty)`` in
+        [0, 1] inside the patch (clamped at the grid edge)."""
+        clamp = True
+        if within is not None:
+            x, y, r = (np.asarray(v, dtype=float) for v in within)
+            lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
+            clamp = not (np.all(lo_x + r <= x) and np.all(x <= hi_x - r)
+                         and np.all(lo_y + r <= y) and np.all(y <= hi_y - r))
+        return self._patches(xy_t, clamp)
+
+    def rsrp_in_patches(self, patch: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """RSRP of every cell at N points given by their `bilinear_patches` ``patch`` (N,)
+        and fractions ``t`` (2, N): (C, N) float64 [dBm], cell-major; bit-identical to
+        ``rsrp_along(xy_t)[0]`` of the same points."""
+        return self._interpolate("rsrp", patch, t)
+
+    def cell_rsrp_in_patches(self, index: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """RSRP of one cell per point, without interpolating the other cells.
+
+        Args:
+            index: (N,) int ``c * (ny * nx) + patch``: the cell ``c`` wanted at each point
+                and the point's `bilinear_patches` patch (the flat index of
+                ``a3_quiet_patches(...).reshape(-1)``).
+            t: (2, N) the points' fractions from `bilinear_patches`.
+
+        Returns:
+            (N,) float64 [dBm]: point ``i``'s value is bit-identical to
+            ``rsrp_along(xy_t)[0][c_i, i]`` (the same operations on the same corner
+            values, from a (C * ny * nx, 4) table: one contiguous row gathered per point)."""
+        table = self._lut.get("corners_cells_rsrp")
+        if table is None:
+            corners = self._corners("rsrp")  # (4C, P): rows a, c, b - a, d - c, C each
+            n_cells = corners.shape[0] // 4
+            table = np.ascontiguousarray(
+                corners.reshape(4, n_cells, -1).transpose(1, 2, 0).reshape(-1, 4))
+            table.setflags(write=False)
+            self._lut["corners_cells_rsrp"] = table
+        g = table.take(index, axis=0)  # (N, 4): a, c, b - a, d - c
+        tx, ty = t[0], t[1]
+        low = np.multiply(g[:, 2], tx)
+        low += g[:, 0]
+        high = np.multiply(g[:, 3], tx)
+        high += g[:, 1]
+        low *= 1.0 - ty
+        high *= ty
+        low += high
+        return low
+
     def rsrp_at(self, xy: np.ndarray) -> np.ndarray:
         """Per-cell RSRP [dBm] at positions ``xy`` (N, 2) or (2,) [m]: (N, C) float64.
 
