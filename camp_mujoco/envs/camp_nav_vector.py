@@ -167,7 +167,7 @@ class CampNavVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=bool)
         region = self.layout.start_region
         self._start_low = np.array([region.xmin, region.ymin], dtype=float)
-        self._start_high = np.array([region.xmax, region.ymax], dtype=float)
+        self._start_span = np.array([region.xmax, region.ymax], dtype=float) - self._start_low
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
@@ -234,22 +234,27 @@ class CampNavVectorEnv(VectorEnv):
     def _draw_starts(self, rows: np.ndarray) -> np.ndarray:
         """(R, 3) start poses (x, y, yaw) [m, m, rad] of ``rows`` (R,), each from its robot's
         generator exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` then
-        ``rng.uniform(-pi, pi)`` wrapped as ``Backend.reset`` does. ``sample_free`` draws
-        16 candidates a try and keeps the first collision-free one; here every robot's
-        first try is drawn from its own generator and the candidates of all robots are
-        tested in one `Layout.in_collision` call (a per-point test, so the same verdicts);
-        a robot without a free candidate draws its further tries alone, as there."""
+        ``rng.uniform(-pi, pi)`` wrapped as ``Backend.reset`` does.
+
+        ``sample_free`` draws 16 candidates a try (``rng.uniform(low, high, (16, 2))``)
+        and keeps the first collision-free one. Here each robot's first try comes from
+        its own generator as ``low + (high - low) * rng.random((16, 2))``, numpy's own
+        formula for ``uniform`` on the same doubles (bit for bit; tested against
+        ``sample_free``), the candidates of all robots are scaled and tested in one
+        `Layout.in_collision` call (a per-point test: the same verdicts), and a robot
+        without a free candidate draws its further tries alone."""
         layout, rngs = self.layout, self._rngs
-        low, high = self._start_low, self._start_high
-        tries = [rngs[i].uniform(low, high, size=(_START_CANDIDATES, 2)) for i in rows.tolist()]
-        cand = np.stack(tries)  # (R, 16, 2)
-        free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(len(rows), -1)
-        first = free.argmax(axis=1)
-        xy = cand[np.arange(len(rows)), first]  # (R, 2)
+        low, span = self._start_low, self._start_span
+        ids = rows.tolist()
+        cand = np.stack([rngs[i].random((_START_CANDIDATES, 2)) for i in ids])  # (R, 16, 2)
+        cand *= span
+        cand += low
+        free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(len(ids), -1)
+        xy = cand[np.arange(len(ids)), free.argmax(axis=1)]  # (R, 2)
         for j in (~free.any(axis=1)).nonzero()[0].tolist():
-            rng = rngs[rows[j]]
+            rng = rngs[ids[j]]
             for _ in range(_START_TRIES - 1):
-                c = rng.uniform(low, high, size=(_START_CANDIDATES, 2))
+                c = rng.random((_START_CANDIDATES, 2)) * span + low
                 ok = ~layout.in_collision(c)
                 if ok.any():
                     xy[j] = c[ok.argmax()]
@@ -257,10 +262,11 @@ class CampNavVectorEnv(VectorEnv):
             else:
                 raise ValueError(f"no collision-free position found in "
                                  f"{layout.start_region} after {_START_TRIES} tries")
-        poses = np.empty((len(rows), 3))
+        poses = np.empty((len(ids), 3))
         poses[:, :2] = xy
-        poses[:, 2] = [wrap_angle(float(rngs[i].uniform(-math.pi, math.pi)))
-                       for i in rows.tolist()]
+        # rng.uniform(-pi, pi): -pi + (pi - -pi) * rng.random(), as numpy computes it
+        yaw_span = math.pi - -math.pi
+        poses[:, 2] = [wrap_angle(-math.pi + yaw_span * rngs[i].random()) for i in ids]
         return poses
 
     # ------------------------------------------------------------------- step
@@ -273,66 +279,59 @@ class CampNavVectorEnv(VectorEnv):
                 (a >= 0).all() and (a < 8).all()):
             raise ValueError(f"actions must be {n} ints in [0, 7] (shape ({n},)), got "
                              f"{actions!r}")
-        resetting = self._autoreset.copy()
-        stepping = ~resetting
-        rows = np.flatnonzero(stepping)
-        reward = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        out = None
-        if rows.size:
-            whole = rows.size == n
-            state = self._state if whole else TaskState(*(v[rows] for v in self._state))
-            nxt, out = self.model.step(state, a[rows].astype(np.intp))
-            if whole:
-                self._state = nxt
-            else:
-                for field, value in zip(self._state, nxt):
-                    field[rows] = value
-            self._rsrp[rows] = out.rsrp_dbm
-            self._distance[rows] += out.distance_m
-            self._handover_count[rows] += out.handovers
-            self._reached[rows] = out.reached
-            self._collided[rows] = out.collided
-            self._steps[rows] += 1
-            reward[rows] = out.reward
-            terminated[rows] = out.reached | out.collided
-            if self.max_episode_steps is not None:
-                # as gymnasium's TimeLimit: truncated at the limit, terminated or not
-                truncated[rows] = self._steps[rows] >= self.max_episode_steps
-        self._reset_rows(np.flatnonzero(resetting), None)
+        resetting = self._autoreset
+        # every robot is stepped (robots are independent: a robot's numbers do not depend
+        # on the others), then the robots whose episode had ended are reset over their
+        # (discarded) decision: cheaper than gathering and scattering the others' rows
+        nxt, out = self.model.step(self._state, a.astype(np.intp))
+        self._state = nxt
+        self._rsrp = out.rsrp_dbm
+        self._distance += out.distance_m
+        self._handover_count += out.handovers
+        self._reached = out.reached
+        self._collided = out.collided
+        self._steps += 1
+        reward = out.reward
+        terminated = out.reached | out.collided
+        if self.max_episode_steps is not None:
+            # as gymnasium's TimeLimit: truncated at the limit, terminated or not
+            truncated = self._steps >= self.max_episode_steps
+        else:
+            truncated = np.zeros(n, dtype=bool)
+        reset_rows = resetting.nonzero()[0]
+        if reset_rows.size:
+            reward[reset_rows] = 0.0
+            terminated[reset_rows] = False
+            truncated[reset_rows] = False
+            self._reset_rows(reset_rows, None)
         self._autoreset = terminated | truncated
-        return self._observe(), reward, terminated, truncated, self._info((rows, out),
-                                                                           resetting)
+        return self._observe(), reward, terminated, truncated, self._info(out, resetting)
 
     # --------------------------------------------------------- obs and info
     def _observe(self) -> np.ndarray:
         return observations(self.single_observation_space, self.observation_structure,
                             self._state, self._rsrp)
 
-    def _info(self, stepped, reset_rows: np.ndarray) -> dict:
-        """The info dict (`readout`), with a ``_key`` mask for every key."""
+    def _info(self, out, reset_rows: np.ndarray) -> dict:
+        """The info dict (`readout`), with a ``_key`` mask for every key; the step-only
+        keys when ``out`` is the decision's `StepOutcome` of every robot (0 and masked off
+        for the robots in ``reset_rows`` (N,) bool, which were reset instead)."""
         n = self.num_envs
-        handovers = np.zeros(n, dtype=int)
-        if stepped is not None and stepped[1] is not None:
-            handovers[stepped[0]] = stepped[1].handovers
+        handovers = np.zeros(n, dtype=int) if out is None else out.handovers
+        if out is not None and reset_rows.any():
+            handovers = np.where(reset_rows, 0, handovers)
         info = info_arrays(self.model, self._state, self._rsrp, handovers=handovers,
                            handover_count=self._handover_count, distance_m=self._distance,
                            reached=self._reached, collided=self._collided)
         all_rows = np.ones(n, dtype=bool)
         for key in list(info):
             info["_" + key] = all_rows
-        if stepped is not None:
-            step_rows, out = stepped
-            s_max = self.model.n_samples_max
-            extra = {"reward_delay": np.zeros(n), "reward_signal": np.zeros(n),
-                     "reward_handover": np.zeros(n),
-                     "path_serving_rsrp_dbm": np.zeros((n, s_max)),
-                     "path_dt_s": np.zeros((n, s_max)),
-                     "path_samples": np.zeros(n, dtype=int)}
-            if out is not None:
-                for key, value in step_info_arrays(out).items():
-                    extra[key][step_rows] = value
+        if out is not None:
+            extra = step_info_arrays(out)  # the outcome's own arrays (made for this step)
+            rows = reset_rows.nonzero()[0]
+            if rows.size:
+                for value in extra.values():
+                    value[rows] = 0
             mask = ~reset_rows
             for key, value in extra.items():
                 info[key] = value

@@ -26,6 +26,7 @@ only stops the timers, which `A3HandoverTracker.skip_quiet` does at once.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -224,27 +225,71 @@ class A3HandoverTracker:
             raise ValueError("update_paths: rsrp must be finite and dt_s >= 0")
         rows = np.arange(m)
         valid = np.arange(s_len)[None, :] < k[:, None]  # (M, S)
-        entering = r - self.hysteresis_db > r[p, rows] + self.offset_db  # (C, M, S)
-        entering[p, rows] = False
-        held = entering.any(axis=0)
-        held &= valid
+        # (C, M, S): with cell c serving, does some neighbour meet the entering condition at
+        # the sample (the tracker's own expression, evaluated for every possible c)
+        any_entering = np.empty((n_cells, m, s_len), dtype=bool)
+        for c in range(n_cells):
+            entering = r - self.hysteresis_db > r[c] + self.offset_db
+            entering[c] = False
+            np.logical_and(entering.any(axis=0), valid, out=any_entering[c])
         handovers = np.zeros(m, dtype=int)
         after = np.repeat(p[:, None], s_len, axis=1)
         end_serving = p.copy()
         timers = np.full((m, n_cells), NOT_HELD)
-        active = held.any(axis=1).nonzero()[0]
+        active = any_entering[p, rows].any(axis=1).nonzero()[0]
         for j in active.tolist():  # the others: every update stops the timers
             kj = int(k[j])
-            first = int(held[j].argmax())
             self.serving = int(p[j])
-            self.timers_s = t0[j] if first == 0 else np.full(n_cells, NOT_HELD)
+            self.timers_s = t0[j]
             self.n_handovers = 0
-            self._update_rows(r[:, j, first:kj].T.tolist(), dt[j, first:kj].tolist(),
-                              after[j, first:kj])
+            self._update_sparse(r[:, j, :kj].T.tolist(), dt[j, :kj].tolist(),
+                                [any_entering[c, j, :kj].nonzero()[0].tolist()
+                                 for c in range(n_cells)], after[j])
             after[j, kj:] = after[j, kj - 1]
             handovers[j], end_serving[j], timers[j] = self.n_handovers, self.serving, \
                 self.timers_s
         return handovers, after, end_serving, timers
+
+    def _update_sparse(self, rows: list[list[float]], dts: list[float],
+                       entering_rows: list[list[int]], serving_out: np.ndarray) -> None:
+        """`_update_rows` visiting only the rows where, with the serving cell of that
+        moment, some neighbour meets the entering condition (``entering_rows[c]``: their
+        indices, ascending, with cell c serving); every other row stops all timers and
+        changes nothing else, which is done for a whole run of them at once."""
+        hys, off = self.hysteresis_db, self.offset_db
+        ready_s = self.time_to_trigger_s - _EPS
+        n_cells = len(entering_rows)
+        stopped = [NOT_HELD] * n_cells
+        timers = self.timers_s.tolist()
+        p = self.serving
+        k, n_rows = 0, len(rows)
+        while k < n_rows:
+            ahead = entering_rows[p]
+            i = bisect.bisect_left(ahead, k)
+            nxt = ahead[i] if i < len(ahead) else n_rows
+            if nxt > k:  # rows k .. nxt - 1: nobody enters, every timer stops
+                timers = list(stopped)
+                serving_out[k:nxt] = p
+                if nxt == n_rows:
+                    break
+            row, dt = rows[nxt], dts[nxt]
+            threshold = row[p] + off
+            best, best_rsrp = -1, -math.inf
+            for n, m_n in enumerate(row):
+                if n != p and m_n - hys > threshold:
+                    timers[n] = timers[n] + dt if timers[n] >= 0.0 else 0.0
+                    if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
+                        best, best_rsrp = n, m_n
+                else:
+                    timers[n] = NOT_HELD
+            if best >= 0:
+                p = best
+                timers = list(stopped)
+                self.n_handovers += 1
+            serving_out[nxt] = p
+            k = nxt + 1
+        self.serving = p
+        self.timers_s = np.array(timers)
 
     def _update_rows(self, rows: list[list[float]], dts: list[float],
                      serving_out: np.ndarray) -> None:
