@@ -430,8 +430,8 @@ class TaskModel:
         dt[:, 0] -= state.time_s
         radio_map = self.radio_map
         patch, t = radio_map.bilinear_patches(
-            np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1),
-            (state.x, state.y, distance) if within_length else None)
+            sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None)
+        patch, t = patch.reshape(-1), t.reshape(2, -1)
         serving = state.serving
         rows = np.arange(n)
         # (N, S) flat (serving cell, patch) index of every sample: the serving cell's RSRP

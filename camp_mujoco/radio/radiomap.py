@@ -338,15 +338,17 @@ class RadioMap:
 
     def bilinear_patches(self, xy_t: np.ndarray, within: tuple | None = None
                          ) -> tuple[np.ndarray, np.ndarray]:
-        """The bilinear patch of each of N points given as rows ``xy_t`` (2, N) [m], for
-        `rsrp_in_patches` and `cell_rsrp_in_patches` (the first half of `rsrp_along`).
+        """The bilinear patch of each point of ``xy_t`` (2, ...) [m] (an x and a y array of
+        any equal shape, e.g. (2, N) rows or the (2, N, S) samples of N paths; any
+        strides), for `rsrp_in_patches` and `cell_rsrp_in_patches` (the first half of
+        `rsrp_along`, the same numbers).
 
         ``within = (x, y, r)``, each a float or an (M,) array [m], may state that every
         point lies within ``r[j]`` of ``(x[j], y[j])`` for some j; when all M discs are
         inside the grid's centres the edge clamp is skipped, as it would change nothing.
 
-        Returns ``(patch (N,) intp, t (2, N) float64)``: the flat index ``iy * nx + ix`` of
-        each point's lower-left cell centre (the index of
+        Returns ``(patch (...) intp, t (2, ...) float64)``, both C-contiguous: the flat
+        index ``iy * nx + ix`` of each point's lower-left cell centre (the index of
         `camp_mujoco.radio.handover.a3_quiet_patches`) and its fractions ``(tx, ty)`` in
         [0, 1] inside the patch (clamped at the grid edge)."""
         clamp = True
@@ -355,7 +357,27 @@ class RadioMap:
             lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
             clamp = not (np.all(lo_x + r <= x) and np.all(x <= hi_x - r)
                          and np.all(lo_y + r <= y) and np.all(y <= hi_y - r))
-        return self._patches(xy_t, clamp)
+        lut = self._lut
+        xy_t = np.asarray(xy_t, dtype=np.float64)
+        if xy_t.ndim < 2 or xy_t.shape[0] != 2:
+            raise ValueError(f"bilinear_patches: xy_t must have shape (2, ...), got "
+                             f"{xy_t.shape}")
+        column = (2,) + (1,) * (xy_t.ndim - 1)
+        f = np.subtract(xy_t, lut["origin"].reshape(column), order="C")
+        f *= lut["inv"]
+        if clamp:  # as _patches: plain ufuncs
+            np.maximum(f, 0.0, out=f)
+            np.minimum(f, lut["f_max"].reshape(column), out=f)
+        # floor(f) is int(f) for f >= 0 (a double holding an integer): the same patch and
+        # fractions as _patches, without its int-float subtraction
+        low = np.floor(f)
+        if clamp:
+            np.minimum(low, lut["f_max"].reshape(column) - 1.0, out=low)
+        t = np.subtract(f, low, out=f)
+        i2 = low.astype(np.intp)
+        i = i2[1] * lut["nx"]
+        i += i2[0]
+        return i, t
 
     def rsrp_in_patches(self, patch: np.ndarray, t: np.ndarray) -> np.ndarray:
         """RSRP of every cell at N points given by their `bilinear_patches` ``patch`` (N,)
