@@ -48,6 +48,7 @@ collision, the goal within reach) run the N-robot code with N = 1.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import NamedTuple, Sequence
 
@@ -77,10 +78,16 @@ RADIO_STRIDE = 2
 #: goal minus the tolerance minus this is not checked tick by tick).
 GOAL_MARGIN_M = 1e-9
 
-# libm's pow / log10 / log2 element by element (numpy's SIMD versions round differently)
-_POW = np.frompyfunc(math.pow, 2, 1)
-_LOG10 = np.frompyfunc(math.log10, 1, 1)
-_LOG2 = np.frompyfunc(math.log2, 1, 1)
+
+
+def _libm(fn, x: np.ndarray, base: float | None = None) -> np.ndarray:
+    """``fn(x)`` element by element (``fn(base, x)`` with a ``base``) over a float array,
+    ``fn`` a `math` function: the C library's, as Python's float code calls it (numpy's
+    SIMD ``power`` / ``log10`` / ``log2`` round differently). ``map`` over a list is the
+    cheapest way to call it."""
+    values = x.ravel().tolist()
+    it = map(fn, values) if base is None else map(fn, itertools.repeat(base), values)
+    return np.fromiter(it, dtype=float, count=len(values)).reshape(x.shape)
 
 
 class TaskState(NamedTuple):
@@ -539,7 +546,7 @@ class TaskModel:
         if len(r) == 1:  # the radio's own scalar function (the same numbers)
             sinr_db, rate = self.link_at(r[0], int(serving[0]))
             return np.array([sinr_db]), np.array([rate])
-        lin = _POW(10.0, r / 10.0).astype(float)  # (N, C)
+        lin = _libm(math.pow, r / 10.0, base=10.0)  # (N, C)
         rows = np.arange(len(r))
         signal = lin[rows, serving]
         total = lin[:, 0].copy()
@@ -547,8 +554,8 @@ class TaskModel:
             total += lin[:, c]
         interference = np.maximum(total - signal, 0.0)
         sinr = signal / (interference + self._noise_lin[serving])
-        sinr_db = 10.0 * _LOG10(sinr).astype(float)
-        se = np.minimum(SHANNON_ALPHA * _LOG2(1.0 + sinr).astype(float),
+        sinr_db = 10.0 * _libm(math.log10, sinr)
+        se = np.minimum(SHANNON_ALPHA * _libm(math.log2, 1.0 + sinr),
                         self.max_spectral_efficiency)
         rate = np.where(sinr_db < SINR_MIN_DB, 0.0, se * self.bandwidth_mhz[serving])
         return sinr_db, rate
