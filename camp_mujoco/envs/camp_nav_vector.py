@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -21,13 +21,60 @@ from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
 
-__all__ = ["CampNavVectorEnv"]
+__all__ = ["CampNavVectorEnv", "sample_start_poses"]
 
 #: info entries present only after a decision (False in their ``_key`` mask on a reset).
 STEP_ONLY_KEYS = tuple(STEP_INFO_TYPES)
 
 #: `Layout.sample_free` for one position: candidates drawn per try and the number of tries.
 _START_CANDIDATES, _START_TRIES = 16, 10_000
+
+
+def sample_start_poses(layout, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+    """(R, 3) start poses (x, y, yaw) [m, m, rad] for R robots, each from its own generator
+    in ``rngs`` exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` (a
+    collision-free position in ``layout.start_region``), then ``rng.uniform(-pi, pi)``
+    wrapped as ``Backend.reset`` does (bit for bit, and the generators end in the same
+    state; tested against those calls).
+
+    ``sample_free`` draws 16 candidates a try (``rng.uniform(low, high, (16, 2))``) and
+    keeps the first collision-free one. Here each robot's first try is
+    ``low + (high - low) * rng.random((16, 2))`` (numpy's own formula for ``uniform``, on
+    the same doubles), the candidates of all robots are tested in one
+    `Layout.in_collision` call (a per-point test: the same verdicts) and a robot without a
+    free candidate draws its further tries alone, up to the same 10 000.
+
+    Raises:
+        ValueError: a robot found no free position (as ``sample_free``).
+    """
+    region = layout.start_region
+    low = np.array([region.xmin, region.ymin], dtype=float)
+    span = np.array([region.xmax, region.ymax], dtype=float) - low
+    n = len(rngs)
+    if not n:
+        return np.empty((0, 3))
+    cand = np.stack([rng.random((_START_CANDIDATES, 2)) for rng in rngs])  # (R, 16, 2)
+    cand *= span
+    cand += low
+    free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(n, -1)
+    xy = cand[np.arange(n), free.argmax(axis=1)]  # (R, 2)
+    for j in (~free.any(axis=1)).nonzero()[0].tolist():
+        rng = rngs[j]
+        for _ in range(_START_TRIES - 1):
+            c = rng.random((_START_CANDIDATES, 2)) * span + low
+            ok = ~layout.in_collision(c)
+            if ok.any():
+                xy[j] = c[ok.argmax()]
+                break
+        else:
+            raise ValueError(f"no collision-free position found in {region} after "
+                             f"{_START_TRIES} tries")
+    poses = np.empty((n, 3))
+    poses[:, :2] = xy
+    # rng.uniform(-pi, pi) is -pi + (pi - -pi) * rng.random() in numpy
+    yaw_span = math.pi - -math.pi
+    poses[:, 2] = [wrap_angle(-math.pi + yaw_span * rng.random()) for rng in rngs]
+    return poses
 
 
 class CampNavVectorEnv(VectorEnv):
@@ -165,9 +212,6 @@ class CampNavVectorEnv(VectorEnv):
         self._reached = np.zeros(n, dtype=bool)
         self._collided = np.zeros(n, dtype=bool)
         self._autoreset = np.zeros(n, dtype=bool)
-        region = self.layout.start_region
-        self._start_low = np.array([region.xmin, region.ymin], dtype=float)
-        self._start_span = np.array([region.xmax, region.ymax], dtype=float) - self._start_low
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | list | None = None, options: dict | None = None):
@@ -217,7 +261,7 @@ class CampNavVectorEnv(VectorEnv):
             poses = np.array([self._validator.reset(*(float(v) for v in starts[i]))
                               for i in rows.tolist()], dtype=float).reshape(-1, 3)
         else:
-            poses = self._draw_starts(rows)
+            poses = sample_start_poses(self.layout, [self._rngs[i] for i in rows.tolist()])
         fresh, rsrp = self.model.reset(poses[:, 0], poses[:, 1], poses[:, 2])
         if self._state is None:
             self._state = fresh
@@ -230,44 +274,6 @@ class CampNavVectorEnv(VectorEnv):
         self._handover_count[rows] = 0
         self._reached[rows] = False
         self._collided[rows] = False
-
-    def _draw_starts(self, rows: np.ndarray) -> np.ndarray:
-        """(R, 3) start poses (x, y, yaw) [m, m, rad] of ``rows`` (R,), each from its robot's
-        generator exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` then
-        ``rng.uniform(-pi, pi)`` wrapped as ``Backend.reset`` does.
-
-        ``sample_free`` draws 16 candidates a try (``rng.uniform(low, high, (16, 2))``)
-        and keeps the first collision-free one. Here each robot's first try comes from
-        its own generator as ``low + (high - low) * rng.random((16, 2))``, numpy's own
-        formula for ``uniform`` on the same doubles (bit for bit; tested against
-        ``sample_free``), the candidates of all robots are scaled and tested in one
-        `Layout.in_collision` call (a per-point test: the same verdicts), and a robot
-        without a free candidate draws its further tries alone."""
-        layout, rngs = self.layout, self._rngs
-        low, span = self._start_low, self._start_span
-        ids = rows.tolist()
-        cand = np.stack([rngs[i].random((_START_CANDIDATES, 2)) for i in ids])  # (R, 16, 2)
-        cand *= span
-        cand += low
-        free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(len(ids), -1)
-        xy = cand[np.arange(len(ids)), free.argmax(axis=1)]  # (R, 2)
-        for j in (~free.any(axis=1)).nonzero()[0].tolist():
-            rng = rngs[ids[j]]
-            for _ in range(_START_TRIES - 1):
-                c = rng.random((_START_CANDIDATES, 2)) * span + low
-                ok = ~layout.in_collision(c)
-                if ok.any():
-                    xy[j] = c[ok.argmax()]
-                    break
-            else:
-                raise ValueError(f"no collision-free position found in "
-                                 f"{layout.start_region} after {_START_TRIES} tries")
-        poses = np.empty((len(ids), 3))
-        poses[:, :2] = xy
-        # rng.uniform(-pi, pi): -pi + (pi - -pi) * rng.random(), as numpy computes it
-        yaw_span = math.pi - -math.pi
-        poses[:, 2] = [wrap_angle(-math.pi + yaw_span * rngs[i].random()) for i in ids]
-        return poses
 
     # ------------------------------------------------------------------- step
     def step(self, actions):

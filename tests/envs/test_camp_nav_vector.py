@@ -143,3 +143,74 @@ def test_bad_actions_and_options_raise():
         envs.reset(options={"begin": 1})
     with pytest.raises(ValueError, match="reset_mask"):
         envs.reset(options={"reset_mask": [True]})
+
+
+def _single_env_draw(layout, rng):
+    """What CampNavEnv.reset draws: sample_free, then the yaw, wrapped."""
+    from camp_mujoco.robot.tracker import wrap_angle
+    x, y = layout.sample_free(rng, 1)[0]
+    return (float(x), float(y), wrap_angle(float(rng.uniform(-math.pi, math.pi))))
+
+
+@pytest.mark.parametrize("blocked", [False, True])
+def test_sample_start_poses_equals_sample_free_per_robot(blocked):
+    """Bit for bit and the generators' states after; ``blocked``: an obstacle covers most
+    of the start region, so that many robots need further tries."""
+    from dataclasses import replace
+
+    from camp_mujoco.envs.camp_nav_vector import sample_start_poses
+    from camp_mujoco.scenario import load_scenario
+    from camp_mujoco.world.layout import Box
+    layout = load_scenario("thesis").layout
+    if blocked:
+        r = layout.start_region
+        wall = Box(r.xmin - 1.0, r.ymin - 1.0, r.xmax + 1.0, r.ymin + 0.85 * (r.ymax - r.ymin))
+        layout = replace(layout, obstacles=layout.obstacles + (wall,))
+    seeds = list(range(60))
+    ours = [np.random.default_rng(s) for s in seeds]
+    theirs = [np.random.default_rng(s) for s in seeds]
+    for _ in range(3):
+        got = sample_start_poses(layout, ours)
+        want = np.array([_single_env_draw(layout, rng) for rng in theirs])
+        np.testing.assert_array_equal(got, want)
+        for a, b in zip(ours, theirs):
+            assert a.random() == b.random()  # the same generator state
+    assert sample_start_poses(layout, []).shape == (0, 3)
+    if blocked:  # the further tries ran: few first tries had a free candidate
+        first = np.stack([np.random.default_rng(s).uniform(
+            [layout.start_region.xmin, layout.start_region.ymin],
+            [layout.start_region.xmax, layout.start_region.ymax], size=(16, 2))
+            for s in seeds])
+        assert layout.in_collision(first.reshape(-1, 2)).reshape(60, 16).all(axis=1).sum() > 5
+
+
+def test_many_robots_random_policy_equal_single_envs():
+    """32 robots, random headings from random starts: several robots reset in the same
+    step, loud and quiet paths in one batch; a subset of robots checked against singles."""
+    n, steps, check = 32, 120, range(0, 32, 3)
+    envs = CampNavVectorEnv(n, "thesis", max_episode_steps=40)
+    singles = {i: gym.make(KINEMATIC, scenario="thesis", max_episode_steps=40) for i in check}
+    obs, info = envs.reset(seed=500)
+    for i, env in singles.items():
+        o, inf = env.reset(seed=500 + i)
+        np.testing.assert_array_equal(obs[i], o)
+    rng = np.random.default_rng(9)
+    pending = dict.fromkeys(check, False)
+    multi_reset = handovers = 0
+    for _ in range(steps):
+        actions = rng.integers(8, size=n)
+        obs, reward, terminated, truncated, info = envs.step(actions)
+        multi_reset += int((~info["_reward_delay"]).sum() >= 2)
+        handovers += int(info["handovers"].sum())
+        for i, env in singles.items():
+            if pending[i]:
+                o, inf = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, inf = env.step(int(actions[i]))
+            pending[i] = te or tr
+            np.testing.assert_array_equal(obs[i], o)
+            assert (reward[i], terminated[i], truncated[i]) == (r, te, tr)
+            for key, value in inf.items():
+                np.testing.assert_array_equal(info[key][i], np.asarray(value), err_msg=key)
+    assert multi_reset > 3 and handovers > 3, (multi_reset, handovers)

@@ -204,3 +204,111 @@ def test_pickle_leaves_out_the_patch_tables_and_rebuilds_them(radio_map):
     clone = pickle.loads(pickle.dumps(radio_map))
     assert not any(k.startswith("corners_") for k in clone._lut)
     np.testing.assert_array_equal(clone.rsrp_at(xy), want)
+
+
+def test_patch_lookups_equal_rsrp_along_bitwise(radio_map):
+    """`bilinear_patches` + `rsrp_in_patches` / `cell_rsrp_in_patches` against the full
+    lookup, on (2, N) rows and on a strided (2, N, S) view, points outside the hall too."""
+    xy = points(radio_map, 3000, seed=3)
+    rows = np.ascontiguousarray(xy.T)
+    want, want_patch = radio_map.rsrp_along(rows)
+    patch, t = radio_map.bilinear_patches(rows)
+    np.testing.assert_array_equal(patch, want_patch)
+    np.testing.assert_array_equal(radio_map.rsrp_in_patches(patch, t), want)
+    cells = np.random.default_rng(4).integers(radio_map.n_cells, size=len(xy))
+    index = cells * (radio_map.shape[0] * radio_map.shape[1]) + patch
+    got = radio_map.cell_rsrp_in_patches(index, t)
+    assert got.shape == (len(xy),)
+    np.testing.assert_array_equal(got, want[cells, np.arange(len(xy))])
+    # (N, 2, S) paths as a decision holds them, passed as a transposed view
+    paths = np.ascontiguousarray(xy.reshape(60, 50, 2).transpose(0, 2, 1))
+    p3, t3 = radio_map.bilinear_patches(paths.transpose(1, 0, 2))
+    assert p3.shape == (60, 50) and t3.shape == (2, 60, 50) and t3.flags.c_contiguous
+    np.testing.assert_array_equal(p3.reshape(-1), want_patch)
+    np.testing.assert_array_equal(t3.reshape(2, -1), t)
+    with pytest.raises(ValueError, match="shape"):
+        radio_map.bilinear_patches(xy)  # (N, 2), not (2, N)
+
+
+def test_bilinear_patches_within_discs_skips_only_a_no_op_clamp(radio_map):
+    """Discs of many robots at once: the clamp is skipped only when every disc is inside,
+    and the values equal the clamped lookup either way."""
+    rng = np.random.default_rng(6)
+    xmin, xmax, ymin, ymax = radio_map.extent
+    for trial in range(60):
+        m = 8
+        inside = trial % 2 == 0
+        margin = 2.0 if inside else -0.5
+        cx = rng.uniform(xmin + margin, xmax - margin, m)
+        cy = rng.uniform(ymin + margin, ymax - margin, m)
+        r = rng.uniform(0.0, 1.5, m)
+        angle = rng.uniform(0.0, 2 * np.pi, (m, 30))
+        reach = r[:, None] * rng.uniform(0, 1, (m, 30))
+        rows = np.stack([cx[:, None] + reach * np.cos(angle), cy[:, None] + reach * np.sin(angle)])
+        rows[0, :, 0], rows[0, :, 1] = cx + r, cx - r  # the discs' extremes
+        flat = rows.reshape(2, -1)
+        want, want_patch = radio_map.rsrp_along(flat)
+        patch, t = radio_map.bilinear_patches(rows, (cx, cy, r))
+        np.testing.assert_array_equal(patch.reshape(-1), want_patch)
+        np.testing.assert_array_equal(radio_map.rsrp_in_patches(patch.reshape(-1),
+                                                                t.reshape(2, -1)), want)
+
+
+def reference_update_paths(tracker, rsrp, dt, n_samples, serving, timers):
+    """`update_path` path by path, from each path's own state."""
+    out = []
+    for j in range(rsrp.shape[1]):
+        k = int(n_samples[j])
+        tracker.serving, tracker.timers_s, tracker.n_handovers = int(serving[j]), \
+            np.array(timers[j], dtype=float), 0
+        ho, after = tracker.update_path(rsrp[:, j, :k].T, dt[j, :k])
+        out.append((ho, after, tracker.serving, tracker.timers_s.copy()))
+    return out
+
+
+@pytest.mark.parametrize("n_cells", [2, 3])
+@pytest.mark.parametrize("ttt", [0.0, 0.04, 0.256])
+def test_update_paths_equals_update_path_per_path(n_cells, ttt):
+    """Random walks through the band (several handovers a path, back and forth), cut
+    paths, timers running at the start, varying sample times."""
+    rng = np.random.default_rng(100 * n_cells + int(ttt * 1000))
+    m, s_len = 40, 75
+    ho_total = 0
+    for trial in range(6):
+        hys, off = float(rng.choice([0.0, 1.0, 3.0])), float(rng.choice([0.0, -1.0, 1.5]))
+        steps = rng.normal(0.0, 1.0, size=(n_cells, m, s_len)).cumsum(axis=2)
+        rsrp = -85.0 + steps + rng.normal(0.0, 2.0, size=(n_cells, m, 1))
+        rsrp[:, :5] = -85.0 + np.arange(n_cells)[:, None, None]  # constant paths
+        dt = np.full((m, s_len), 0.04)
+        dt[:, 0] = rng.uniform(0.0, 0.06, m)
+        n_samples = rng.integers(1, s_len + 1, size=m)
+        n_samples[::3] = s_len
+        serving = rng.integers(n_cells, size=m)
+        timers = np.where(rng.random((m, n_cells)) < 0.3, rng.uniform(0, 0.3, (m, n_cells)),
+                          -1.0)
+        tracker = A3HandoverTracker(hys, off, ttt, n_cells)
+        ho, after, end, end_timers = tracker.update_paths(rsrp, dt, n_samples, serving, timers)
+        want = reference_update_paths(A3HandoverTracker(hys, off, ttt, n_cells), rsrp, dt,
+                                      n_samples, serving, timers)
+        for j, (w_ho, w_after, w_end, w_timers) in enumerate(want):
+            k = int(n_samples[j])
+            assert ho[j] == w_ho and end[j] == w_end
+            np.testing.assert_array_equal(after[j, :k], w_after)
+            assert (after[j, k:] == w_after[-1]).all()  # the padding repeats the last
+            np.testing.assert_array_equal(end_timers[j], w_timers)
+        ho_total += int(ho.sum())
+    assert ho_total > 30
+
+
+def test_update_paths_checks_its_arguments():
+    tracker = A3HandoverTracker(3.0, 0.0, 0.1, 2)
+    rsrp, dt = np.full((2, 3, 4), -80.0), np.full((3, 4), 0.04)
+    good = (rsrp, dt, np.array([4, 4, 1]), np.array([0, 1, 0]), np.full((3, 2), -1.0))
+    assert tracker.update_paths(*good)[0].tolist() == [0, 0, 0]
+    for i, bad in [(0, np.full((3, 3, 4), -80.0)), (2, np.array([4, 0, 1])),
+                   (2, np.array([4, 5, 1])), (3, np.array([0, 2, 0])),
+                   (1, np.full((3, 4), -0.01)), (4, np.full((3, 3), -1.0))]:
+        args = list(good)
+        args[i] = bad
+        with pytest.raises(ValueError, match="update_paths"):
+            tracker.update_paths(*args)
