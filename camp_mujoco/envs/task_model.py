@@ -68,6 +68,7 @@ __all__ = ["TaskModel", "TaskState", "StepOutcome", "HEADINGS_RAD", "RADIO_STRID
 #: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
 HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 _HEADINGS = HEADINGS_RAD.tolist()
+_XY_ROWS = np.arange(2)[None, :, None]  # the x and y rows of (N, 2, T) positions
 _new = tuple.__new__
 
 #: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
@@ -306,10 +307,9 @@ class TaskModel:
             m = n_ticks[cr]
             idx = np.minimum((m - 1)[:, None] % RADIO_STRIDE
                              + RADIO_STRIDE * np.arange(sx.shape[1]), (m - 1)[:, None])
-            sx[cr] = np.take_along_axis(cxy[:, 0], idx, axis=1)
-            sy[cr] = np.take_along_axis(cxy[:, 1], idx, axis=1)
-            st[cr] = tick_times[idx] + t0[cr, None]
             lin = np.arange(len(cr))
+            sxy[cr] = cxy[lin[:, None, None], _XY_ROWS, idx[:, None, :]]  # (h, 2, S)
+            st[cr] = tick_times[idx] + t0[cr, None]
             x_end[cr], y_end[cr] = cxy[lin, 0, m - 1], cxy[lin, 1, m - 1]
             stuck = blocked[cr]
             if stuck.any():  # at the start pose
@@ -432,9 +432,9 @@ class TaskModel:
             return self._finish_one(state, float(nxt[0][0]), float(nxt[1][0]), nxt[2], sxy, st,
                                     int(n_samples[0]), float(d_before[0]), float(d_after[0]),
                                     bool(reached[0]), bool(collided[0]), distance, paths)
-        dt = st.copy()
-        dt[:, 1:] -= st[:, :-1]
-        dt[:, 0] -= state.time_s
+        dt = np.empty(st.shape)
+        np.subtract(st[:, 1:], st[:, :-1], out=dt[:, 1:])
+        np.subtract(st[:, 0], state.time_s, out=dt[:, 0])
         radio_map = self.radio_map
         patch, t = radio_map.bilinear_patches(
             sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None)

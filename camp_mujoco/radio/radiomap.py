@@ -355,8 +355,8 @@ class RadioMap:
         if within is not None:
             x, y, r = (np.asarray(v, dtype=float) for v in within)
             lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
-            clamp = not (np.all(lo_x + r <= x) and np.all(x <= hi_x - r)
-                         and np.all(lo_y + r <= y) and np.all(y <= hi_y - r))
+            clamp = not r.size or not ((x - r).min() >= lo_x and (x + r).max() <= hi_x
+                         and (y - r).min() >= lo_y and (y + r).max() <= hi_y)
         lut = self._lut
         xy_t = np.asarray(xy_t, dtype=np.float64)
         if xy_t.ndim < 2 or xy_t.shape[0] != 2:
