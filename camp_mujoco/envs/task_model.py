@@ -22,7 +22,11 @@ every cell [s]. Decisions are rest-to-rest, so nothing else carries over.
 3. radio: the RSRP of every cell measured every `RADIO_STRIDE` ticks, ending at the last
    tick of the (cut) path (bilinear `RadioMap.rsrp_along`), the A3 rule on those samples
    (`radio.handover.A3HandoverTracker`, skipped where `a3_quiet_patches` proves that no
-   neighbour can meet the entering condition: the timers stop, nothing else happens);
+   neighbour can meet the entering condition: the timers stop, nothing else happens).
+   Along such a quiet path only the serving cell's RSRP is used, so for N robots only it
+   is interpolated there (`RadioMap.cell_rsrp_in_patches`; every cell at the last sample
+   and along the other paths, whose A3 rule runs in one
+   `A3HandoverTracker.update_paths`): the same numbers as interpolating every cell;
 4. reward: `reward.reward_terms_batch` from the distance to the goal before and after,
    the flags, the mean serving RSRP over the samples and the handover count.
 
