@@ -184,10 +184,12 @@ def test_sample_start_poses_equals_sample_free_per_robot(blocked):
         assert layout.in_collision(first.reshape(-1, 2)).reshape(60, 16).all(axis=1).sum() > 5
 
 
-def test_many_robots_random_policy_equal_single_envs():
+@pytest.mark.parametrize("n", [1, 32])
+def test_many_robots_random_policy_equal_single_envs(n):
     """32 robots, random headings from random starts: several robots reset in the same
-    step, loud and quiet paths in one batch; a subset of robots checked against singles."""
-    n, steps, check = 32, 120, range(0, 32, 3)
+    step, loud and quiet paths in one batch; a subset of robots checked against singles.
+    One robot: the model's one-robot branch under the vector env's bookkeeping."""
+    steps, check = 120, range(0, n, 3)
     envs = CampNavVectorEnv(n, "thesis", max_episode_steps=40)
     singles = {i: gym.make(KINEMATIC, scenario="thesis", max_episode_steps=40) for i in check}
     obs, info = envs.reset(seed=500)
@@ -213,4 +215,4 @@ def test_many_robots_random_policy_equal_single_envs():
             assert (reward[i], terminated[i], truncated[i]) == (r, te, tr)
             for key, value in inf.items():
                 np.testing.assert_array_equal(info[key][i], np.asarray(value), err_msg=key)
-    assert multi_reset > 3 and handovers > 3, (multi_reset, handovers)
+    assert n == 1 or (multi_reset > 3 and handovers > 3), (multi_reset, handovers)
