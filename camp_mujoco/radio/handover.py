@@ -242,7 +242,7 @@ class A3HandoverTracker:
             self.serving = int(p[j])
             self.timers_s = t0[j]
             self.n_handovers = 0
-            self._update_sparse(r[:, j, :kj].T.tolist(), dt[j, :kj].tolist(),
+            self._update_sparse(r[:, j, :kj], dt[j, :kj],
                                 [any_entering[c, j, :kj].nonzero()[0].tolist()
                                  for c in range(n_cells)], after[j])
             after[j, kj:] = after[j, kj - 1]
@@ -250,19 +250,20 @@ class A3HandoverTracker:
                 self.timers_s
         return handovers, after, end_serving, timers
 
-    def _update_sparse(self, rows: list[list[float]], dts: list[float],
+    def _update_sparse(self, rsrp: np.ndarray, dts: np.ndarray,
                        entering_rows: list[list[int]], serving_out: np.ndarray) -> None:
-        """`_update_rows` visiting only the rows where, with the serving cell of that
-        moment, some neighbour meets the entering condition (``entering_rows[c]``: their
-        indices, ascending, with cell c serving); every other row stops all timers and
-        changes nothing else, which is done for a whole run of them at once."""
+        """`_update_rows` over the samples ``rsrp`` (C, T) [dBm] and ``dts`` (T,) [s],
+        visiting only the samples where, with the serving cell of that moment, some
+        neighbour meets the entering condition (``entering_rows[c]``: their indices,
+        ascending, with cell c serving), each as Python floats; every other sample stops
+        all timers and changes nothing else, which is done for a whole run at once."""
         hys, off = self.hysteresis_db, self.offset_db
         ready_s = self.time_to_trigger_s - _EPS
         n_cells = len(entering_rows)
         stopped = [NOT_HELD] * n_cells
         timers = self.timers_s.tolist()
         p = self.serving
-        k, n_rows = 0, len(rows)
+        k, n_rows = 0, len(dts)
         while k < n_rows:
             ahead = entering_rows[p]
             i = bisect.bisect_left(ahead, k)
@@ -272,7 +273,7 @@ class A3HandoverTracker:
                 serving_out[k:nxt] = p
                 if nxt == n_rows:
                     break
-            row, dt = rows[nxt], dts[nxt]
+            row, dt = rsrp[:, nxt].tolist(), dts.item(nxt)
             threshold = row[p] + off
             best, best_rsrp = -1, -math.inf
             for n, m_n in enumerate(row):
