@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -21,10 +21,60 @@ from camp_mujoco.robot.tracker import wrap_angle
 from camp_mujoco.scenario import Scenario, load_scenario
 from camp_mujoco.sim import make_backend
 
-__all__ = ["CampNavVectorEnv"]
+__all__ = ["CampNavVectorEnv", "sample_start_poses"]
 
 #: info entries present only after a decision (False in their ``_key`` mask on a reset).
 STEP_ONLY_KEYS = tuple(STEP_INFO_TYPES)
+
+#: `Layout.sample_free` for one position: candidates drawn per try and the number of tries.
+_START_CANDIDATES, _START_TRIES = 16, 10_000
+
+
+def sample_start_poses(layout, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+    """(R, 3) start poses (x, y, yaw) [m, m, rad] for R robots, each from its own generator
+    in ``rngs`` exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` (a
+    collision-free position in ``layout.start_region``), then ``rng.uniform(-pi, pi)``
+    wrapped as ``Backend.reset`` does (bit for bit, and the generators end in the same
+    state; tested against those calls).
+
+    ``sample_free`` draws 16 candidates a try (``rng.uniform(low, high, (16, 2))``) and
+    keeps the first collision-free one. Here each robot's first try is
+    ``low + (high - low) * rng.random((16, 2))`` (numpy's own formula for ``uniform``, on
+    the same doubles), the candidates of all robots are tested in one
+    `Layout.in_collision` call (a per-point test: the same verdicts) and a robot without a
+    free candidate draws its further tries alone, up to the same 10 000.
+
+    Raises:
+        ValueError: a robot found no free position (as ``sample_free``).
+    """
+    region = layout.start_region
+    low = np.array([region.xmin, region.ymin], dtype=float)
+    span = np.array([region.xmax, region.ymax], dtype=float) - low
+    n = len(rngs)
+    if not n:
+        return np.empty((0, 3))
+    cand = np.stack([rng.random((_START_CANDIDATES, 2)) for rng in rngs])  # (R, 16, 2)
+    cand *= span
+    cand += low
+    free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(n, -1)
+    xy = cand[np.arange(n), free.argmax(axis=1)]  # (R, 2)
+    for j in (~free.any(axis=1)).nonzero()[0].tolist():
+        rng = rngs[j]
+        for _ in range(_START_TRIES - 1):
+            c = rng.random((_START_CANDIDATES, 2)) * span + low
+            ok = ~layout.in_collision(c)
+            if ok.any():
+                xy[j] = c[ok.argmax()]
+                break
+        else:
+            raise ValueError(f"no collision-free position found in {region} after "
+                             f"{_START_TRIES} tries")
+    poses = np.empty((n, 3))
+    poses[:, :2] = xy
+    # rng.uniform(-pi, pi) is -pi + (pi - -pi) * rng.random() in numpy
+    yaw_span = math.pi - -math.pi
+    poses[:, 2] = [wrap_angle(-math.pi + yaw_span * rng.random()) for rng in rngs]
+    return poses
 
 
 class CampNavVectorEnv(VectorEnv):
@@ -207,15 +257,11 @@ class CampNavVectorEnv(VectorEnv):
         """Draw (or take) start poses of ``rows`` and begin their episodes."""
         if not rows.size:
             return
-        poses = np.empty((len(rows), 3))
-        for j, i in enumerate(rows.tolist()):
-            if starts is not None:  # checked (finite, collision-free) as the single env does
-                poses[j] = self._validator.reset(*(float(v) for v in starts[i]))
-            else:  # collision-free by construction; the yaw wrapped as Backend.reset does
-                rng = self._rngs[i]
-                x, y = self.layout.sample_free(rng, 1)[0]
-                yaw = float(rng.uniform(-math.pi, math.pi))
-                poses[j] = (float(x), float(y), wrap_angle(yaw))
+        if starts is not None:  # checked (finite, collision-free) as the single env does
+            poses = np.array([self._validator.reset(*(float(v) for v in starts[i]))
+                              for i in rows.tolist()], dtype=float).reshape(-1, 3)
+        else:
+            poses = sample_start_poses(self.layout, [self._rngs[i] for i in rows.tolist()])
         fresh, rsrp = self.model.reset(poses[:, 0], poses[:, 1], poses[:, 2])
         if self._state is None:
             self._state = fresh
@@ -239,66 +285,59 @@ class CampNavVectorEnv(VectorEnv):
                 (a >= 0).all() and (a < 8).all()):
             raise ValueError(f"actions must be {n} ints in [0, 7] (shape ({n},)), got "
                              f"{actions!r}")
-        resetting = self._autoreset.copy()
-        stepping = ~resetting
-        rows = np.flatnonzero(stepping)
-        reward = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        out = None
-        if rows.size:
-            whole = rows.size == n
-            state = self._state if whole else TaskState(*(v[rows] for v in self._state))
-            nxt, out = self.model.step(state, a[rows].astype(np.intp))
-            if whole:
-                self._state = nxt
-            else:
-                for field, value in zip(self._state, nxt):
-                    field[rows] = value
-            self._rsrp[rows] = out.rsrp_dbm
-            self._distance[rows] += out.distance_m
-            self._handover_count[rows] += out.handovers
-            self._reached[rows] = out.reached
-            self._collided[rows] = out.collided
-            self._steps[rows] += 1
-            reward[rows] = out.reward
-            terminated[rows] = out.reached | out.collided
-            if self.max_episode_steps is not None:
-                # as gymnasium's TimeLimit: truncated at the limit, terminated or not
-                truncated[rows] = self._steps[rows] >= self.max_episode_steps
-        self._reset_rows(np.flatnonzero(resetting), None)
+        resetting = self._autoreset
+        # every robot is stepped (robots are independent: a robot's numbers do not depend
+        # on the others), then the robots whose episode had ended are reset over their
+        # (discarded) decision: cheaper than gathering and scattering the others' rows
+        nxt, out = self.model.step(self._state, a.astype(np.intp))
+        self._state = nxt
+        self._rsrp = out.rsrp_dbm
+        self._distance += out.distance_m
+        self._handover_count += out.handovers
+        self._reached = out.reached
+        self._collided = out.collided
+        self._steps += 1
+        reward = out.reward
+        terminated = out.reached | out.collided
+        if self.max_episode_steps is not None:
+            # as gymnasium's TimeLimit: truncated at the limit, terminated or not
+            truncated = self._steps >= self.max_episode_steps
+        else:
+            truncated = np.zeros(n, dtype=bool)
+        reset_rows = resetting.nonzero()[0]
+        if reset_rows.size:
+            reward[reset_rows] = 0.0
+            terminated[reset_rows] = False
+            truncated[reset_rows] = False
+            self._reset_rows(reset_rows, None)
         self._autoreset = terminated | truncated
-        return self._observe(), reward, terminated, truncated, self._info((rows, out),
-                                                                           resetting)
+        return self._observe(), reward, terminated, truncated, self._info(out, resetting)
 
     # --------------------------------------------------------- obs and info
     def _observe(self) -> np.ndarray:
         return observations(self.single_observation_space, self.observation_structure,
                             self._state, self._rsrp)
 
-    def _info(self, stepped, reset_rows: np.ndarray) -> dict:
-        """The info dict (`readout`), with a ``_key`` mask for every key."""
+    def _info(self, out, reset_rows: np.ndarray) -> dict:
+        """The info dict (`readout`), with a ``_key`` mask for every key; the step-only
+        keys when ``out`` is the decision's `StepOutcome` of every robot (0 and masked off
+        for the robots in ``reset_rows`` (N,) bool, which were reset instead)."""
         n = self.num_envs
-        handovers = np.zeros(n, dtype=int)
-        if stepped is not None and stepped[1] is not None:
-            handovers[stepped[0]] = stepped[1].handovers
+        handovers = np.zeros(n, dtype=int) if out is None else out.handovers
+        if out is not None and reset_rows.any():
+            handovers = np.where(reset_rows, 0, handovers)
         info = info_arrays(self.model, self._state, self._rsrp, handovers=handovers,
                            handover_count=self._handover_count, distance_m=self._distance,
                            reached=self._reached, collided=self._collided)
         all_rows = np.ones(n, dtype=bool)
         for key in list(info):
             info["_" + key] = all_rows
-        if stepped is not None:
-            step_rows, out = stepped
-            s_max = self.model.n_samples_max
-            extra = {"reward_delay": np.zeros(n), "reward_signal": np.zeros(n),
-                     "reward_handover": np.zeros(n),
-                     "path_serving_rsrp_dbm": np.zeros((n, s_max)),
-                     "path_dt_s": np.zeros((n, s_max)),
-                     "path_samples": np.zeros(n, dtype=int)}
-            if out is not None:
-                for key, value in step_info_arrays(out).items():
-                    extra[key][step_rows] = value
+        if out is not None:
+            extra = step_info_arrays(out)  # the outcome's own arrays (made for this step)
+            rows = reset_rows.nonzero()[0]
+            if rows.size:
+                for value in extra.values():
+                    value[rows] = 0
             mask = ~reset_rows
             for key, value in extra.items():
                 info[key] = value

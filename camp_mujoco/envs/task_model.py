@@ -22,7 +22,11 @@ every cell [s]. Decisions are rest-to-rest, so nothing else carries over.
 3. radio: the RSRP of every cell measured every `RADIO_STRIDE` ticks, ending at the last
    tick of the (cut) path (bilinear `RadioMap.rsrp_along`), the A3 rule on those samples
    (`radio.handover.A3HandoverTracker`, skipped where `a3_quiet_patches` proves that no
-   neighbour can meet the entering condition: the timers stop, nothing else happens);
+   neighbour can meet the entering condition: the timers stop, nothing else happens).
+   Along such a quiet path only the serving cell's RSRP is used, so for N robots only it
+   is interpolated there (`RadioMap.cell_rsrp_in_patches`; every cell at the last sample
+   and along the other paths, whose A3 rule runs in one
+   `A3HandoverTracker.update_paths`): the same numbers as interpolating every cell;
 4. reward: `reward.reward_terms_batch` from the distance to the goal before and after,
    the flags, the mean serving RSRP over the samples and the handover count.
 
@@ -48,6 +52,7 @@ collision, the goal within reach) run the N-robot code with N = 1.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import NamedTuple, Sequence
 
@@ -67,6 +72,7 @@ __all__ = ["TaskModel", "TaskState", "StepOutcome", "HEADINGS_RAD", "RADIO_STRID
 #: Action ``a`` drives toward heading ``a * 45 deg``, counter-clockwise from east.
 HEADINGS_RAD = np.arange(8) * (math.pi / 4)
 _HEADINGS = HEADINGS_RAD.tolist()
+_XY_ROWS = np.arange(2)[None, :, None]  # the x and y rows of (N, 2, T) positions
 _new = tuple.__new__
 
 #: The radio is measured every RADIO_STRIDE control ticks (2 ticks = 40 ms at 50 Hz, a
@@ -77,10 +83,16 @@ RADIO_STRIDE = 2
 #: goal minus the tolerance minus this is not checked tick by tick).
 GOAL_MARGIN_M = 1e-9
 
-# libm's pow / log10 / log2 element by element (numpy's SIMD versions round differently)
-_POW = np.frompyfunc(math.pow, 2, 1)
-_LOG10 = np.frompyfunc(math.log10, 1, 1)
-_LOG2 = np.frompyfunc(math.log2, 1, 1)
+
+
+def _libm(fn, x: np.ndarray, base: float | None = None) -> np.ndarray:
+    """``fn(x)`` element by element (``fn(base, x)`` with a ``base``) over a float array,
+    ``fn`` a `math` function: the C library's, as Python's float code calls it (numpy's
+    SIMD ``power`` / ``log10`` / ``log2`` round differently). ``map`` over a list is the
+    cheapest way to call it."""
+    values = x.ravel().tolist()
+    it = map(fn, values) if base is None else map(fn, itertools.repeat(base), values)
+    return np.fromiter(it, dtype=float, count=len(values)).reshape(x.shape)
 
 
 class TaskState(NamedTuple):
@@ -299,10 +311,9 @@ class TaskModel:
             m = n_ticks[cr]
             idx = np.minimum((m - 1)[:, None] % RADIO_STRIDE
                              + RADIO_STRIDE * np.arange(sx.shape[1]), (m - 1)[:, None])
-            sx[cr] = np.take_along_axis(cxy[:, 0], idx, axis=1)
-            sy[cr] = np.take_along_axis(cxy[:, 1], idx, axis=1)
-            st[cr] = tick_times[idx] + t0[cr, None]
             lin = np.arange(len(cr))
+            sxy[cr] = cxy[lin[:, None, None], _XY_ROWS, idx[:, None, :]]  # (h, 2, S)
+            st[cr] = tick_times[idx] + t0[cr, None]
             x_end[cr], y_end[cr] = cxy[lin, 0, m - 1], cxy[lin, 1, m - 1]
             stuck = blocked[cr]
             if stuck.any():  # at the start pose
@@ -375,8 +386,9 @@ class TaskModel:
             cut_paths.append(path)
         hit = np.asarray(collided, dtype=bool) & ~reached
         nxt = (poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy())
+        # the physics' path length is not proven to bound its samples' distances: clamp
         return self._finish(state, nxt, sxy, st, n_samples, d_before, d_after, reached,
-                            hit, distance, cut_paths)
+                            hit, distance, cut_paths, within_length=False)
 
     # ---------------------------------------------------------------- helpers
     def _cut_at_goal(self, path, times, x0, y0, d_before, length):
@@ -408,41 +420,51 @@ class TaskModel:
         return k
 
     def _finish(self, state, nxt, sxy, st, n_samples, d_before, d_after, reached,
-                collided, distance, paths) -> tuple[TaskState, StepOutcome]:
+                collided, distance, paths, within_length: bool = True
+                ) -> tuple[TaskState, StepOutcome]:
         """Radio, A3 rule and reward from the radio samples (N, 2, S) [m] of every robot
-        at times ``st`` (N, S) [s]."""
+        at times ``st`` (N, S) [s]. ``within_length``: every sample lies within
+        ``distance`` of its robot's start (true of the table's paths), which lets the
+        radio lookup skip a no-op edge clamp.
+
+        The serving cell's RSRP is interpolated at every sample, every cell's only at the
+        last sample and along the paths where the A3 rule must run (some sample in a patch
+        where a neighbour may meet the entering condition): elsewhere the other cells'
+        values are not used (the same numbers as interpolating every cell everywhere)."""
         n, _, s_max = sxy.shape
         if n == 1:
             return self._finish_one(state, float(nxt[0][0]), float(nxt[1][0]), nxt[2], sxy, st,
                                     int(n_samples[0]), float(d_before[0]), float(d_after[0]),
                                     bool(reached[0]), bool(collided[0]), distance, paths)
-        dt = st.copy()
-        dt[:, 1:] -= st[:, :-1]
-        dt[:, 0] -= state.time_s
-        rsrp, patch = self.radio_map.rsrp_along(
-            np.ascontiguousarray(sxy.transpose(1, 0, 2)).reshape(2, -1))
-        rsrp = rsrp.reshape(self.n_cells, n, s_max)
-        patch = patch.reshape(n, s_max)
+        dt = np.empty(st.shape)
+        np.subtract(st[:, 1:], st[:, :-1], out=dt[:, 1:])
+        np.subtract(st[:, 0], state.time_s, out=dt[:, 0])
+        radio_map = self.radio_map
+        patch, t = radio_map.bilinear_patches(
+            sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None)
+        patch, t = patch.reshape(-1), t.reshape(2, -1)
         serving = state.serving
         rows = np.arange(n)
-        path_rsrp = rsrp[serving, rows]  # (N, S)
+        # (N, S) flat (serving cell, patch) index of every sample: the serving cell's RSRP
+        # and the A3 quiet test read the same index
+        cell_patch = patch.reshape(n, s_max) + (serving * self._n_patches)[:, None]
+        path_rsrp = radio_map.cell_rsrp_in_patches(cell_patch.reshape(-1), t).reshape(n, s_max)
+        end = n_samples - 1
+        last = rows * s_max + end
+        rsrp_end = radio_map.rsrp_in_patches(patch[last], t[:, last])  # (C, N)
         new_serving = serving.copy()
         timers = np.full(state.timers.shape, NOT_HELD)
         handovers = np.zeros(n, dtype=int)
-        loud = self._a3_loud_flat.take(patch + (serving * self._n_patches)[:, None])
-        loud = loud.any(axis=1).nonzero()[0]
-        tracker = self._tracker
-        for i in loud.tolist():
-            k = int(n_samples[i])
-            tracker.serving = int(serving[i])
-            tracker.timers_s = np.array(state.timers[i], dtype=float)
-            tracker.n_handovers = 0
-            handovers[i], after = tracker.update_path(rsrp[:, i, :k].T, dt[i, :k])
-            if handovers[i]:
-                path_rsrp[i, :k] = rsrp[after, i, np.arange(k)]
-                path_rsrp[i, k:] = path_rsrp[i, k - 1]
-            new_serving[i] = tracker.serving
-            timers[i] = tracker.timers_s
+        loud = self._a3_loud_flat.take(cell_patch).any(axis=1).nonzero()[0]
+        if loud.size:  # every cell's RSRP along the paths where the A3 rule must run
+            cols = (loud[:, None] * s_max + np.arange(s_max)).reshape(-1)
+            rsrp = radio_map.rsrp_in_patches(patch[cols], t[:, cols]).reshape(
+                self.n_cells, loud.size, s_max)
+            ho, after, new_serving[loud], timers[loud] = self._tracker.update_paths(
+                rsrp, dt[loud], n_samples[loud], serving[loud], state.timers[loud])
+            handovers[loud] = ho
+            for j in ho.nonzero()[0].tolist():  # the serving cell changed along the path
+                path_rsrp[loud[j]] = rsrp[after[j], j, np.arange(s_max)]
         total = path_rsrp.sum(axis=1)
         cut = (n_samples < s_max).nonzero()[0]
         if cut.size:  # the padding does not count
@@ -454,13 +476,12 @@ class TaskModel:
                                    collided=collided, mean_rsrp_dbm=mean_rsrp,
                                    handovers=handovers, params=self.reward_params)
         reward = combine(terms, self.reward_weights)
-        end = n_samples - 1
         time_s = st[rows, end]
         x, y, yaw = nxt
         next_state = TaskState(x, y, yaw, time_s, new_serving, timers)
         outcome = StepOutcome(reward, terms["delay"], terms["signal"], terms["handover"],
                               reached, collided, handovers, distance,
-                              np.ascontiguousarray(rsrp[:, rows, end].T), path_rsrp, dt,
+                              np.ascontiguousarray(rsrp_end.T), path_rsrp, dt,
                               n_samples, paths)
         return next_state, outcome
 
@@ -529,7 +550,7 @@ class TaskModel:
         if len(r) == 1:  # the radio's own scalar function (the same numbers)
             sinr_db, rate = self.link_at(r[0], int(serving[0]))
             return np.array([sinr_db]), np.array([rate])
-        lin = _POW(10.0, r / 10.0).astype(float)  # (N, C)
+        lin = _libm(math.pow, r / 10.0, base=10.0)  # (N, C)
         rows = np.arange(len(r))
         signal = lin[rows, serving]
         total = lin[:, 0].copy()
@@ -537,8 +558,8 @@ class TaskModel:
             total += lin[:, c]
         interference = np.maximum(total - signal, 0.0)
         sinr = signal / (interference + self._noise_lin[serving])
-        sinr_db = 10.0 * _LOG10(sinr).astype(float)
-        se = np.minimum(SHANNON_ALPHA * _LOG2(1.0 + sinr).astype(float),
+        sinr_db = 10.0 * _libm(math.log10, sinr)
+        se = np.minimum(SHANNON_ALPHA * _libm(math.log2, 1.0 + sinr),
                         self.max_spectral_efficiency)
         rate = np.where(sinr_db < SINR_MIN_DB, 0.0, se * self.bandwidth_mhz[serving])
         return sinr_db, rate

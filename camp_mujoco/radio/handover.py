@@ -26,6 +26,7 @@ only stops the timers, which `A3HandoverTracker.skip_quiet` does at once.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -183,6 +184,113 @@ class A3HandoverTracker:
         before = self.n_handovers
         self._update_rows(r[first:].tolist(), dt[first:].tolist(), serving[first:])
         return self.n_handovers - before, serving
+
+    def update_paths(self, rsrp: np.ndarray, dt_s: np.ndarray, n_samples: np.ndarray,
+                     serving: np.ndarray, timers_s: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """`update_path` of M independent paths, each from its own state, bit for bit.
+
+        Args:
+            rsrp: (C, M, S) RSRP along the paths [dBm]; path ``j`` uses its first
+                ``n_samples[j]`` samples (the rest, padding, is ignored).
+            dt_s: (M, S) time since the previous sample [s] (>= 0; the first: since the
+                path's last update).
+            n_samples: (M,) int valid samples of each path, 1..S.
+            serving: (M,) int serving cell at each path's start.
+            timers_s: (M, C) A3 timers [s] at each path's start (`NOT_HELD`: stopped).
+
+        Returns:
+            (handovers (M,) int, serving cell after each sample (M, S) int (the padding
+            repeats the last), serving cell at the end (M,) int, timers at the end (M, C)
+            [s]). Paths on which no neighbour meets the entering condition at any valid
+            sample (the common case) cost one vectorised comparison for all of them; the
+            others run `update_path`'s plain-float loop from their first entering sample.
+            The tracker's own state is used as scratch and left undefined.
+        """
+        r = np.asarray(rsrp, dtype=float)
+        n_cells, m, s_len = r.shape
+        dt = np.asarray(dt_s, dtype=float)
+        k = np.asarray(n_samples).reshape(-1)
+        p = np.asarray(serving).reshape(-1)
+        t0 = np.asarray(timers_s, dtype=float)
+        if n_cells != self.n_cells or dt.shape != (m, s_len) or k.shape != (m,) \
+                or p.shape != (m,) or t0.shape != (m, n_cells):
+            raise ValueError(f"update_paths: expected rsrp (C={self.n_cells}, M, S), dt_s "
+                             f"(M, S), n_samples (M,), serving (M,), timers_s (M, C); got "
+                             f"{r.shape}, {dt.shape}, {k.shape}, {p.shape}, {t0.shape}")
+        if m and (k.min() < 1 or k.max() > s_len or p.min() < 0 or p.max() >= n_cells):
+            raise ValueError(f"update_paths: n_samples must be in 1..{s_len} and serving in "
+                             f"0..{n_cells - 1}, got {k!r} and {p!r}")
+        if m and (not np.isfinite(r.sum()) or dt.min() < 0):
+            raise ValueError("update_paths: rsrp must be finite and dt_s >= 0")
+        rows = np.arange(m)
+        valid = np.arange(s_len)[None, :] < k[:, None]  # (M, S)
+        # (C, M, S): with cell c serving, does some neighbour meet the entering condition at
+        # the sample (the tracker's own expression, evaluated for every possible c)
+        any_entering = np.empty((n_cells, m, s_len), dtype=bool)
+        for c in range(n_cells):
+            entering = r - self.hysteresis_db > r[c] + self.offset_db
+            entering[c] = False
+            np.logical_and(entering.any(axis=0), valid, out=any_entering[c])
+        handovers = np.zeros(m, dtype=int)
+        after = np.repeat(p[:, None], s_len, axis=1)
+        end_serving = p.copy()
+        timers = np.full((m, n_cells), NOT_HELD)
+        active = any_entering[p, rows].any(axis=1).nonzero()[0]
+        for j in active.tolist():  # the others: every update stops the timers
+            kj = int(k[j])
+            self.serving = int(p[j])
+            self.timers_s = t0[j]
+            self.n_handovers = 0
+            self._update_sparse(r[:, j, :kj], dt[j, :kj],
+                                [any_entering[c, j, :kj].nonzero()[0].tolist()
+                                 for c in range(n_cells)], after[j])
+            after[j, kj:] = after[j, kj - 1]
+            handovers[j], end_serving[j], timers[j] = self.n_handovers, self.serving, \
+                self.timers_s
+        return handovers, after, end_serving, timers
+
+    def _update_sparse(self, rsrp: np.ndarray, dts: np.ndarray,
+                       entering_rows: list[list[int]], serving_out: np.ndarray) -> None:
+        """`_update_rows` over the samples ``rsrp`` (C, T) [dBm] and ``dts`` (T,) [s],
+        visiting only the samples where, with the serving cell of that moment, some
+        neighbour meets the entering condition (``entering_rows[c]``: their indices,
+        ascending, with cell c serving), each as Python floats; every other sample stops
+        all timers and changes nothing else, which is done for a whole run at once."""
+        hys, off = self.hysteresis_db, self.offset_db
+        ready_s = self.time_to_trigger_s - _EPS
+        n_cells = len(entering_rows)
+        stopped = [NOT_HELD] * n_cells
+        timers = self.timers_s.tolist()
+        p = self.serving
+        k, n_rows = 0, len(dts)
+        while k < n_rows:
+            ahead = entering_rows[p]
+            i = bisect.bisect_left(ahead, k)
+            nxt = ahead[i] if i < len(ahead) else n_rows
+            if nxt > k:  # rows k .. nxt - 1: nobody enters, every timer stops
+                timers = list(stopped)
+                serving_out[k:nxt] = p
+                if nxt == n_rows:
+                    break
+            row, dt = rsrp[:, nxt].tolist(), dts.item(nxt)
+            threshold = row[p] + off
+            best, best_rsrp = -1, -math.inf
+            for n, m_n in enumerate(row):
+                if n != p and m_n - hys > threshold:
+                    timers[n] = timers[n] + dt if timers[n] >= 0.0 else 0.0
+                    if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
+                        best, best_rsrp = n, m_n
+                else:
+                    timers[n] = NOT_HELD
+            if best >= 0:
+                p = best
+                timers = list(stopped)
+                self.n_handovers += 1
+            serving_out[nxt] = p
+            k = nxt + 1
+        self.serving = p
+        self.timers_s = np.array(timers)
 
     def _update_rows(self, rows: list[list[float]], dts: list[float],
                      serving_out: np.ndarray) -> None:

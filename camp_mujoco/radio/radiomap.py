@@ -336,6 +336,87 @@ class RadioMap:
         patch, t = self._patches(xy_t, clamp)
         return self._interpolate("rsrp", patch, t), patch
 
+    def bilinear_patches(self, xy_t: np.ndarray, within: tuple | None = None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The bilinear patch of each point of ``xy_t`` (2, ...) [m] (an x and a y array of
+        any equal shape, e.g. (2, N) rows or the (2, N, S) samples of N paths; any
+        strides), for `rsrp_in_patches` and `cell_rsrp_in_patches` (the first half of
+        `rsrp_along`, the same numbers).
+
+        ``within = (x, y, r)``, each a float or an (M,) array [m], may state that every
+        point lies within ``r[j]`` of ``(x[j], y[j])`` for some j; when all M discs are
+        inside the grid's centres the edge clamp is skipped, as it would change nothing.
+
+        Returns ``(patch (...) intp, t (2, ...) float64)``, both C-contiguous: the flat
+        index ``iy * nx + ix`` of each point's lower-left cell centre (the index of
+        `camp_mujoco.radio.handover.a3_quiet_patches`) and its fractions ``(tx, ty)`` in
+        [0, 1] inside the patch (clamped at the grid edge)."""
+        clamp = True
+        if within is not None:
+            x, y, r = (np.asarray(v, dtype=float) for v in within)
+            lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
+            clamp = not r.size or not ((x - r).min() >= lo_x and (x + r).max() <= hi_x
+                         and (y - r).min() >= lo_y and (y + r).max() <= hi_y)
+        lut = self._lut
+        xy_t = np.asarray(xy_t, dtype=np.float64)
+        if xy_t.ndim < 2 or xy_t.shape[0] != 2:
+            raise ValueError(f"bilinear_patches: xy_t must have shape (2, ...), got "
+                             f"{xy_t.shape}")
+        column = (2,) + (1,) * (xy_t.ndim - 1)
+        f = np.subtract(xy_t, lut["origin"].reshape(column), order="C")
+        f *= lut["inv"]
+        if clamp:  # as _patches: plain ufuncs
+            np.maximum(f, 0.0, out=f)
+            np.minimum(f, lut["f_max"].reshape(column), out=f)
+        # floor(f) is int(f) for f >= 0 (a double holding an integer): the same patch and
+        # fractions as _patches, without its int-float subtraction
+        low = np.floor(f)
+        if clamp:
+            np.minimum(low, lut["f_max"].reshape(column) - 1.0, out=low)
+        t = np.subtract(f, low, out=f)
+        i2 = low.astype(np.intp)
+        i = i2[1] * lut["nx"]
+        i += i2[0]
+        return i, t
+
+    def rsrp_in_patches(self, patch: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """RSRP of every cell at N points given by their `bilinear_patches` ``patch`` (N,)
+        and fractions ``t`` (2, N): (C, N) float64 [dBm], cell-major; bit-identical to
+        ``rsrp_along(xy_t)[0]`` of the same points."""
+        return self._interpolate("rsrp", patch, t)
+
+    def cell_rsrp_in_patches(self, index: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """RSRP of one cell per point, without interpolating the other cells.
+
+        Args:
+            index: (N,) int ``c * (ny * nx) + patch``: the cell ``c`` wanted at each point
+                and the point's `bilinear_patches` patch (the flat index of
+                ``a3_quiet_patches(...).reshape(-1)``).
+            t: (2, N) the points' fractions from `bilinear_patches`.
+
+        Returns:
+            (N,) float64 [dBm]: point ``i``'s value is bit-identical to
+            ``rsrp_along(xy_t)[0][c_i, i]`` (the same operations on the same corner
+            values, from a (C * ny * nx, 4) table: one contiguous row gathered per point)."""
+        table = self._lut.get("corners_cells_rsrp")
+        if table is None:
+            corners = self._corners("rsrp")  # (4C, P): rows a, c, b - a, d - c, C each
+            n_cells = corners.shape[0] // 4
+            table = np.ascontiguousarray(
+                corners.reshape(4, n_cells, -1).transpose(1, 2, 0).reshape(-1, 4))
+            table.setflags(write=False)
+            self._lut["corners_cells_rsrp"] = table
+        g = table.take(index, axis=0)  # (N, 4): a, c, b - a, d - c
+        tx, ty = t[0], t[1]
+        low = np.multiply(g[:, 2], tx)
+        low += g[:, 0]
+        high = np.multiply(g[:, 3], tx)
+        high += g[:, 1]
+        low *= 1.0 - ty
+        high *= ty
+        low += high
+        return low
+
     def rsrp_at(self, xy: np.ndarray) -> np.ndarray:
         """Per-cell RSRP [dBm] at positions ``xy`` (N, 2) or (2,) [m]: (N, C) float64.
 
