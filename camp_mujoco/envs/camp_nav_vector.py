@@ -139,7 +139,7 @@ class CampNavVectorEnv(VectorEnv):
     | ``max_episode_steps`` | int or None | 1000 | truncation (None: never) |
     | ``step_length``, ``reward_weights``, ``reward_params``, ``observe_heading``, ``observe_radio``, ``robot_params`` | | | as `CampNavEnv` |
     | ``render_mode`` | None | None | rendering is not supported (use the single env) |
-    | ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin`` | | off | local sensing is not supported: any of them set is a ``ValueError`` (use ``vectorization_mode="sync"`` over the single env) |
+    | ``observe_scan``, ``lidar``, ``action_mask``, ``mask_margin``, ``empty_mask`` | | off | local sensing is not supported: any of them set is a ``ValueError`` (use ``vectorization_mode="sync"`` over the single env) |
 
     ## Version History
 
@@ -155,11 +155,12 @@ class CampNavVectorEnv(VectorEnv):
                  observe_heading: bool = False, observe_radio: bool = False,
                  robot_params: RobotParams | None = None, render_mode: str | None = None,
                  observe_scan: bool = False, lidar=None, action_mask: bool = False,
-                 mask_margin: float | None = None):
+                 mask_margin: float | None = None, empty_mask: str | None = None):
         sensing = {name: value for name, value, unset in (
             ("observe_scan", observe_scan, not observe_scan),
             ("action_mask", action_mask, not action_mask), ("lidar", lidar, lidar is None),
-            ("mask_margin", mask_margin, mask_margin is None)) if not unset}
+            ("mask_margin", mask_margin, mask_margin is None),
+            ("empty_mask", empty_mask, empty_mask is None)) if not unset}
         if sensing:
             raise ValueError(
                 f"CampNavVectorEnv has no local sensing (got {sensing}): the lidar scan and "

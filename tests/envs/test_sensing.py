@@ -339,7 +339,8 @@ def test_default_observation_is_unchanged_by_the_sensing_options():
 
 
 @pytest.mark.parametrize("kwargs", [{"observe_scan": True}, {"action_mask": True},
-                                    {"lidar": {"beams": 8}}, {"mask_margin": 0.1}])
+                                    {"lidar": {"beams": 8}}, {"mask_margin": 0.1},
+                                    {"empty_mask": "least_bad"}])
 def test_vector_env_refuses_sensing_with_a_clear_error(kwargs):
     with pytest.raises(ValueError, match="no local sensing.*vectorization_mode='sync'"):
         gym.make_vec(KINEMATIC, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
