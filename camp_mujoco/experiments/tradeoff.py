@@ -387,6 +387,34 @@ def learner_points(dirs: Iterable, labels: Sequence[str] | None = None) -> list[
     return points
 
 
+def learner_tracks(points: list[dict], scenario: str, seed: int = 0,
+                   n_starts: int = 5) -> list[dict]:
+    """The greedy evaluation routes of training seed ``seed`` of each learner point of
+    ``scenario`` (`learner_points`), for the trajectory figure: one dict per point whose
+    run left its trajectories in ``<source>/work/<key>/`` (``label``, ``variant``, that
+    run's ``summary``, ``tracks``: the first ``n_starts`` (T_i, 2) paths [m]). Points whose
+    run has no stored trajectories (``work/`` is not committed) are left out."""
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
+
+    found = []
+    for point in points:
+        if point["scenario"] != scenario:
+            continue
+        for path in sorted(Path(point["source"], "runs").glob("*.json")):
+            record = json.loads(path.read_text())
+            if (record.get("seed") != seed or record.get("scenario") != scenario
+                    or (record.get("label") or record.get("method")) != point["label"]
+                    or variant_of(record.get("overrides", ())) != point["variant"]):
+                continue
+            file = Path(point["source"], "work", record["key"], TRAJECTORIES)
+            if file.is_file():
+                found.append({"label": point["label"], "variant": point["variant"],
+                              "summary": record["summary"],
+                              "tracks": load_trajectories(file)[1][:n_starts]})
+            break
+    return found
+
+
 # ---------------------------------------------------------------------------- checks
 def monotonicity(records: list[dict], tolerance: float = 1e-6) -> list[dict]:
     """The oracle MDP's exact properties checked on the *evaluated* routes, per scenario:

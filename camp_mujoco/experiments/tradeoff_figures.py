@@ -9,6 +9,9 @@ the optional ``plot`` extra and is imported only here, lazily.
 - ``trajectories_<scenario>.png``: the routes of A* and of the oracle at several weights
   from the same evaluation starts over the serving-RSRP map (the thesis's Fig. 5.13
   analogue for the oracle).
+- ``learner_trajectories_<scenario>.png``: the same for the learners, one row per learner
+  and one column per reward variant it was trained on (motion, motion + signal, full):
+  training seed 0's greedy routes from the same starts (the Fig. 5.13 analogue itself).
 """
 
 from __future__ import annotations
@@ -18,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from camp_mujoco.experiments.tradeoff import pareto_front
+from camp_mujoco.experiments.tradeoff import learner_tracks, pareto_front
 
-__all__ = ["write_figures", "pareto_figure", "trajectory_figure", "TRAJECTORY_WEIGHTS"]
+__all__ = ["write_figures", "pareto_figure", "trajectory_figure",
+           "learner_trajectory_figure", "TRAJECTORY_WEIGHTS", "VARIANT_ORDER"]
 
 #: (beta, gamma) of the oracle panels of the trajectory figure.
 TRAJECTORY_WEIGHTS = ((0.0, 0.0), (0.0, 10.0), (10.0, 0.0), (10.0, 10.0), (100.0, 0.0))
@@ -29,6 +33,8 @@ _PANELS = (("mean_rsrp_dbm", "mean RSRP [dBm]", True),
            ("mean_p5_throughput_mbps", "5th-percentile throughput [Mbit/s]", True),
            ("mean_handovers", "handovers per episode", False))
 _LEARNER_STYLE = {"motion": "v", "motion+signal": "P", "full": "X"}
+#: Column order of the learner trajectory figure.
+VARIANT_ORDER = ("motion", "motion+signal", "full")
 #: The learners' value of each panel: over their arrivals (`tradeoff.ARRIVAL_FIELDS`).
 _ARRIVALS = {"mean_rsrp_dbm": "arrivals_mean_rsrp_dbm",
              "mean_p5_throughput_mbps": "arrivals_p5_throughput_mbps",
@@ -136,10 +142,7 @@ def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
         image = draw_map(ax, env, plt)
         file = out / "work" / r["key"] / TRAJECTORIES
         if file.is_file():
-            _, tracks = load_trajectories(file)
-            for i, xy in enumerate(tracks[:n_starts]):
-                ax.plot(xy[:, 0], xy[:, 1], "-", color=palette[i % 10], lw=1.3)
-                ax.plot(*xy[0], "o", color=palette[i % 10], ms=4)
+            _draw_tracks(ax, load_trajectories(file)[1][:n_starts], palette)
         s = r["summary"]
         name = ("A*" if r["method"] == "astar"
                 else f"oracle beta={r['beta']:g} gamma={r['gamma']:g}")
@@ -155,6 +158,56 @@ def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
     return save_figure(fig, out / f"trajectories_{scenario_label(scenario)}.png", plt)
 
 
+def _draw_tracks(ax, tracks, palette) -> None:
+    for i, xy in enumerate(tracks):
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=palette[i % 10], lw=1.3)
+        ax.plot(*xy[0], "o", color=palette[i % 10], ms=4)
+
+
+def learner_trajectory_figure(routes: list[dict], scenario: str, out: Path, plt) -> Path | None:
+    """Seed 0's routes of each learner (rows) under each reward variant (columns), from
+    `tradeoff.learner_tracks`; None when no learner run left trajectories."""
+    import gymnasium as gym
+
+    from camp_mujoco.experiments.figures import draw_map, save_figure
+    from camp_mujoco.scenario import scenario_label
+
+    if not routes:
+        return None
+    labels = list(dict.fromkeys(r["label"] for r in routes))
+    variants = [v for v in VARIANT_ORDER if any(r["variant"] == v for r in routes)]
+    variants += sorted({r["variant"] for r in routes} - set(variants))
+    by_cell = {(r["label"], r["variant"]): r for r in routes}
+    env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
+    layout = env.unwrapped.layout
+    aspect = layout.depth / layout.width
+    fig, axes = plt.subplots(len(labels), len(variants),
+                             figsize=(5 * len(variants), 5 * aspect * len(labels) + 0.6),
+                             squeeze=False)
+    palette = plt.get_cmap("tab10").colors
+    image = None
+    for i, label in enumerate(labels):
+        for j, variant in enumerate(variants):
+            ax = axes[i, j]
+            route = by_cell.get((label, variant))
+            if route is None:
+                ax.axis("off")
+                continue
+            image = draw_map(ax, env, plt)
+            _draw_tracks(ax, route["tracks"], palette)
+            s = route["summary"]
+            ax.set_title(f"{label}, {variant} reward: {s['mean_time_s']:.0f} s, "
+                         f"{s['mean_rsrp_dbm']:.1f} dBm, {s['mean_handovers']:.1f} HO, "
+                         f"success {s['success_rate']:.1f}", fontsize=8)
+    if image is not None:
+        fig.colorbar(image, ax=axes[0, -1], pad=0.02).set_label("serving RSRP [dBm]")
+    env.close()
+    fig.suptitle(f"{scenario}: learners trained on each reward variant (training seed 0), "
+                 "greedy routes from the same evaluation starts; titles: means over all 10 "
+                 "starts, scored with the full reward", fontsize=10)
+    return save_figure(fig, out / f"learner_trajectories_{scenario_label(scenario)}.png", plt)
+
+
 def write_figures(records: list[dict], out, learners: list[dict] = ()) -> list[Path]:
     """Both figures for every scenario of ``records``."""
     from camp_mujoco.experiments.figures import pyplot
@@ -168,6 +221,10 @@ def write_figures(records: list[dict], out, learners: list[dict] = ()) -> list[P
         written.append(pareto_figure(records, scenario, out / f"pareto_{name}.png", plt,
                                      list(learners)))
         path = trajectory_figure(records, scenario, out, plt)
+        if path is not None:
+            written.append(path)
+        path = learner_trajectory_figure(learner_tracks(list(learners), scenario), scenario,
+                                         out, plt)
         if path is not None:
             written.append(path)
     return written

@@ -178,3 +178,30 @@ def test_pareto_figure_draws_oracle_astar_and_learners(tmp_path):
     path = pareto_figure(records, "thesis", tmp_path / "pareto_thesis.png", pyplot(),
                          learners)
     assert path.is_file() and path.stat().st_size > 10_000
+
+
+def test_learner_trajectory_figure_from_the_seed_0_runs_that_left_trajectories(tmp_path):
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, save_trajectories
+    from camp_mujoco.experiments.figures import pyplot
+    from camp_mujoco.experiments.tradeoff_figures import learner_trajectory_figure
+
+    motion = ["env.reward_weights=[1.0, 0.0, 0.0]"]
+    line = np.array([[2.0, 2.0], [10.0, 8.0], [20.0, 20.0]])
+    for d, variant in ((tmp_path / "m", motion), (tmp_path / "f", [])):
+        for seed in range(2):
+            _write_run(d, f"v{seed}", "voda", seed, variant, mean_time_s=100.0 + seed)
+        (d / "work" / "v0").mkdir(parents=True)
+        save_trajectories(d / "work" / "v0" / TRAJECTORIES, [(2.0, 2.0, 0.0)] * 2,
+                          [line, line + 1.0])
+    _write_run(tmp_path / "f", "g0", "grid_K121", 0, [], mean_time_s=90.0)  # no work/
+    points = learner_points([tmp_path / "m", tmp_path / "f"])
+    routes = tradeoff.learner_tracks(points, "thesis", n_starts=1)
+    assert sorted((r["label"], r["variant"]) for r in routes) == [("voda", "full"),
+                                                                  ("voda", "motion")]
+    assert all(len(r["tracks"]) == 1 for r in routes)
+    np.testing.assert_allclose(routes[0]["tracks"][0], line, atol=1e-6)
+    assert routes[0]["summary"]["mean_time_s"] == 100.0  # seed 0's own summary
+    path = learner_trajectory_figure(routes, "thesis", tmp_path, pyplot())
+    assert path == tmp_path / "learner_trajectories_thesis.png"
+    assert path.stat().st_size > 10_000
+    assert learner_trajectory_figure([], "thesis", tmp_path, pyplot()) is None
