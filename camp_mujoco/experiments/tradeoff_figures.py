@@ -185,7 +185,6 @@ def learner_trajectory_figure(routes: list[dict], scenario: str, out: Path, plt)
                              figsize=(5 * len(variants), 5 * aspect * len(labels) + 0.6),
                              squeeze=False)
     palette = plt.get_cmap("tab10").colors
-    image = None
     for i, label in enumerate(labels):
         for j, variant in enumerate(variants):
             ax = axes[i, j]
@@ -193,18 +192,17 @@ def learner_trajectory_figure(routes: list[dict], scenario: str, out: Path, plt)
             if route is None:
                 ax.axis("off")
                 continue
-            image = draw_map(ax, env, plt)
+            draw_map(ax, env, plt)
             _draw_tracks(ax, route["tracks"], palette)
             s = route["summary"]
             ax.set_title(f"{label}, {variant} reward: {s['mean_time_s']:.0f} s, "
                          f"{s['mean_rsrp_dbm']:.1f} dBm, {s['mean_handovers']:.1f} HO, "
                          f"success {s['success_rate']:.1f}", fontsize=8)
-    if image is not None:
-        fig.colorbar(image, ax=axes[0, -1], pad=0.02).set_label("serving RSRP [dBm]")
     env.close()
     fig.suptitle(f"{scenario}: learners trained on each reward variant (training seed 0), "
-                 "greedy routes from the same evaluation starts; titles: means over all 10 "
-                 "starts, scored with the full reward", fontsize=10)
+                 "greedy routes from the same evaluation starts over the serving-RSRP map\n"
+                 "(colour scale as in trajectories_*.png); titles: means over all 10 starts "
+                 "(a failed start counts 3000 s), scored with the full reward", fontsize=9)
     return save_figure(fig, out / f"learner_trajectories_{scenario_label(scenario)}.png", plt)
 
 
