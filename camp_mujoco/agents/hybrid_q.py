@@ -32,6 +32,18 @@ per decision. The greedy policy is the same either way (one action per cell). An
 pending when the episode ends (truncation) or when the codebook merges or prunes is
 dropped without an update.
 
+n-step targets (``n_step = n >= 2``; Watkins-style n-step Q-learning without importance
+weights, as in Rainbow's multi-step returns): the update of step 2 waits until n
+transitions of the episode have followed the state, then
+``Q[k_t, a_t] += alpha (sum_{i<n} gamma^i r_{t+i} + gamma^n max_a' Q[k_{t+n}, a'] - Q[k_t, a_t])``.
+At a termination the pending transitions get their exact discounted returns; at
+``end_episode`` (a truncation) they bootstrap on the last next state. Indices are computed
+at update time (the codebook may have changed since the transition), and a value-aware
+quantizer is told the TD error of each update at the state it updates. Why: under state
+aggregation a one-step target bootstraps on the average value of the next cell; a greedy
+cycle between two cells whose actions point at each other is a fixed point of those
+averages, while an n-step target carries the rewards the policy actually collected.
+
 Action masks (``use_action_mask``; e.g. CampNav's ``info["action_mask"]`` from local
 sensing): ``act``, ``greedy_action`` take ``mask`` (n,) of the current state and ``observe``
 takes ``next_mask`` of the next one; the agent then explores, acts greedily and bootstraps
@@ -75,6 +87,7 @@ the codebook freezes when annealing ends, after which beta = 0.
 from __future__ import annotations
 
 import os
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -131,6 +144,7 @@ class HybridQAgent:
     loop_patience : int >= 1        consecutive greedy decisions that close a cycle before
                                     its cells split (a persistent cycle, not a transient)
     greedy_every : int, 0 or >= 2   every n-th training episode a greedy probe (0: none)
+    n_step : int >= 1               length of the Q targets [transitions] (1: one-step)
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -140,7 +154,7 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, greedy_every=0, seed=0):
+                 loop_patience=10, greedy_every=0, n_step=1, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -211,6 +225,10 @@ class HybridQAgent:
         if self.greedy_every == 1:
             raise AgentConfigError("greedy_every must be 0 (no greedy probes) or >= 2 (every "
                                    "n-th episode greedy), got 1: no episode would explore")
+        self.n_step = check_int("n_step", n_step, minimum=1)
+        if self.n_step > 1 and (self.hold_action or self.replay_batch):
+            raise AgentConfigError(f"n_step = {self.n_step} does not combine with hold_action or "
+                                   "replay_batch > 0 (both make one-step updates of their own)")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -236,6 +254,8 @@ class HybridQAgent:
         self._greedy_choice = False  # whether the last act() chose the greedy action
         self._loop_states: list[np.ndarray] = []  # features since the last exploring decision
         self._loop_run = (0, 0)  # (period, consecutive decisions that closed a cycle of it)
+        self._pending: deque = deque()  # n-step: (x, a, r) not yet updated, oldest first
+        self._pending_boot = None  # n-step: (next state, its allowed mask) of the newest
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
         self._batch_cache: tuple | None = None  # (version, states, indices) of the batched path
         self._schedule_table = np.zeros((2, 0))  # (epsilon, alpha) per episode index, see schedules
@@ -305,6 +325,43 @@ class HybridQAgent:
             self.quantizer.observe_td(self._features(opt[5]), k, a, float(td))
         return float(td)
 
+    def _n_step(self, x, a: int, r: float, x2, terminated: bool, allowed) -> float:
+        """Queue a transition; update the oldest pending one when n have followed it, all
+        of them at a termination (module docstring). Returns the last update's TD error."""
+        self._pending.append((x, a, r))
+        self._pending_boot = None if terminated else (x2, allowed)
+        if terminated:
+            return self._flush_pending()
+        if len(self._pending) == self.n_step:
+            return self._update_oldest()
+        return 0.0
+
+    def _update_oldest(self) -> float:
+        """The n-step (or shorter, at an episode's end) update of the oldest pending
+        transition, bootstrapping on ``_pending_boot`` unless the episode terminated."""
+        ret, discount = 0.0, 1.0
+        for _, _, r in self._pending:
+            ret += discount * r
+            discount *= self.gamma
+        x0, a0, _ = self._pending.popleft()
+        if self._pending_boot is not None:
+            x_boot, allowed = self._pending_boot
+            ret += discount * self._best(self._index(x_boot), allowed)
+        k0 = self._index(x0)
+        td = ret - self.q_table[k0, a0]
+        self.q_table[k0, a0] += self.alpha * td
+        self.visit_counts[k0, a0] += 1.0
+        if self._value_aware:
+            self.quantizer.observe_td(self._features(x0), k0, a0, float(td))
+        return float(td)
+
+    def _flush_pending(self) -> float:
+        td = 0.0
+        while self._pending:
+            td = self._update_oldest()
+        self._pending_boot = None
+        return td
+
     def _apply(self, events) -> None:
         if events and self._option is not None and any(isinstance(e, (Merge, Prune)) for e in events):
             self._option = None  # its cell index is no longer valid
@@ -364,7 +421,9 @@ class HybridQAgent:
         k = self._index(x)
         k2 = self._index(x2)
         allowed = self._allowed(next_mask)
-        if self.hold_action:
+        if self.n_step > 1:
+            td = self._n_step(x, a, float(reward), x2, terminated, allowed)
+        elif self.hold_action:
             td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
         else:
             td = self._td(k, a, float(reward), k2, terminated, allowed)
@@ -442,7 +501,8 @@ class HybridQAgent:
         unsupported = [name for name, on in (("hold_action", self.hold_action),
                                              ("replay_batch > 0", self.replay_batch > 0),
                                              ("use_action_mask", self.use_action_mask),
-                                             ("loop_split", self.loop_split)) if on]
+                                             ("loop_split", self.loop_split),
+                                             ("n_step > 1", self.n_step > 1)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -624,6 +684,7 @@ class HybridQAgent:
 
     def end_episode(self) -> None:
         """Advance the per-episode schedules of epsilon, alpha and beta (module docstring)."""
+        self._flush_pending()  # a truncated episode's pending n-step targets bootstrap
         self.episodes += 1
         self._option = None
         self._loop_states.clear()
@@ -647,6 +708,7 @@ class HybridQAgent:
             "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
             "loop_patience": self.loop_patience, "greedy_every": self.greedy_every,
+            "n_step": self.n_step,
             "seed": self.seed,
         }
 

@@ -64,7 +64,7 @@ VECTOR_ENV_ID = "camp_mujoco/CampNav-v0"
 SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin", "empty_mask")
 #: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
 UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0,
-                           "loop_split": False}
+                           "loop_split": False, "n_step": 1}
 _IDLE = -1
 
 

@@ -214,3 +214,68 @@ def test_save_and_load_keep_the_probe_schedule(tmp_path):
     back.end_episode()
     agent.end_episode()
     assert back.epsilon == agent.epsilon > 0.0
+
+
+# ------------------------------------------------------------------ n-step targets
+def _chain_agent(**kw):
+    quantizer = make_quantizer("grid", bins=[5, 1], low=[0, 0], high=[5, 1])
+    return HybridQAgent(spaces.Box(0.0, np.array([5.0, 1.0]), dtype=np.float64), spaces.Discrete(2),
+                        quantizer, gamma=0.5, alpha=1.0, alpha_decay=1.0, vq_every=0, **kw)
+
+
+def _cell(i):
+    return np.array([i + 0.5, 0.5])
+
+
+def test_n_step_targets_by_hand():
+    agent = _chain_agent(n_step=3)
+    assert agent.observe(_cell(0), 0, 1.0, _cell(1), False) == 0.0  # waiting for 3
+    agent.observe(_cell(1), 0, 2.0, _cell(2), False)
+    assert agent.q_table[:, 0].tolist() == [0.0] * 5
+    agent.q_table[3] = [8.0, 0.0]  # the bootstrap of the first target
+    agent.observe(_cell(2), 0, 3.0, _cell(3), False)  # 1 + 0.5 * 2 + 0.25 * 3 + 0.125 * 8
+    assert agent.q_table[0, 0] == pytest.approx(3.75)
+    agent.observe(_cell(3), 0, 4.0, _cell(4), True)  # terminal: the rest get exact returns
+    assert agent.q_table[1, 0] == pytest.approx(2 + 0.5 * 3 + 0.25 * 4)
+    assert agent.q_table[2, 0] == pytest.approx(3 + 0.5 * 4)
+    assert agent.q_table[3, 0] == pytest.approx(4.0)
+    assert agent.visit_counts[:4, 0].tolist() == [1.0] * 4
+
+
+def test_n_step_truncation_bootstraps_at_the_end_of_the_episode():
+    agent = _chain_agent(n_step=4)
+    agent.q_table[2] = [0.0, 6.0]
+    agent.observe(_cell(0), 1, 1.0, _cell(1), False)
+    agent.observe(_cell(1), 1, 1.0, _cell(2), False)  # truncated here: two pending
+    assert agent.q_table[0, 1] == 0.0
+    agent.end_episode()
+    assert agent.q_table[0, 1] == pytest.approx(1 + 0.5 * 1 + 0.25 * 6)
+    assert agent.q_table[1, 1] == pytest.approx(1 + 0.5 * 6)
+    # nothing pending leaks into the next episode
+    agent.observe(_cell(4), 0, 5.0, _cell(3), True)
+    assert agent.q_table[4, 0] == pytest.approx(5.0)
+
+
+def test_one_step_is_the_default_and_n_step_round_trips(tmp_path):
+    one, default = _chain_agent(n_step=1), _chain_agent()
+    for agent in (one, default):
+        agent.observe(_cell(0), 0, 1.0, _cell(1), False)
+    assert one.q_table.tolist() == default.q_table.tolist() and one.q_table[0, 0] == 1.0
+    agent = _chain_agent(n_step=5)
+    back = HybridQAgent.load(agent.save(tmp_path / "agent.npz"))
+    assert back.n_step == 5
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"n_step": 0}, "n_step"),
+    ({"n_step": 3, "hold_action": True}, "does not combine with hold_action"),
+    ({"n_step": 3, "replay_capacity": 10, "replay_batch": 2}, "does not combine"),
+])
+def test_bad_n_step(kwargs, message):
+    with pytest.raises(AgentConfigError, match=message):
+        _chain_agent(**kwargs)
+
+
+def test_n_step_has_no_batched_path():
+    with pytest.raises(AgentConfigError, match="n_step > 1"):
+        _chain_agent(n_step=2).check_batchable()
