@@ -43,6 +43,11 @@ quantizer is told the TD error of each update at the state it updates. Why: unde
 aggregation a one-step target bootstraps on the average value of the next cell; a greedy
 cycle between two cells whose actions point at each other is a fixed point of those
 averages, while an n-step target carries the rewards the policy actually collected.
+Measured on tuning seeds (thesis, eval_seed 777; not in any shipped config): with the grid,
+n = 5 helped (seed 1000, 500 episodes: success 1.0 against 0.9); with voda it stops
+learning (K_max 121, seed 1000: 0.10 at n = 2 against 0.70 at n = 1 after 300 episodes; at
+n = 5 no training episode of seeds 1000 and 1001 reached the goal in 2000). Why voda and
+delayed updates do not mix is not known yet.
 
 Action masks (``use_action_mask``; e.g. CampNav's ``info["action_mask"]`` from local
 sensing): ``act``, ``greedy_action`` take ``mask`` (n,) of the current state and ``observe``
