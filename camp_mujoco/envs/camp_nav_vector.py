@@ -26,49 +26,19 @@ __all__ = ["CampNavVectorEnv", "sample_start_poses"]
 #: info entries present only after a decision (False in their ``_key`` mask on a reset).
 STEP_ONLY_KEYS = tuple(STEP_INFO_TYPES)
 
-#: `Layout.sample_free` for one position: candidates drawn per try and the number of tries.
-_START_CANDIDATES, _START_TRIES = 16, 10_000
-
 
 def sample_start_poses(layout, rngs: Sequence[np.random.Generator]) -> np.ndarray:
     """(R, 3) start poses (x, y, yaw) [m, m, rad] for R robots, each from its own generator
-    in ``rngs`` exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` (a
-    collision-free position in ``layout.start_region``), then ``rng.uniform(-pi, pi)``
-    wrapped as ``Backend.reset`` does (bit for bit, and the generators end in the same
-    state; tested against those calls).
-
-    ``sample_free`` draws 16 candidates a try (``rng.uniform(low, high, (16, 2))``) and
-    keeps the first collision-free one. Here each robot's first try is
-    ``low + (high - low) * rng.random((16, 2))`` (numpy's own formula for ``uniform``, on
-    the same doubles), the candidates of all robots are tested in one
-    `Layout.in_collision` call (a per-point test: the same verdicts) and a robot without a
-    free candidate draws its further tries alone, up to the same 10 000.
+    in ``rngs`` exactly as `CampNavEnv` draws one: ``layout.sample_free(rng, 1)`` (here
+    `Layout.sample_free_each`, all robots' first tries at once), then
+    ``rng.uniform(-pi, pi)`` wrapped as ``Backend.reset`` does (bit for bit, and the
+    generators end in the same state; tested against those calls).
 
     Raises:
         ValueError: a robot found no free position (as ``sample_free``).
     """
-    region = layout.start_region
-    low = np.array([region.xmin, region.ymin], dtype=float)
-    span = np.array([region.xmax, region.ymax], dtype=float) - low
-    n = len(rngs)
-    if not n:
-        return np.empty((0, 3))
-    cand = np.stack([rng.random((_START_CANDIDATES, 2)) for rng in rngs])  # (R, 16, 2)
-    cand *= span
-    cand += low
-    free = ~layout.in_collision(cand.reshape(-1, 2)).reshape(n, -1)
-    xy = cand[np.arange(n), free.argmax(axis=1)]  # (R, 2)
-    for j in (~free.any(axis=1)).nonzero()[0].tolist():
-        rng = rngs[j]
-        for _ in range(_START_TRIES - 1):
-            c = rng.random((_START_CANDIDATES, 2)) * span + low
-            ok = ~layout.in_collision(c)
-            if ok.any():
-                xy[j] = c[ok.argmax()]
-                break
-        else:
-            raise ValueError(f"no collision-free position found in {region} after "
-                             f"{_START_TRIES} tries")
+    xy = layout.sample_free_each(rngs)
+    n = len(xy)
     poses = np.empty((n, 3))
     poses[:, :2] = xy
     # rng.uniform(-pi, pi) is -pi + (pi - -pi) * rng.random() in numpy

@@ -15,7 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Box", "Rect", "Goal", "Layout"]
+__all__ = ["Box", "Rect", "Goal", "Layout", "FREE_CANDIDATES", "FREE_TRIES"]
+
+#: `Layout.sample_free`: candidate positions drawn per try (at least) and the number of tries.
+FREE_CANDIDATES, FREE_TRIES = 16, 10_000
 
 
 @dataclass(frozen=True)
@@ -237,7 +240,7 @@ class Layout:
         return bool(self.in_collision(start + t * (end - start)).any())
 
     def sample_free(self, rng: np.random.Generator, n: int = 1,
-                    region: Rect | None = None, max_tries: int = 10_000) -> np.ndarray:
+                    region: Rect | None = None, max_tries: int = FREE_TRIES) -> np.ndarray:
         """Draw ``n`` collision-free robot positions uniformly in ``region`` (default: the
         start region). Returns (n, 2) [m]; raises ValueError if the region has no room."""
         region = self.start_region if region is None else region
@@ -245,12 +248,45 @@ class Layout:
         for _ in range(max_tries):
             need = n - len(out)
             cand = rng.uniform([region.xmin, region.ymin], [region.xmax, region.ymax],
-                               size=(max(need * 2, 16), 2))
+                               size=(max(need * 2, FREE_CANDIDATES), 2))
             cand = cand[~self.in_collision(cand)]
             out = np.concatenate([out, cand[:need]])
             if len(out) >= n:
                 return out
         raise ValueError(f"no collision-free position found in {region} after {max_tries} tries")
+
+    def sample_free_each(self, rngs) -> np.ndarray:
+        """One collision-free start-region position per generator in ``rngs`` (R of them),
+        each exactly ``sample_free(rng, 1)`` (bit for bit, and the generators end in the
+        same state), with the first try of all R in one `in_collision` call. Returns (R, 2)
+        [m]; raises ValueError as ``sample_free``.
+
+        A try of ``sample_free`` for one position is ``rng.uniform(low, high, (16, 2))``
+        keeping the first free candidate; here it is ``low + (high - low) *
+        rng.random((16, 2))``, numpy's own formula for ``uniform`` on the same doubles."""
+        region = self.start_region
+        low = np.array([region.xmin, region.ymin], dtype=float)
+        span = np.array([region.xmax, region.ymax], dtype=float) - low
+        n = len(rngs)
+        if not n:
+            return np.empty((0, 2))
+        cand = np.stack([rng.random((FREE_CANDIDATES, 2)) for rng in rngs])  # (R, 16, 2)
+        cand *= span
+        cand += low
+        free = ~self.in_collision(cand.reshape(-1, 2)).reshape(n, -1)
+        xy = cand[np.arange(n), free.argmax(axis=1)]  # (R, 2)
+        for j in (~free.any(axis=1)).nonzero()[0].tolist():
+            rng = rngs[j]
+            for _ in range(FREE_TRIES - 1):
+                c = rng.random((FREE_CANDIDATES, 2)) * span + low
+                ok = ~self.in_collision(c)
+                if ok.any():
+                    xy[j] = c[ok.argmax()]
+                    break
+            else:
+                raise ValueError(f"no collision-free position found in {region} after "
+                                 f"{FREE_TRIES} tries")
+        return xy
 
     # ------------------------------------------------------------ line of sight
     def count_crossings(self, source: np.ndarray, targets: np.ndarray) -> np.ndarray:
