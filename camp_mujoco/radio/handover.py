@@ -77,6 +77,26 @@ def a3_quiet_patches(rsrp_dbm: np.ndarray, hysteresis_db: float, offset_db: floa
     return quiet.reshape(n_cells, ny * nx)
 
 
+
+def _a3_sample(row: list[float], dt: float, p: int, timers: list[float], hys: float,
+               off: float, ready_s: float) -> int:
+    """One sample of the A3 rule in plain Python floats (the IEEE operations of `update`):
+    ``row`` the C RSRPs [dBm], ``dt`` [s] since the last sample, ``p`` the serving cell.
+    Advances the timer (in ``timers``, a list of C floats, updated in place) of each
+    neighbour meeting the entering condition and stops the others; returns the neighbour to
+    hand over to (the strongest whose timer reached ``ready_s``; first of equal maxima), or
+    -1. The caller resets the timers after a handover."""
+    threshold = row[p] + off
+    best, best_rsrp = -1, -math.inf
+    for n, m_n in enumerate(row):
+        if n != p and m_n - hys > threshold:
+            timers[n] = timers[n] + dt if timers[n] >= 0.0 else 0.0
+            if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
+                best, best_rsrp = n, m_n
+        else:
+            timers[n] = NOT_HELD
+    return best
+
 class A3HandoverTracker:
     """A3 event with hysteresis, offset and time-to-trigger, tracking the serving cell.
 
@@ -273,16 +293,8 @@ class A3HandoverTracker:
                 serving_out[k:nxt] = p
                 if nxt == n_rows:
                     break
-            row, dt = rsrp[:, nxt].tolist(), dts.item(nxt)
-            threshold = row[p] + off
-            best, best_rsrp = -1, -math.inf
-            for n, m_n in enumerate(row):
-                if n != p and m_n - hys > threshold:
-                    timers[n] = timers[n] + dt if timers[n] >= 0.0 else 0.0
-                    if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
-                        best, best_rsrp = n, m_n
-                else:
-                    timers[n] = NOT_HELD
+            best = _a3_sample(rsrp[:, nxt].tolist(), dts.item(nxt), p, timers, hys, off,
+                              ready_s)
             if best >= 0:
                 p = best
                 timers = list(stopped)
@@ -302,15 +314,7 @@ class A3HandoverTracker:
         timers = self.timers_s.tolist()
         p = self.serving
         for k, (row, dt) in enumerate(zip(rows, dts)):
-            threshold = row[p] + off
-            best, best_rsrp = -1, -math.inf
-            for n, m_n in enumerate(row):
-                if n != p and m_n - hys > threshold:
-                    timers[n] = timers[n] + dt if timers[n] >= 0.0 else 0.0
-                    if timers[n] >= ready_s and m_n > best_rsrp:  # first of equal maxima
-                        best, best_rsrp = n, m_n
-                else:
-                    timers[n] = NOT_HELD
+            best = _a3_sample(row, dt, p, timers, hys, off, ready_s)
             if best >= 0:
                 p = best
                 timers = [NOT_HELD] * len(row)
