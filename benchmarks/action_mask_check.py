@@ -30,12 +30,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 
 import camp_mujoco  # noqa: E402,F401
-from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 from camp_mujoco.scenario import list_scenarios  # noqa: E402
 from camp_mujoco.sim import make_backend  # noqa: E402
 from camp_mujoco.sim.lidar import make_lidar  # noqa: E402
 
-from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import emit_report, machine_line  # noqa: E402
 
 
 def random_walk(scenario: str, decisions: int, masked: bool, seed: int = 0) -> dict:
@@ -115,11 +114,7 @@ def main(argv=None) -> int:
             f"{mj['agree']}/{args.mujoco_decisions} | {mj['worst']:.1e} |")
         print(lines[-1], flush=True)
     lines += ["", f"Wall time {time.perf_counter() - t0:.0f} s."]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        atomic_write_text(Path(args.out), text)
-    return 0
+    return emit_report(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -32,8 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 
 import camp_mujoco  # noqa: E402,F401
-from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
-from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.experiments.provenance import emit_report, machine_line  # noqa: E402
 from camp_mujoco.scenario import list_scenarios  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -128,11 +127,7 @@ def main(argv=None) -> int:
     ]
     lines += [f"| {s} | {o:.0f} | {n:.0f} | {r:.2f} ({lo:.2f}-{hi:.2f}) |"
               for s, o, n, r, lo, hi in rows]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        atomic_write_text(Path(args.out), text)
-    return 0
+    return emit_report(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -29,8 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 
 import camp_mujoco  # noqa: E402,F401
-from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
-from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
+from camp_mujoco.experiments.provenance import emit_report, machine_line  # noqa: E402
 from camp_mujoco.scenario import list_scenarios  # noqa: E402
 from camp_mujoco.sim.lidar import make_lidar  # noqa: E402
 
@@ -103,11 +102,7 @@ def main(argv=None) -> int:
         lines.append(f"| all | | {int(n)} | {int(best)}/{int(n)} ({best / n:.2f}) | "
                      f"{rand / n:.2f} | |")
     lines += ["", f"Wall time {time.perf_counter() - t0:.0f} s."]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        atomic_write_text(Path(args.out), text)
-    return 0
+    return emit_report(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -34,12 +34,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gymnasium as gym  # noqa: E402
 
 import camp_mujoco  # noqa: E402,F401  (registers the envs)
-from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 from camp_mujoco.sim import make_backend  # noqa: E402
 from camp_mujoco.sim.lidar import make_lidar  # noqa: E402
 from camp_mujoco.world.lidar import LidarParams, cast_rays  # noqa: E402
 
-from camp_mujoco.experiments.provenance import machine_line  # noqa: E402
+from camp_mujoco.experiments.provenance import emit_report, machine_line  # noqa: E402
 
 
 def env_rate(scenario: str, decisions: int, seed: int = 0, **kwargs) -> tuple[float, list]:
@@ -166,11 +165,7 @@ def main(argv=None) -> int:
         f"{med['env_scan'] / med['env']:.2f} of its speed; with the action mask at "
         f"{med['env_mask'] / med['env']:.2f}.",
     ]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        atomic_write_text(Path(args.out), text)
-    return 0
+    return emit_report(lines, args.out)
 
 
 if __name__ == "__main__":

@@ -1,14 +1,16 @@
 """Provenance lines of result files: the machine a result was measured on (CPU model,
 logical cores, Python and the key package versions). The one machine description of the
 package and of ``benchmarks/``; every results file under ``benchmarks/results/`` carries
-`machine_line` beside the exact command, the load and the seeds."""
+`machine_line` beside the exact command, the load and the seeds. `emit_report` is how a
+benchmark script ends: the report printed and, with ``--out``, written atomically."""
 
 from __future__ import annotations
 
 import os
 import platform
+from pathlib import Path
 
-__all__ = ["cpu_model", "machine_line"]
+__all__ = ["cpu_model", "machine_line", "emit_report"]
 
 
 def cpu_model() -> str:
@@ -35,3 +37,15 @@ def machine_line() -> str:
     return (f"{cpu_model()}, {os.cpu_count()} logical cores, Python {platform.python_version()}, "
             f"numpy {numpy.__version__}, mujoco {mujoco.__version__}, "
             f"gymnasium {gymnasium.__version__}")
+
+
+def emit_report(lines: list[str], out=None) -> int:
+    """Print the markdown report ``lines`` and, when ``out`` (a path) is given, write it
+    there atomically; returns 0, the script's exit code."""
+    from camp_mujoco.files.atomic import atomic_write_text
+
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if out:
+        atomic_write_text(Path(out), text)
+    return 0
