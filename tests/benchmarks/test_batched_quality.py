@@ -1,8 +1,6 @@
 """benchmarks/batched_quality.py: tiny end-to-end run, the seed guard, the sequential variant."""
 
 import csv
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,15 +8,10 @@ from gymnasium import spaces
 
 from camp_mujoco.agents import HybridQAgent, make_quantizer
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "batched_quality.py"
-
 
 @pytest.fixture(scope="module")
-def script():
-    spec = importlib.util.spec_from_file_location("batched_quality", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def script(load_benchmark):
+    return load_benchmark("batched_quality")
 
 
 def test_tiny_run_writes_both_paths_and_resumes(script, tmp_path):

@@ -2,21 +2,15 @@
 reports only seeds that chose nothing, and the CSV keeps both sets."""
 
 import csv
-import importlib.util
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "cartpole_vq.py"
 TINY = ["--episodes", "2", "--eval-every", "1", "--eval-episodes", "1", "--final-episodes", "1"]
 
 
 @pytest.fixture(scope="module")
-def mod():
-    spec = importlib.util.spec_from_file_location("cartpole_vq", SCRIPT)
-    m = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(m)
-    return m
+def mod(load_benchmark):
+    return load_benchmark("cartpole_vq")
 
 
 def test_seed_sets_are_disjoint_and_training_never_uses_evaluation_episodes(mod):
