@@ -349,7 +349,8 @@ def learner_points(dirs: Iterable, labels: Sequence[str] | None = None) -> list[
     benchmark`` output directories (only those of ``labels`` when given): for each of
     `LEARNER_KEYS` the mean over seeds of the per-seed summary and its 95 % bootstrap CI
     (``<key>_ci``; NaN for a metric the runs did not record, e.g. runs stored before the
-    link metrics existed), the seed count and the directory (``source``); and
+    link metrics existed), the seed count, the directory (``source``), the run records by
+    seed (``records``); and
     the `ARRIVAL_FIELDS` (``mean_success_time_s``, ``arrivals_*``): the mean over seeds of
     each seed's mean over its successful starts, what the Pareto figure plots (a failed
     start runs to the 1000-decision limit, 3000 s, and would mix wandering into the link
@@ -372,7 +373,8 @@ def learner_points(dirs: Iterable, labels: Sequence[str] | None = None) -> list[
     points = []
     for (scenario, label, variant), runs in sorted(groups.items()):
         point = {"scenario": scenario, "label": label, "variant": variant, "seeds": len(runs),
-                 "source": sources[(scenario, label, variant)]}
+                 "source": sources[(scenario, label, variant)],
+                 "records": {r["seed"]: r for r in runs}}
         for k in LEARNER_KEYS:
             values = [r["summary"].get(k, float("nan")) for r in runs]
             point[k], low, high = mean_ci(values)
@@ -390,28 +392,23 @@ def learner_points(dirs: Iterable, labels: Sequence[str] | None = None) -> list[
 def learner_tracks(points: list[dict], scenario: str, seed: int = 0,
                    n_starts: int = 5) -> list[dict]:
     """The greedy evaluation routes of training seed ``seed`` of each learner point of
-    ``scenario`` (`learner_points`), for the trajectory figure: one dict per point whose
-    run left its trajectories in ``<source>/work/<key>/`` (``label``, ``variant``, that
-    run's ``summary``, ``tracks``: the first ``n_starts`` (T_i, 2) paths [m]). Points whose
-    run has no stored trajectories (``work/`` is not committed) are left out."""
+    ``scenario`` (`learner_points`, whose ``records`` it reads), for the trajectory
+    figure: one dict per point whose run left its trajectories in ``<source>/work/<key>/``
+    (``label``, ``variant``, that run's ``summary``, ``tracks``: the first ``n_starts``
+    (T_i, 2) paths [m]). Points whose run has no stored trajectories (``work/`` is not
+    committed) are left out."""
     from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
 
     found = []
     for point in points:
-        if point["scenario"] != scenario:
+        record = point["records"].get(seed) if point["scenario"] == scenario else None
+        if record is None:
             continue
-        for path in sorted(Path(point["source"], "runs").glob("*.json")):
-            record = json.loads(path.read_text())
-            if (record.get("seed") != seed or record.get("scenario") != scenario
-                    or (record.get("label") or record.get("method")) != point["label"]
-                    or variant_of(record.get("overrides", ())) != point["variant"]):
-                continue
-            file = Path(point["source"], "work", record["key"], TRAJECTORIES)
-            if file.is_file():
-                found.append({"label": point["label"], "variant": point["variant"],
-                              "summary": record["summary"],
-                              "tracks": load_trajectories(file)[1][:n_starts]})
-            break
+        file = Path(point["source"], "work", record["key"], TRAJECTORIES)
+        if file.is_file():
+            found.append({"label": point["label"], "variant": point["variant"],
+                          "summary": record["summary"],
+                          "tracks": load_trajectories(file)[1][:n_starts]})
     return found
 
 
