@@ -423,17 +423,17 @@ class HybridQAgent:
         if self.normalizer is not None:
             self.normalizer.update(x)
             self._version += 1
-        k = self._index(x)
-        k2 = self._index(x2)
         allowed = self._allowed(next_mask)
-        if self.n_step > 1:
+        if self.n_step > 1:  # indices at update time, in _update_oldest
             td = self._n_step(x, a, float(reward), x2, terminated, allowed)
-        elif self.hold_action:
-            td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
         else:
-            td = self._td(k, a, float(reward), k2, terminated, allowed)
-            if self._value_aware:
-                self.quantizer.observe_td(self._features(x), k, a, td)
+            k, k2 = self._index(x), self._index(x2)
+            if self.hold_action:
+                td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
+            else:
+                td = self._td(k, a, float(reward), k2, terminated, allowed)
+                if self._value_aware:
+                    self.quantizer.observe_td(self._features(x), k, a, td)
         if self.replay is not None:
             self.replay.add(x, a, reward, x2, terminated, priority=abs(td))
             if self.replay_batch and len(self.replay) >= self.replay_batch:
