@@ -29,7 +29,7 @@ import io
 import json
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -252,9 +252,16 @@ def _job(args) -> str:
 
 
 def run_tradeoff(points: Sequence[TradeoffPoint], out, *, eval_starts: int = EVAL_STARTS,
-                 eval_seed: int = EVAL_SEED, workers: int = 1, log=print) -> list[dict]:
+                 eval_seed: int = EVAL_SEED, workers: int = 1, retrace: Collection[str] = (),
+                 log=print) -> list[dict]:
     """Run every point not yet stored under ``out`` (plus A* once per scenario) on at most
-    ``workers`` processes; returns all stored records of these points and scenarios."""
+    ``workers`` processes; returns all stored records of these points and scenarios.
+
+    ``retrace``: keys (of these points, or ``<scenario>_astar``) to run again although
+    stored, to rebuild their ``work/`` trajectories; each re-run is compared with the stored
+    summary and the comparison logged (the planners are deterministic, so a difference means
+    the code changed since the stored run; the new record replaces the old one).
+    """
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     if isinstance(eval_starts, bool) or not isinstance(eval_starts, int) or eval_starts < 1:
@@ -264,11 +271,18 @@ def run_tradeoff(points: Sequence[TradeoffPoint], out, *, eval_starts: int = EVA
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = list(dict.fromkeys(p.scenario for p in points))
+    keys = [f"{scenario_label(s)}_astar" for s in scenarios] + [p.key for p in points]
+    unknown = sorted(set(retrace) - set(keys))
+    if unknown:
+        raise ValueError(f"retrace {unknown}: not among this run's points")
+    todo = [k for k in keys if k in retrace or not _done(out, k, eval_starts, eval_seed)]
+    before = {r["key"]: r["summary"] for r in load_points(out, [k for k in todo if k in retrace])}
     jobs = [("astar", s, str(out), eval_starts, eval_seed) for s in scenarios
-            if not _done(out, f"{scenario_label(s)}_astar", eval_starts, eval_seed)]
+            if f"{scenario_label(s)}_astar" in todo]
     jobs += [("oracle", (p.scenario, p.beta, p.gamma), str(out), eval_starts, eval_seed)
-             for p in points if not _done(out, p.key, eval_starts, eval_seed)]
-    log(f"{len(jobs)} runs to do ({len(points) + len(scenarios) - len(jobs)} stored)")
+             for p in points if p.key in todo]
+    log(f"{len(jobs)} runs to do ({len(keys) - len(jobs)} stored"
+        + (f", {len(before)} re-run for their trajectories)" if before else ")"))
     if workers == 1:
         for job in jobs:
             log(_job(job))
@@ -276,7 +290,10 @@ def run_tradeoff(points: Sequence[TradeoffPoint], out, *, eval_starts: int = EVA
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for line in pool.map(_job, jobs):
                 log(line)
-    keys = [f"{scenario_label(s)}_astar" for s in scenarios] + [p.key for p in points]
+    for record in load_points(out, list(before)):
+        same = record["summary"] == before[record["key"]]
+        log(f"{record['key']}: re-run {'equals' if same else 'DIFFERS FROM'} the stored summary"
+            + ("" if same else f" (stored {before[record['key']]}, now {record['summary']})"))
     return load_points(out, keys)
 
 

@@ -17,15 +17,19 @@ the optional ``plot`` extra and is imported only here, lazily.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from camp_mujoco.experiments.tradeoff import learner_tracks, pareto_front
 
-__all__ = ["write_figures", "pareto_figure", "trajectory_figure",
-           "learner_trajectory_figure", "TRAJECTORY_WEIGHTS", "VARIANT_ORDER"]
+__all__ = ["write_figures", "pareto_figure", "trajectory_figure", "trajectory_panels",
+           "missing_trajectories", "learner_trajectory_figure", "FIGURES",
+           "TRAJECTORY_WEIGHTS", "VARIANT_ORDER"]
 
+#: The figures `write_figures` can draw (``benchmarks/tradeoff.py --figures``).
+FIGURES = ("pareto", "trajectories", "learner_trajectories")
 #: (beta, gamma) of the oracle panels of the trajectory figure.
 TRAJECTORY_WEIGHTS = ((0.0, 0.0), (0.0, 10.0), (10.0, 0.0), (10.0, 10.0), (100.0, 0.0))
 _MARKERS = {0.0: "o", 1.0: "s", 3.0: "^", 10.0: "D"}
@@ -113,21 +117,38 @@ def pareto_figure(records: list[dict], scenario: str, path: Path, plt,
     return buf_path
 
 
-def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
-                      n_starts: int = 5) -> Path | None:
-    from camp_mujoco.scenario import scenario_label
-
-    """A* and the oracle at `TRAJECTORY_WEIGHTS` from the first ``n_starts`` starts."""
-    import gymnasium as gym
-
-    from camp_mujoco.experiments.figures import draw_map, save_figure
-    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
-
+def trajectory_panels(records: list[dict], scenario: str) -> list[dict]:
+    """The records drawn in ``scenario``'s trajectory figure: A*, then the oracle at each
+    of `TRAJECTORY_WEIGHTS` that is stored."""
     by_weights = {(r["beta"], r["gamma"]): r for r in records
                   if r["scenario"] == scenario and r["method"] == "oracle"}
     panels = [r for r in records if r["scenario"] == scenario and r["method"] == "astar"]
-    panels += [by_weights[w] for w in TRAJECTORY_WEIGHTS if w in by_weights]
-    if not panels:
+    return panels + [by_weights[w] for w in TRAJECTORY_WEIGHTS if w in by_weights]
+
+
+def missing_trajectories(records: list[dict], scenario: str, out) -> list[str]:
+    """Keys of ``scenario``'s trajectory panels whose ``work/<key>/`` trajectories are not
+    stored under ``out`` (``benchmarks/tradeoff.py --retrace`` re-runs them)."""
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES
+
+    return [r["key"] for r in trajectory_panels(records, scenario)
+            if not (Path(out) / "work" / r["key"] / TRAJECTORIES).is_file()]
+
+
+def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
+                      n_starts: int = 5) -> Path | None:
+    """A* and the oracle at `TRAJECTORY_WEIGHTS` from the first ``n_starts`` starts.
+
+    None (and nothing written, so a figure drawn earlier is kept) when there is no panel or
+    some panel's trajectories are not stored (`missing_trajectories`)."""
+    import gymnasium as gym
+
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, load_trajectories
+    from camp_mujoco.experiments.figures import draw_map, save_figure
+    from camp_mujoco.scenario import scenario_label
+
+    panels = trajectory_panels(records, scenario)
+    if not panels or missing_trajectories(records, scenario, out):
         return None
     env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
     layout = env.unwrapped.layout
@@ -140,9 +161,8 @@ def trajectory_figure(records: list[dict], scenario: str, out: Path, plt,
     image = None
     for ax, r in zip(axes.ravel(), panels):
         image = draw_map(ax, env, plt)
-        file = out / "work" / r["key"] / TRAJECTORIES
-        if file.is_file():
-            _draw_tracks(ax, load_trajectories(file)[1][:n_starts], palette)
+        _draw_tracks(ax, load_trajectories(out / "work" / r["key"] / TRAJECTORIES)[1][:n_starts],
+                     palette)
         s = r["summary"]
         name = ("A*" if r["method"] == "astar"
                 else f"oracle beta={r['beta']:g} gamma={r['gamma']:g}")
@@ -206,23 +226,29 @@ def learner_trajectory_figure(routes: list[dict], scenario: str, out: Path, plt)
     return save_figure(fig, out / f"learner_trajectories_{scenario_label(scenario)}.png", plt)
 
 
-def write_figures(records: list[dict], out, learners: list[dict] = ()) -> list[Path]:
-    """Both figures for every scenario of ``records``."""
+def write_figures(records: list[dict], out, learners: list[dict] = (),
+                  figures: Sequence[str] = FIGURES) -> list[Path]:
+    """The ``figures`` (names from `FIGURES`) for every scenario of ``records``; a figure
+    without its data (no panel, or trajectories not stored) is not written."""
     from camp_mujoco.experiments.figures import pyplot
     from camp_mujoco.scenario import scenario_label
 
+    unknown = sorted(set(figures) - set(FIGURES))
+    if unknown:
+        raise ValueError(f"unknown figures {unknown}; known: {list(FIGURES)}")
     plt = pyplot()
     out = Path(out)
     written = []
     for scenario in dict.fromkeys(r["scenario"] for r in records):
         name = scenario_label(scenario)
-        written.append(pareto_figure(records, scenario, out / f"pareto_{name}.png", plt,
-                                     list(learners)))
-        path = trajectory_figure(records, scenario, out, plt)
-        if path is not None:
-            written.append(path)
-        path = learner_trajectory_figure(learner_tracks(list(learners), scenario), scenario,
-                                         out, plt)
-        if path is not None:
-            written.append(path)
+        paths = []
+        if "pareto" in figures:
+            paths.append(pareto_figure(records, scenario, out / f"pareto_{name}.png", plt,
+                                       list(learners)))
+        if "trajectories" in figures:
+            paths.append(trajectory_figure(records, scenario, out, plt))
+        if "learner_trajectories" in figures:
+            paths.append(learner_trajectory_figure(learner_tracks(list(learners), scenario),
+                                                   scenario, out, plt))
+        written += [p for p in paths if p is not None]
     return written

@@ -118,7 +118,8 @@ def test_tables_mark_the_front_among_complete_planner_rows(tmp_path):
 
 def test_script_runs_one_point_end_to_end(tmp_path):
     """One cheap point (long_hall, beta = 1, gamma = 0, 1 start) through the script: the
-    record carries the link metrics and a rerun resumes from it."""
+    record carries the link metrics, a rerun resumes from it, and ``--retrace`` rebuilds
+    lost trajectories with the same summary."""
     root = Path(__file__).resolve().parents[2] / "benchmarks"
     sys.path.insert(0, str(root))
     try:
@@ -142,6 +143,20 @@ def test_script_runs_one_point_end_to_end(tmp_path):
     assert (tmp_path / "runs" / "long_hall_b1_g0.json").stat().st_mtime_ns == stamp
     assert "long_hall_b1_g0" in (tmp_path / "results.md").read_text() or \
         "| oracle | 1 | 0 |" in (tmp_path / "results.md").read_text()
+    # --retrace rebuilds lost trajectories by re-running the point, checked against its record
+    import shutil
+
+    shutil.rmtree(tmp_path / "work" / "long_hall_astar")
+    stored = json.loads((tmp_path / "runs" / "long_hall_astar.json").read_text())["summary"]
+    assert script.main(argv[:-3] + ["--figures", "trajectories", "--retrace",
+                                    "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "work" / "long_hall_astar" / "final_trajectories.npz").is_file()
+    again = json.loads((tmp_path / "runs" / "long_hall_astar.json").read_text())["summary"]
+    assert again == stored
+    assert (tmp_path / "trajectories_long_hall.png").is_file()
+    assert not (tmp_path / "pareto_long_hall.png").exists()  # not among --figures
+    with pytest.raises(SystemExit):
+        script.main(argv[:-3] + ["--figures", "no_such_figure", "--out", str(tmp_path)])
     with pytest.raises(SystemExit):
         script.main(["--betas", "-1", "--out", str(tmp_path)])
     with pytest.raises(SystemExit):
@@ -205,3 +220,31 @@ def test_learner_trajectory_figure_from_the_seed_0_runs_that_left_trajectories(t
     assert path == tmp_path / "learner_trajectories_thesis.png"
     assert path.stat().st_size > 10_000
     assert learner_trajectory_figure([], "thesis", tmp_path, pyplot()) is None
+
+
+def test_trajectory_figure_keeps_an_earlier_figure_when_trajectories_are_missing(tmp_path):
+    """A panel without stored trajectories: nothing is drawn, so a committed figure is not
+    replaced by empty maps; with every panel's trajectories stored the figure is drawn."""
+    from camp_mujoco.experiments.evaluation import TRAJECTORIES, save_trajectories
+    from camp_mujoco.experiments.figures import pyplot
+    from camp_mujoco.experiments.tradeoff_figures import (missing_trajectories,
+                                                          trajectory_figure)
+
+    records = [_record("thesis_astar", "astar", None, None, 90.0, -89.0),
+               _record("thesis_b0_g0", "oracle", 0.0, 0.0, 100.0, -88.0),
+               _record("thesis_b1_g1", "oracle", 1.0, 1.0, 100.0, -88.0)]  # not a panel
+    earlier = tmp_path / "trajectories_thesis.png"
+    earlier.write_bytes(b"committed figure")
+    assert missing_trajectories(records, "thesis", tmp_path) == ["thesis_astar", "thesis_b0_g0"]
+    line = np.array([[2.0, 2.0], [10.0, 8.0], [20.0, 20.0]])
+    (tmp_path / "work" / "thesis_astar").mkdir(parents=True)
+    save_trajectories(tmp_path / "work" / "thesis_astar" / TRAJECTORIES, [(2.0, 2.0, 0.0)],
+                      [line])
+    assert trajectory_figure(records, "thesis", tmp_path, pyplot()) is None
+    assert earlier.read_bytes() == b"committed figure"
+    (tmp_path / "work" / "thesis_b0_g0").mkdir()
+    save_trajectories(tmp_path / "work" / "thesis_b0_g0" / TRAJECTORIES, [(2.0, 2.0, 0.0)],
+                      [line + 1.0])
+    assert missing_trajectories(records, "thesis", tmp_path) == []
+    assert trajectory_figure(records, "thesis", tmp_path, pyplot()) == earlier
+    assert earlier.stat().st_size > 10_000
