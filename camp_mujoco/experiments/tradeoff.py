@@ -349,8 +349,10 @@ LEARNER_KEYS = ("mean_time_s", "mean_rsrp_dbm", "mean_p5_throughput_mbps",
 
 #: Per-start fields averaged over a learner's arrivals (successful starts) -> point keys.
 ARRIVAL_FIELDS = {"time_s": "mean_success_time_s", "mean_rsrp_dbm": "arrivals_mean_rsrp_dbm",
+                  "mean_throughput_mbps": "arrivals_throughput_mbps",
                   "p5_throughput_mbps": "arrivals_p5_throughput_mbps",
-                  "handovers": "arrivals_handovers"}
+                  "handovers": "arrivals_handovers",
+                  "handover_interruption_s": "arrivals_handover_interruption_s"}
 
 
 def _over_arrivals(record: dict, field: str) -> float:
@@ -555,24 +557,26 @@ def write_tables(records: list[dict], out, command: str, machine: str,
         if mine:
             lines += ["", f"Learners on {scenario} (greedy policies from the same starts, mean "
                       "over seeds with 95 % bootstrap CI; every variant scored with the full "
-                      "reward; success, return and < -100 over all starts; time, RSRP, p5 "
-                      "thr and HO over the arrivals: each seed's mean over its successful "
-                      "starts, as in the figure; `-` where the runs did not record the "
-                      "metric):", "",
+                      "reward; success, return and < -100 over all starts; time, RSRP, thr, "
+                      "p5 thr, HO and HO int. over the arrivals: each seed's mean over its "
+                      "successful starts, as in the figure; `-` where the runs did not "
+                      "record the metric):", "",
                       "| learner | variant | seeds | success | time of arrivals [s] | return "
-                      "| RSRP [dBm] | p5 thr | < -100 [s] | HO | runs |",
-                      "|---|---|---|---|---|---|---|---|---|---|---|"]
+                      "| RSRP [dBm] | thr | p5 thr | < -100 [s] | HO | HO int. [ms] | runs |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
             for p in mine:
-                def ci(k, d=1):
+                def ci(k, d=1, scale=1.0):
                     lo, hi = p[f"{k}_ci"]
                     if not math.isfinite(p[k]):
                         return "-"
-                    return f"{p[k]:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]"
+                    return f"{scale * p[k]:.{d}f} [{scale * lo:.{d}f}, {scale * hi:.{d}f}]"
                 lines.append(f"| {p['label']} | {p['variant']} | {p['seeds']} | "
                              f"{ci('success_rate', 2)} | {ci('mean_success_time_s')} | "
                              f"{ci('mean_full_return')} | {ci('arrivals_mean_rsrp_dbm')} | "
+                             f"{ci('arrivals_throughput_mbps', 0)} | "
                              f"{ci('arrivals_p5_throughput_mbps', 0)} | "
                              f"{ci('mean_time_below_poor_s')} | {ci('arrivals_handovers')} | "
+                             f"{ci('arrivals_handover_interruption_s', 0, 1000.0)} | "
                              f"{Path(p['source']).name} |")
         lines.append("")
     checks = monotonicity(records)

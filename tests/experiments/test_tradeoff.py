@@ -65,8 +65,10 @@ def _write_run(d: Path, name: str, label: str, seed: int, overrides, **summary):
     base.update(summary)
     record = {"key": name, "method": label, "label": label, "scenario": "thesis", "seed": seed,
               "overrides": overrides, "summary": base,
-              "per_start": [{"success": True, "time_s": base["mean_time_s"]},
-                            {"success": False, "time_s": 3000.0}]}
+              "per_start": [{"success": True, "time_s": base["mean_time_s"],
+                             "mean_throughput_mbps": 50.0, "handover_interruption_s": 0.04},
+                            {"success": False, "time_s": 3000.0,
+                             "mean_throughput_mbps": 5.0, "handover_interruption_s": 0.4}]}
     (d / "runs").mkdir(parents=True, exist_ok=True)
     (d / "runs" / f"{name}.json").write_text(json.dumps(record))
 
@@ -86,6 +88,14 @@ def test_learner_points_group_by_label_and_variant(tmp_path):
     assert points[1]["source"] == str(tmp_path / "a")
     assert points[1]["mean_success_time_s"] == pytest.approx(110.0)  # the failures ignored
     assert points[1]["seeds_with_success"] == 3
+    assert points[1]["arrivals_throughput_mbps"] == pytest.approx(50.0)
+    assert points[1]["arrivals_handover_interruption_s"] == pytest.approx(0.04)
+    assert np.isnan(points[1]["arrivals_mean_rsrp_dbm"])  # not recorded by these runs
+    tradeoff.write_tables([_record("thesis_astar", "astar", None, None, 90.0, -89.0)], tmp_path,
+                          "cmd", "machine", points)
+    row = next(line for line in (tmp_path / "results.md").read_text().splitlines()
+               if line.startswith("| voda | motion |"))
+    assert "| 50 [50, 50] |" in row and "| 40 [40, 40] |" in row and "| - |" in row
     assert learner_points([tmp_path / "a", tmp_path / "b"], labels=["grid_K121"]) == []
 
 
