@@ -32,22 +32,30 @@ per decision. The greedy policy is the same either way (one action per cell). An
 pending when the episode ends (truncation) or when the codebook merges or prunes is
 dropped without an update.
 
-n-step targets (``n_step = n >= 2``; Watkins-style n-step Q-learning without importance
-weights, as in Rainbow's multi-step returns): the update of step 2 waits until n
-transitions of the episode have followed the state, then
-``Q[k_t, a_t] += alpha (sum_{i<n} gamma^i r_{t+i} + gamma^n max_a' Q[k_{t+n}, a'] - Q[k_t, a_t])``.
-At a termination the pending transitions get their exact discounted returns; at
-``end_episode`` (a truncation) they bootstrap on the last next state. Indices are computed
+n-step targets (``n_step = n >= 2``): the update of step 2 waits until n transitions of
+the episode have followed the state, then
+``Q[k_t, a_t] += alpha (sum_{i<m} gamma^i r_{t+i} + gamma^m max_a' Q[k_{t+m}, a'] - Q[k_t, a_t])``
+with m = n. With ``n_step_cut`` (the default; Watkins's Q(lambda) cut, Sutton & Barto
+2018, section 12.10) the return stops at the first later action that was not greedy when it
+was taken (``Q[k, a] < max Q[k, .]`` then, over the allowed headings): m is its step, so a
+target carries only the rewards of the greedy policy it estimates. Without the cut (Rainbow's
+uncorrected multi-step returns) an exploring step's rewards, collisions included, enter the
+targets of the n states before it. At a termination the pending transitions get their
+exact discounted returns (up to a cut); at ``end_episode`` (a truncation) they bootstrap on
+the last next state. Indices are computed
 at update time (the codebook may have changed since the transition), and a value-aware
 quantizer is told the TD error of each update at the state it updates. Why: under state
 aggregation a one-step target bootstraps on the average value of the next cell; a greedy
 cycle between two cells whose actions point at each other is a fixed point of those
 averages, while an n-step target carries the rewards the policy actually collected.
-Measured on tuning seeds (thesis, eval_seed 777; not in any shipped config): with the grid,
-n = 5 helped (seed 1000, 500 episodes: success 1.0 against 0.9); with voda it stops
-learning (K_max 121, seed 1000: 0.10 at n = 2 against 0.70 at n = 1 after 300 episodes; at
-n = 5 no training episode of seeds 1000 and 1001 reached the goal in 2000). Why voda and
-delayed updates do not mix is not known yet.
+Measured on tuning seeds (thesis, eval_seed 777; not in any shipped config), without the
+cut: with the grid, n = 5 helped (seed 1000, 500 episodes: success 1.0 against 0.9); with
+voda it stopped learning (K_max 121, seed 1000: 0.10 at n = 2 against 0.70 at n = 1 after
+300 episodes; at n = 5 no training episode of seeds 1000 and 1001 reached the goal in 2000,
+every one ran to the decision limit, and the final Q rows were pessimistic: median row
+maximum -7.2 against +57.3 at n = 1, so wandering (-0.05 a decision) beat every route
+whose targets had collected an exploring step's collision). That is the bias the cut
+removes; ``benchmarks/results/grid_vs_oda_2000ep/tuning.md`` has what it measured.
 
 Action masks (``use_action_mask``; e.g. CampNav's ``info["action_mask"]`` from local
 sensing): ``act``, ``greedy_action`` take ``mask`` (n,) of the current state and ``observe``
@@ -150,6 +158,7 @@ class HybridQAgent:
                                     its cells split (a persistent cycle, not a transient)
     greedy_every : int, 0 or >= 2   every n-th training episode a greedy probe (0: none)
     n_step : int >= 1               length of the Q targets [transitions] (1: one-step)
+    n_step_cut : bool               cut n-step returns at non-greedy actions (Watkins)
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -159,7 +168,7 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, greedy_every=0, n_step=1, seed=0):
+                 loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -234,6 +243,9 @@ class HybridQAgent:
         if self.n_step > 1 and (self.hold_action or self.replay_batch):
             raise AgentConfigError(f"n_step = {self.n_step} does not combine with hold_action or "
                                    "replay_batch > 0 (both make one-step updates of their own)")
+        if not isinstance(n_step_cut, (bool, np.bool_)):
+            raise AgentConfigError(f"n_step_cut must be a bool, got {n_step_cut!r}")
+        self.n_step_cut = bool(n_step_cut)
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -259,7 +271,7 @@ class HybridQAgent:
         self._greedy_choice = False  # whether the last act() chose the greedy action
         self._loop_states: list[np.ndarray] = []  # features since the last exploring decision
         self._loop_run = (0, 0)  # (period, consecutive decisions that closed a cycle of it)
-        self._pending: deque = deque()  # n-step: (x, a, r) not yet updated, oldest first
+        self._pending: deque = deque()  # n-step: (x, a, r, greedy, next mask), oldest first
         self._pending_boot = None  # n-step: (next state, its allowed mask) of the newest
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
         self._batch_cache: tuple | None = None  # (version, states, indices) of the batched path
@@ -333,7 +345,10 @@ class HybridQAgent:
     def _n_step(self, x, a: int, r: float, x2, terminated: bool, allowed) -> float:
         """Queue a transition; update the oldest pending one when n have followed it, all
         of them at a termination (module docstring). Returns the last update's TD error."""
-        self._pending.append((x, a, r))
+        own_mask = self._pending[-1][4] if self._pending else None
+        row = self.q_table[self._index(x)]
+        greedy = row[a] >= (row.max() if own_mask is None else row[own_mask].max())
+        self._pending.append((x, a, r, bool(greedy), allowed))
         self._pending_boot = None if terminated else (x2, allowed)
         if terminated:
             return self._flush_pending()
@@ -344,13 +359,16 @@ class HybridQAgent:
     def _update_oldest(self) -> float:
         """The n-step (or shorter, at an episode's end) update of the oldest pending
         transition, bootstrapping on ``_pending_boot`` unless the episode terminated."""
-        ret, discount = 0.0, 1.0
-        for _, _, r in self._pending:
+        ret, discount, boot = 0.0, 1.0, self._pending_boot
+        for i, (x, _, r, greedy, _) in enumerate(self._pending):
+            if i > 0 and self.n_step_cut and not greedy:  # Watkins: bootstrap before it
+                boot = (x, self._pending[i - 1][4])
+                break
             ret += discount * r
             discount *= self.gamma
-        x0, a0, _ = self._pending.popleft()
-        if self._pending_boot is not None:
-            x_boot, allowed = self._pending_boot
+        x0, a0 = self._pending.popleft()[:2]
+        if boot is not None:
+            x_boot, allowed = boot
             ret += discount * self._best(self._index(x_boot), allowed)
         k0 = self._index(x0)
         td = ret - self.q_table[k0, a0]
@@ -713,7 +731,7 @@ class HybridQAgent:
             "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
             "loop_patience": self.loop_patience, "greedy_every": self.greedy_every,
-            "n_step": self.n_step,
+            "n_step": self.n_step, "n_step_cut": self.n_step_cut,
             "seed": self.seed,
         }
 

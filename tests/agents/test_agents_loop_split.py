@@ -261,13 +261,41 @@ def test_one_step_is_the_default_and_n_step_round_trips(tmp_path):
     for agent in (one, default):
         agent.observe(_cell(0), 0, 1.0, _cell(1), False)
     assert one.q_table.tolist() == default.q_table.tolist() and one.q_table[0, 0] == 1.0
-    agent = _chain_agent(n_step=5)
+    agent = _chain_agent(n_step=5, n_step_cut=False)
     back = HybridQAgent.load(agent.save(tmp_path / "agent.npz"))
-    assert back.n_step == 5
+    assert back.n_step == 5 and back.n_step_cut is False
+    assert _chain_agent().n_step_cut is True
+
+
+@pytest.mark.parametrize("cut, expected", [(True, 1 + 0.5 * 5.0),
+                                           (False, 1 + 0.5 * 2 + 0.25 * 3)])
+def test_n_step_return_is_cut_at_a_non_greedy_action(cut, expected):
+    """Watkins's cut: the second action is not the greedy one of its cell (Q row [0, 5]),
+    so the first state's 3-step target stops there and bootstraps on max Q of that cell;
+    without the cut it carries the exploring step's rewards."""
+    agent = _chain_agent(n_step=3, n_step_cut=cut)
+    agent.q_table[1] = [0.0, 5.0]
+    agent.observe(_cell(0), 0, 1.0, _cell(1), False)
+    agent.observe(_cell(1), 0, 2.0, _cell(2), False)  # action 0 at cell 1: exploring
+    agent.observe(_cell(2), 0, 3.0, _cell(3), False)  # the first target is due
+    assert agent.q_table[0, 0] == pytest.approx(expected)
+
+
+def test_n_step_cut_reads_greediness_over_the_allowed_actions():
+    """With a mask, an action is greedy when it is the best allowed one: action 0 at cell 1
+    (Q row [0, 5], heading 1 masked) is greedy, so nothing is cut."""
+    agent = _chain_agent(n_step=3)
+    agent.q_table[1] = [0.0, 5.0]
+    only_0 = np.array([1, 0], dtype=np.int8)
+    agent.observe(_cell(0), 0, 1.0, _cell(1), False, next_mask=only_0)
+    agent.observe(_cell(1), 0, 2.0, _cell(2), False)
+    agent.observe(_cell(2), 0, 3.0, _cell(3), False)
+    assert agent.q_table[0, 0] == pytest.approx(1 + 0.5 * 2 + 0.25 * 3)
 
 
 @pytest.mark.parametrize("kwargs, message", [
     ({"n_step": 0}, "n_step"),
+    ({"n_step": 3, "n_step_cut": "yes"}, "n_step_cut must be a bool"),
     ({"n_step": 3, "hold_action": True}, "does not combine with hold_action"),
     ({"n_step": 3, "replay_capacity": 10, "replay_batch": 2}, "does not combine"),
 ])
