@@ -85,13 +85,14 @@ def test_sync_vector_env():
 def test_record_video_writes_a_file(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make(KINEMATIC, render_mode="rgb_array"), str(tmp_path),
+    folder = tmp_path / "videos"  # not yet there: RecordVideo warns about an existing one
+    env = RecordVideo(gym.make(KINEMATIC, render_mode="rgb_array"), str(folder),
                       episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
     for _ in range(5):
         env.step(0)
     env.close()
-    files = list(tmp_path.glob("*.mp4"))
+    files = list(folder.glob("*.mp4"))
     assert files and files[0].stat().st_size > 1000
     import cv2
 
