@@ -57,8 +57,8 @@ maximum -7.2 against +57.3 at n = 1, so wandering (-0.05 a decision) beat every 
 whose targets had collected an exploring step's collision). That is the bias the cut
 removes. With the cut (same settings, n = 5): seed 1000 reaches 0.9 of the tuning starts
 (uncut 0.0, n = 1: 1.0), seed 1001 0.1 (n = 1: 0.9; its training episodes still run to the
-limit from about episode 250 on, for a reason not found yet), so n-step targets stay off in
-every shipped config.
+limit from about episode 250 on, for a reason not found yet), dense_aisles seed 1000 0.0
+(n = 1: 1.0), so n-step targets stay off in every shipped config.
 
 Action masks (``use_action_mask``; e.g. CampNav's ``info["action_mask"]`` from local
 sensing): ``act``, ``greedy_action`` take ``mask`` (n,) of the current state and ``observe``
