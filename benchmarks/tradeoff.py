@@ -14,7 +14,8 @@ ones'), ``results.md`` / ``results.csv`` and, with matplotlib, ``pareto_<scenari
 and ``trajectories_<scenario>.png``. ``--learners`` adds the learners stored in ``camp
 benchmark`` output directories (their reward variant read from their overrides) to the
 tables and the Pareto axes. A trajectory figure whose trajectories are not all stored is
-not redrawn (the committed one is kept); ``--retrace`` re-runs those points. The library code is `camp_mujoco.experiments.tradeoff`.
+not redrawn (the committed one is kept); ``--retrace`` re-runs those points. The library
+code is `camp_mujoco.experiments.tradeoff`.
 """
 
 from __future__ import annotations
@@ -70,17 +71,16 @@ def main(argv: list[str] | None = None) -> int:
                         "not stored (each re-run is checked against its stored summary)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = p.parse_args(argv)
+    from camp_mujoco.experiments.tradeoff_figures import (FIGURES, check_figures,
+                                                          missing_trajectories)
+
     try:
         points = tradeoff.weight_grid(args.scenarios, args.betas, args.gammas)
         for s in args.scenarios:
             load_scenario(s)  # an unknown scenario fails before anything runs
+        figures = check_figures(FIGURES if args.figures is None else args.figures)
     except (ValueError, FileNotFoundError, KeyError) as exc:
         p.error(str(exc))
-    from camp_mujoco.experiments.tradeoff_figures import FIGURES, missing_trajectories
-
-    figures = FIGURES if args.figures is None else args.figures
-    if set(figures) - set(FIGURES):
-        p.error(f"--figures {','.join(figures)}: known figures are {', '.join(FIGURES)}")
     for d in args.learners:
         if not Path(d, "runs").is_dir():
             p.error(f"--learners {d}: no runs/ directory (not a camp benchmark --out)")
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     retrace = []
     if args.retrace:
         stored = tradeoff.load_points(args.out)
-        own = {p.key for p in points} | {f"{scenario_label(s)}_astar" for s in args.scenarios}
+        own = set(tradeoff.point_keys(points))
         for s in args.scenarios:
             missing = missing_trajectories(stored, s, args.out)
             retrace += [k for k in missing if k in own]

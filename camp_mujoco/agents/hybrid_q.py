@@ -32,33 +32,27 @@ per decision. The greedy policy is the same either way (one action per cell). An
 pending when the episode ends (truncation) or when the codebook merges or prunes is
 dropped without an update.
 
-n-step targets (``n_step = n >= 2``): the update of step 2 waits until n transitions of
-the episode have followed the state, then
+n-step targets (``n_step = n >= 2``): the update of step t waits until n transitions of
+the episode have followed it, then
 ``Q[k_t, a_t] += alpha (sum_{i<m} gamma^i r_{t+i} + gamma^m max_a' Q[k_{t+m}, a'] - Q[k_t, a_t])``
 with m = n. With ``n_step_cut`` (the default; Watkins's Q(lambda) cut, Sutton & Barto
-2018, section 12.10) the return stops at the first later action that was not greedy when it
-was taken (``Q[k, a] < max Q[k, .]`` then, over the allowed headings): m is its step, so a
-target carries only the rewards of the greedy policy it estimates. Without the cut (Rainbow's
-uncorrected multi-step returns) an exploring step's rewards, collisions included, enter the
-targets of the n states before it. At a termination the pending transitions get their
-exact discounted returns (up to a cut); at ``end_episode`` (a truncation) they bootstrap on
-the last next state. Indices are computed
-at update time (the codebook may have changed since the transition), and a value-aware
-quantizer is told the TD error of each update at the state it updates. Why: under state
-aggregation a one-step target bootstraps on the average value of the next cell; a greedy
-cycle between two cells whose actions point at each other is a fixed point of those
-averages, while an n-step target carries the rewards the policy actually collected.
-Measured on tuning seeds (thesis, eval_seed 777; not in any shipped config), without the
-cut: with the grid, n = 5 helped (seed 1000, 500 episodes: success 1.0 against 0.9); with
-voda it stopped learning (K_max 121, seed 1000: 0.10 at n = 2 against 0.70 at n = 1 after
-300 episodes; at n = 5 no training episode of seeds 1000 and 1001 reached the goal in 2000,
-every one ran to the decision limit, and the final Q rows were pessimistic: median row
-maximum -7.2 against +57.3 at n = 1, so wandering (-0.05 a decision) beat every route
-whose targets had collected an exploring step's collision). That is the bias the cut
-removes. With the cut (same settings, n = 5): seed 1000 reaches 0.9 of the tuning starts
-(uncut 0.0, n = 1: 1.0), seed 1001 0.1 (n = 1: 0.9; its training episodes still run to the
-limit from about episode 250 on, for a reason not found yet), dense_aisles seed 1000 0.0
-(n = 1: 1.0), so n-step targets stay off in every shipped config.
+2018, section 12.10) the return stops at the first later action that was not greedy when
+it was taken (``Q[k, a] < max Q[k, .]`` then, over the allowed headings): m is its step, so
+a target carries only the rewards of the greedy policy it estimates. Without the cut
+(Rainbow's uncorrected multi-step returns) an exploring step's rewards, collisions
+included, enter the targets of the n states before it. At a termination the pending
+transitions get their exact discounted returns (up to a cut); at ``end_episode`` (a
+truncation) they bootstrap on the last next state. Indices are computed at update time
+(the codebook may have changed since the transition), and a value-aware quantizer is told
+the TD error of each update at the state it updates. Why: under state aggregation a
+one-step target bootstraps on the average value of the next cell, and a greedy cycle
+between two cells whose actions point at each other is a fixed point of those averages;
+an n-step target carries the rewards the policy actually collected. Not in any shipped
+config: on the tuning seeds (``benchmarks/results/grid_vs_oda_2000ep/tuning.md``) the
+uncut returns made voda's Q rows pessimistic (every route near a rack looked worse than
+wandering, and training episodes ran to the decision limit), and with the cut voda still
+trails one-step targets (thesis seeds 1000 / 1001 and dense_aisles 1000 at n = 5: success
+0.9 / 0.1 / 0.0 against 1.0 / 0.9 / 1.0).
 
 Action masks (``use_action_mask``; e.g. CampNav's ``info["action_mask"]`` from local
 sensing): ``act``, ``greedy_action`` take ``mask`` (n,) of the current state and ``observe``
@@ -319,12 +313,20 @@ class HybridQAgent:
         row = self.q_table[k]
         return float(row.max() if allowed is None else row[allowed].max())
 
-    def _td(self, k: int, a: int, r: float, k2: int, terminated: bool, allowed=None) -> float:
-        target = r if terminated else r + self.gamma * self._best(k2, allowed)
+    def _move(self, k: int, a: int, target: float, x=None) -> float:
+        """Move Q[k, a] towards ``target`` (step alpha), count the visit and, with a
+        value-aware quantizer and the updated state ``x``, tell it the TD error."""
         td = target - self.q_table[k, a]
         self.q_table[k, a] += self.alpha * td
         self.visit_counts[k, a] += 1.0
+        if x is not None and self._value_aware:
+            self.quantizer.observe_td(self._features(x), k, a, float(td))
         return float(td)
+
+    def _td(self, k: int, a: int, r: float, k2: int, terminated: bool, allowed=None,
+            x=None) -> float:
+        target = r if terminated else r + self.gamma * self._best(k2, allowed)
+        return self._move(k, a, target, x)
 
     def _hold(self, x, k: int, a: int, r: float, k2: int, terminated: bool, allowed=None) -> float:
         """Accumulate a held action; one SMDP update when it ends (module docstring)."""
@@ -338,12 +340,7 @@ class HybridQAgent:
             return 0.0
         self._option = None
         target = opt[2] if terminated else opt[2] + opt[3] * self._best(k2, allowed)
-        td = target - self.q_table[k, a]
-        self.q_table[k, a] += self.alpha * td
-        self.visit_counts[k, a] += 1.0
-        if self._value_aware:
-            self.quantizer.observe_td(self._features(opt[5]), k, a, float(td))
-        return float(td)
+        return self._move(k, a, target, opt[5])
 
     def _n_step(self, x, a: int, r: float, x2, terminated: bool, allowed) -> float:
         """Queue a transition; update the oldest pending one when n have followed it, all
@@ -373,13 +370,7 @@ class HybridQAgent:
         if boot is not None:
             x_boot, allowed = boot
             ret += discount * self._best(self._index(x_boot), allowed)
-        k0 = self._index(x0)
-        td = ret - self.q_table[k0, a0]
-        self.q_table[k0, a0] += self.alpha * td
-        self.visit_counts[k0, a0] += 1.0
-        if self._value_aware:
-            self.quantizer.observe_td(self._features(x0), k0, a0, float(td))
-        return float(td)
+        return self._move(self._index(x0), a0, ret, x0)
 
     def _flush_pending(self) -> float:
         td = 0.0
@@ -452,9 +443,7 @@ class HybridQAgent:
             if self.hold_action:
                 td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
             else:
-                td = self._td(k, a, float(reward), k2, terminated, allowed)
-                if self._value_aware:
-                    self.quantizer.observe_td(self._features(x), k, a, td)
+                td = self._td(k, a, float(reward), k2, terminated, allowed, x)
         if self.replay is not None:
             self.replay.add(x, a, reward, x2, terminated, priority=abs(td))
             if self.replay_batch and len(self.replay) >= self.replay_batch:

@@ -39,8 +39,9 @@ import numpy as np
 from camp_mujoco.files.atomic import atomic_write_text
 
 __all__ = ["BETAS", "GAMMAS", "EVAL_SEED", "EVAL_STARTS", "TradeoffPoint", "weight_grid",
-           "pareto_front", "mean_ci", "run_point", "run_astar", "run_tradeoff",
-           "load_points", "order_points", "learner_points", "monotonicity", "variant_of", "write_tables", "TRAJECTORY_POINTS"]
+           "pareto_front", "mean_ci", "run_point", "run_astar", "run_tradeoff", "point_keys",
+           "load_points", "order_points", "learner_points", "monotonicity", "variant_of",
+           "write_tables", "TRAJECTORY_POINTS"]
 
 #: The sweep of issue 14 (signal weight beta, handover weight gamma; alpha = 1).
 BETAS = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0)
@@ -251,6 +252,15 @@ def _job(args) -> str:
             f"handovers {record['summary']['mean_handovers']:.1f}")
 
 
+def point_keys(points: Sequence[TradeoffPoint]) -> list[str]:
+    """The record keys a sweep of ``points`` stores: ``<scenario>_astar`` once per scenario,
+    then each point's key."""
+    from camp_mujoco.scenario import scenario_label
+
+    scenarios = dict.fromkeys(p.scenario for p in points)
+    return [f"{scenario_label(s)}_astar" for s in scenarios] + [p.key for p in points]
+
+
 def run_tradeoff(points: Sequence[TradeoffPoint], out, *, eval_starts: int = EVAL_STARTS,
                  eval_seed: int = EVAL_SEED, workers: int = 1, retrace: Collection[str] = (),
                  log=print) -> list[dict]:
@@ -271,7 +281,7 @@ def run_tradeoff(points: Sequence[TradeoffPoint], out, *, eval_starts: int = EVA
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenarios = list(dict.fromkeys(p.scenario for p in points))
-    keys = [f"{scenario_label(s)}_astar" for s in scenarios] + [p.key for p in points]
+    keys = point_keys(points)
     unknown = sorted(set(retrace) - set(keys))
     if unknown:
         raise ValueError(f"retrace {unknown}: not among this run's points")

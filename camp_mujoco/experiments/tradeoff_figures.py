@@ -24,7 +24,7 @@ import numpy as np
 
 from camp_mujoco.experiments.tradeoff import learner_tracks, pareto_front
 
-__all__ = ["write_figures", "pareto_figure", "trajectory_figure", "trajectory_panels",
+__all__ = ["write_figures", "check_figures", "pareto_figure", "trajectory_figure", "trajectory_panels",
            "missing_trajectories", "learner_trajectory_figure", "FIGURES",
            "TRAJECTORY_WEIGHTS", "VARIANT_ORDER"]
 
@@ -226,6 +226,14 @@ def learner_trajectory_figure(routes: list[dict], scenario: str, out: Path, plt)
     return save_figure(fig, out / f"learner_trajectories_{scenario_label(scenario)}.png", plt)
 
 
+def check_figures(names: Sequence[str]) -> list[str]:
+    """``names`` as a list if each is one of `FIGURES`, else ValueError naming the others."""
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise ValueError(f"unknown figures {unknown}; known: {', '.join(FIGURES)}")
+    return list(names)
+
+
 def write_figures(records: list[dict], out, learners: list[dict] = (),
                   figures: Sequence[str] = FIGURES) -> list[Path]:
     """The ``figures`` (names from `FIGURES`) for every scenario of ``records``; a figure
@@ -233,9 +241,7 @@ def write_figures(records: list[dict], out, learners: list[dict] = (),
     from camp_mujoco.experiments.figures import pyplot
     from camp_mujoco.scenario import scenario_label
 
-    unknown = sorted(set(figures) - set(FIGURES))
-    if unknown:
-        raise ValueError(f"unknown figures {unknown}; known: {list(FIGURES)}")
+    figures = check_figures(figures)
     plt = pyplot()
     out = Path(out)
     written = []

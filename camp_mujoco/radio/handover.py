@@ -77,7 +77,6 @@ def a3_quiet_patches(rsrp_dbm: np.ndarray, hysteresis_db: float, offset_db: floa
     return quiet.reshape(n_cells, ny * nx)
 
 
-
 def _a3_sample(row: list[float], dt: float, p: int, timers: list[float], hys: float,
                off: float, ready_s: float) -> int:
     """One sample of the A3 rule in plain Python floats (the IEEE operations of `update`):
@@ -96,6 +95,7 @@ def _a3_sample(row: list[float], dt: float, p: int, timers: list[float], hys: fl
         else:
             timers[n] = NOT_HELD
     return best
+
 
 class A3HandoverTracker:
     """A3 event with hysteresis, offset and time-to-trigger, tracking the serving cell.
