@@ -26,9 +26,11 @@ def add_train_parser(commands) -> argparse.ArgumentParser:
                     "greedy rollouts) and config.json into --out. Re-running the same command "
                     "resumes from the checkpoint; an unreadable checkpoint or one written with "
                     "another config is an error that leaves --out untouched.")
+    from camp_mujoco.experiments.config import list_configs
+
     p.add_argument("--config", default="oda", metavar="NAME|PATH",
-                   help="shipped config name (oda, grid, svq, som) or path to a TOML file "
-                        "(default: %(default)s)")
+                   help=f"shipped config name ({', '.join(list_configs())}) or path to a "
+                        "TOML file (default: %(default)s)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one config value, dotted key and TOML value, e.g. "
                         "--set training.episodes=50 --set quantizer.params.bins=[6,6]; repeatable")

@@ -68,6 +68,7 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
 MASKED_LEARNERS = ("grid_K121", "oda", "voda")
 MASKED_PREFIX = "masked_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
+           "voda_cell",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS))
 #: Overrides that put a learner on the masked track.

@@ -6,14 +6,15 @@ import inspect
 
 from ..errors import AgentConfigError
 from .base import Event, Grow, Merge, Prune, Quantizer, Split, apply_events
+from .context import ContextQuantizer, expand_events
 from .grid import GridQuantizer, grid_points
 from .oda import ODAQuantizer
 from .svq import SOMQuantizer, SVQQuantizer
 from .voda import ValueAwareODAQuantizer
 
 __all__ = [
-    "Quantizer", "GridQuantizer", "SVQQuantizer", "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer",
-    "Split", "Merge", "Prune", "Grow", "Event", "apply_events", "grid_points", "make_quantizer",
+    "Quantizer", "ContextQuantizer", "GridQuantizer", "SVQQuantizer", "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer",
+    "Split", "Merge", "Prune", "Grow", "Event", "apply_events", "expand_events", "grid_points", "make_quantizer",
     "QUANTIZERS",
 ]
 
@@ -23,11 +24,13 @@ QUANTIZERS: dict[str, type[Quantizer]] = {
     "som": SOMQuantizer,
     "oda": ODAQuantizer,
     "voda": ValueAwareODAQuantizer,
+    "context": ContextQuantizer,
 }
 
 
 def make_quantizer(name: str, **params) -> Quantizer:
-    """Build a quantizer by name ("grid", "svq", "som", "oda", "voda") from keyword parameters.
+    """Build a quantizer by name ("grid", "svq", "som", "oda", "voda", "context") from keyword
+    parameters.
 
     Unknown names and unknown parameter names raise ``AgentConfigError`` listing the valid
     ones (a TOML typo must not be swallowed).

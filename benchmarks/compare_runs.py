@@ -1,0 +1,201 @@
+"""IQM differences between two sets of stored benchmark runs (nothing is trained).
+
+    python benchmarks/compare_runs.py paths PER_SAMPLE_DIR BATCHED_DIR [--episodes 2000]
+        [--out FILE.md]
+    python benchmarks/compare_runs.py labels DIR A:B [A:B ...] [--episodes 2000]
+        [--out FILE.md]
+
+``paths``: every learner of a benchmark trained per sample (``n_envs`` 1, the default path)
+against the same learner trained with ``--batched N`` in another benchmark directory.
+``labels``: learner A against learner B in one benchmark directory (e.g. ``voda_cell:voda_K121``,
+the serving cell in the state on and off).
+
+Both read the run records (``DIR/runs/*.json``) of ``camp benchmark``. A pair (the same
+scenario) is compared only when both sides hold the same seeds, the same episode budget
+and the same evaluation starts; other pairs are listed as skipped, so a partial benchmark
+cannot pass for a comparison. Reported per pair: each side's mean greedy success rate,
+mean handovers per evaluation episode and IQM over seeds of the mean full return (95 %
+percentile-bootstrap CI), and the IQM difference (second side - first side, seeds resampled
+on their own, `camp_mujoco.experiments.metrics.iqm_difference_ci`); for ``paths`` also the
+mean wall time of a run on each side (comparable only under the same load).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci  # noqa: E402
+from camp_mujoco.experiments.sweep import DEEP_RL_METHODS, PLANNERS  # noqa: E402
+from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
+
+Runs = dict[tuple[str, str, int], dict[int, dict]]
+
+
+def learner_runs(directory: Path, episodes: int) -> Runs:
+    """(scenario, label, n_envs) -> {seed: record} of the learner runs in
+    ``directory/runs`` with ``episodes`` training episodes (``n_envs``: the training path,
+    1 per sample)."""
+    runs_dir = Path(directory) / "runs"
+    if not runs_dir.is_dir():
+        raise SystemExit(f"compare_runs: {runs_dir} is not a directory")
+    table: Runs = defaultdict(dict)
+    for path in sorted(runs_dir.glob("*.json")):
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise SystemExit(f"compare_runs: {path}: not a run record ({exc})")
+        if record["method"] in PLANNERS + DEEP_RL_METHODS or record["episodes"] != episodes:
+            continue
+        key = (record["scenario"], record["label"] or record["method"],
+               int(record.get("n_envs", 1)))
+        table[key][record["seed"]] = record
+    return dict(table)
+
+
+def _starts(record: dict) -> list[str]:
+    """The overrides that fix the evaluation starts and the budget of a run."""
+    return [o for o in record["overrides"] if o.startswith(("training.eval_", "training.episodes"))]
+
+
+def compare_pair(name: tuple, a: dict[int, dict], b: dict[int, dict], skipped: list[str],
+                 same_overrides: bool) -> dict | None:
+    """One comparison row of the runs ``a`` and ``b`` ({seed: record}), or None (and a line
+    in ``skipped``) when their seeds or settings differ."""
+    label = " / ".join(str(n) for n in name)
+    if a.keys() != b.keys():
+        skipped.append(f"{label}: seeds {sorted(a)} against {sorted(b)}")
+        return None
+    seeds = sorted(a)
+    differ = (any(a[s]["overrides"] != b[s]["overrides"] for s in seeds) if same_overrides
+              else any(_starts(a[s]) != _starts(b[s]) for s in seeds))
+    if differ:
+        skipped.append(f"{label}: different " + ("config overrides" if same_overrides
+                                                  else "budgets or evaluation starts"))
+        return None
+
+    def column(runs, field):
+        return np.array([runs[s]["summary"][field] for s in seeds])
+
+    ra, rb = column(a, "mean_full_return"), column(b, "mean_full_return")
+    return {"name": name, "seeds": len(seeds),
+            "success": (column(a, "success_rate").mean(), column(b, "success_rate").mean()),
+            "handovers": (column(a, "mean_handovers").mean(), column(b, "mean_handovers").mean()),
+            "iqm": (iqm_ci(ra), iqm_ci(rb)), "diff": iqm_difference_ci(rb, ra),
+            "wall": (np.mean([a[s]["wall_s"] for s in seeds]),
+                     np.mean([b[s]["wall_s"] for s in seeds]))}
+
+
+def compare_paths(per_sample: Runs, batched: Runs, skipped: list[str]) -> list[dict]:
+    """Every batched (scenario, label, N) against the per-sample (scenario, label, 1)."""
+    rows = []
+    for scenario, label, n in sorted(k for k in batched if k[2] > 1):
+        a = per_sample.get((scenario, label, 1))
+        if a is not None:
+            row = compare_pair((scenario, label, n), a, batched[(scenario, label, n)],
+                               skipped, same_overrides=True)
+            rows += [row] if row else []
+    return rows
+
+
+def compare_labels(runs: Runs, pairs: list[tuple[str, str]], skipped: list[str]) -> list[dict]:
+    """Learner B against learner A, per scenario and training path, for each (A, B)."""
+    rows = []
+    for first, second in pairs:
+        for scenario, label, n in sorted(runs):
+            if label == first and (scenario, second, n) in runs:
+                row = compare_pair((scenario, f"{second} - {first}", n), runs[(scenario, first, n)],
+                                   runs[(scenario, second, n)], skipped, same_overrides=False)
+                rows += [row] if row else []
+    return rows
+
+
+def _ci(value: tuple[float, float, float], sign: str = "") -> str:
+    point, low, high = value
+    return f"{point:{sign}.1f} [{low:{sign}.1f}, {high:{sign}.1f}]"
+
+
+def markdown(title: str, rows: list[dict], skipped: list[str], sides: tuple[str, str],
+             header: str, wall: bool) -> str:
+    a, b = sides
+    lines = [f"# {title}", "", header, "",
+             f"| scenario | compared | N | seeds | success {a} / {b} | handovers {a} / {b} | "
+             f"IQM {a} | IQM {b} | difference [95 % CI] |" + (" wall per run [s] |" if wall else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|" if wall else "")]
+    for r in rows:
+        scenario, compared, n = r["name"]
+        lines.append(f"| {scenario} | {compared} | {n} | {r['seeds']} | "
+                     f"{r['success'][0]:.2f} / {r['success'][1]:.2f} | "
+                     f"{r['handovers'][0]:.2f} / {r['handovers'][1]:.2f} | {_ci(r['iqm'][0])} | "
+                     f"{_ci(r['iqm'][1])} | {_ci(r['diff'], '+')} |"
+                     + (f" {r['wall'][0]:.0f} / {r['wall'][1]:.0f} |" if wall else ""))
+
+    def names(selected):
+        return f" ({', '.join(r['name'][0] + '/' + r['name'][1] for r in selected)})" if selected else ""
+
+    below = [r for r in rows if r["diff"][2] < 0]
+    above = [r for r in rows if r["diff"][1] > 0]
+    lines += ["", f"{len(rows)} comparisons: {b} behind (CI below 0) on {len(below)}"
+              f"{names(below)}, ahead (CI above 0) on {len(above)}{names(above)}."]
+    if skipped:
+        lines += ["", "Skipped:", "", *(f"- {s}" for s in skipped)]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="mode", required=True)
+    p_paths = sub.add_parser("paths", help="per-sample against batched training")
+    p_paths.add_argument("per_sample", type=Path, help="benchmark directory trained per sample")
+    p_paths.add_argument("batched", type=Path, help="benchmark directory trained with --batched")
+    p_labels = sub.add_parser("labels", help="learner B against learner A in one benchmark")
+    p_labels.add_argument("directory", type=Path, help="benchmark directory")
+    p_labels.add_argument("pairs", nargs="+", metavar="A:B", help="learner labels, B compared to A")
+    for p in (p_paths, p_labels):
+        p.add_argument("--episodes", type=int, default=2000, help="training episodes compared")
+        p.add_argument("--out", type=Path, help="write the table here (default: print it)")
+    args = parser.parse_args(argv)
+    skipped: list[str] = []
+    common = ("IQM over seeds of each seed's mean full return on the benchmark's fixed "
+              "evaluation starts (full reward), 95 % percentile-bootstrap CIs; the "
+              "difference's seeds are resampled on their own.")
+    if args.mode == "paths":
+        rows = compare_paths(learner_runs(args.per_sample, args.episodes),
+                             learner_runs(args.batched, args.episodes), skipped)
+        text = markdown("Per-sample vs batched training", rows, skipped,
+                        ("per sample", "batched"),
+                        f"Per sample: `{args.per_sample}`; batched: `{args.batched}`; "
+                        f"{args.episodes} training episodes. {common} Difference = batched - "
+                        "per sample. Wall: mean seconds per run on each side (comparable only "
+                        "under the same load).", wall=True)
+    else:
+        pairs = []
+        for pair in args.pairs:
+            first, sep, second = pair.partition(":")
+            if not sep or not first or not second:
+                parser.error(f"a pair is A:B (two learner labels), got {pair!r}")
+            pairs.append((first, second))
+        rows = compare_labels(learner_runs(args.directory, args.episodes), pairs, skipped)
+        text = markdown("Learner against learner", rows, skipped, ("A", "B"),
+                        f"Benchmark `{args.directory}`, {args.episodes} training episodes; each "
+                        f"row is B - A for the pair named `B - A`. {common}", wall=False)
+    if not rows:
+        raise SystemExit(f"compare_runs: nothing to compare ({len(skipped)} pairs skipped)"
+                         + "".join(f"\n  {s}" for s in skipped))
+    if args.out:
+        atomic_write_text(args.out, text)
+        print(f"wrote {args.out}")
+    else:
+        print(text, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
