@@ -109,6 +109,7 @@ def test_auto_context_count_comes_from_the_state_box_and_a_too_small_count_is_re
     (dict(base_params=dict(GRID, seed=1)), "seed"),
     (dict(base_params=dict(low=[0.0], high=[1.0], bins=[2])), "dimension"),
     (dict(n_contexts=0), "n_contexts"),
+    (dict(base_params=[1, 2]), "must be a table"),
 ])
 def test_bad_parameters_are_config_errors(kwargs, match):
     params = dict(base="grid", n_contexts=3, context_entry=3, ignore=[2], base_params=GRID)

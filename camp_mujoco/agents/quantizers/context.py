@@ -103,9 +103,9 @@ class ContextQuantizer(Quantizer):
             self.n_contexts = None
         else:
             self.n_contexts = check_int("n_contexts", n_contexts, minimum=1)
-        params = dict(base_params or {})
         if not isinstance(base_params or {}, dict):
             raise AgentConfigError(f"base_params must be a table, got {base_params!r}")
+        params = dict(base_params or {})
         cls = QUANTIZERS[base]
         if "dim" in inspect.signature(cls.__init__).parameters:
             params.setdefault("dim", int(self.keep.size))
