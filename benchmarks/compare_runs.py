@@ -23,7 +23,6 @@ mean wall time of a run on each side (comparable only under the same load).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -33,26 +32,26 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from camp_mujoco.experiments.metrics import iqm_ci, iqm_difference_ci  # noqa: E402
-from camp_mujoco.experiments.sweep import DEEP_RL_METHODS, PLANNERS  # noqa: E402
+from camp_mujoco.experiments.sweep import (DEEP_RL_METHODS, PLANNERS, SweepError,  # noqa: E402
+                                          load_results)
 from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 Runs = dict[tuple[str, str, int], dict[int, dict]]
 
 
 def learner_runs(directory: Path, episodes: int) -> Runs:
-    """(scenario, label, n_envs) -> {seed: record} of the learner runs in
-    ``directory/runs`` with ``episodes`` training episodes (``n_envs``: the training path,
-    1 per sample)."""
-    runs_dir = Path(directory) / "runs"
-    if not runs_dir.is_dir():
-        raise SystemExit(f"compare_runs: {runs_dir} is not a directory")
+    """(scenario, label, n_envs) -> {seed: record} of the learner runs stored in
+    ``directory`` (read and checked by `camp_mujoco.experiments.sweep.load_results`) with
+    ``episodes`` training episodes (``n_envs``: the training path, 1 per sample)."""
+    if not Path(directory, "runs").is_dir():
+        raise SystemExit(f"compare_runs: {Path(directory, 'runs')} is not a directory")
+    try:
+        records = load_results(directory)
+    except SweepError as exc:
+        raise SystemExit(f"compare_runs: {exc}") from None
     table: Runs = defaultdict(dict)
-    for path in sorted(runs_dir.glob("*.json")):
-        try:
-            record = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise SystemExit(f"compare_runs: {path}: not a run record ({exc})")
-        if record["method"] in PLANNERS + DEEP_RL_METHODS or record["episodes"] != episodes:
+    for record in records:
+        if record["method"] in PLANNERS + DEEP_RL_METHODS or record.get("episodes") != episodes:
             continue
         key = (record["scenario"], record["label"] or record["method"],
                int(record.get("n_envs", 1)))

@@ -280,14 +280,14 @@ def run_tradeoff(points: Sequence[TradeoffPoint], out, *, eval_starts: int = EVA
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    scenarios = list(dict.fromkeys(p.scenario for p in points))
     keys = point_keys(points)
     unknown = sorted(set(retrace) - set(keys))
     if unknown:
         raise ValueError(f"retrace {unknown}: not among this run's points")
     todo = [k for k in keys if k in retrace or not _done(out, k, eval_starts, eval_seed)]
     before = {r["key"]: r["summary"] for r in load_points(out, [k for k in todo if k in retrace])}
-    jobs = [("astar", s, str(out), eval_starts, eval_seed) for s in scenarios
+    jobs = [("astar", s, str(out), eval_starts, eval_seed)
+            for s in dict.fromkeys(p.scenario for p in points)
             if f"{scenario_label(s)}_astar" in todo]
     jobs += [("oracle", (p.scenario, p.beta, p.gamma), str(out), eval_starts, eval_seed)
              for p in points if p.key in todo]

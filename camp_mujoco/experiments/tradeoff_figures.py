@@ -24,8 +24,8 @@ import numpy as np
 
 from camp_mujoco.experiments.tradeoff import learner_tracks, pareto_front
 
-__all__ = ["write_figures", "check_figures", "pareto_figure", "trajectory_figure", "trajectory_panels",
-           "missing_trajectories", "learner_trajectory_figure", "FIGURES",
+__all__ = ["write_figures", "check_figures", "pareto_figure", "trajectory_figure",
+           "trajectory_panels", "missing_trajectories", "learner_trajectory_figure", "FIGURES",
            "TRAJECTORY_WEIGHTS", "VARIANT_ORDER"]
 
 #: The figures `write_figures` can draw (``benchmarks/tradeoff.py --figures``).

@@ -16,7 +16,7 @@ def _record(directory, label, seed, ret, *, n_envs=1, scenario="thesis", episode
               "scenario": scenario, "seed": seed, "episodes": episodes,
               "overrides": list(overrides), "wall_s": 1.0 + seed,
               "summary": {"mean_full_return": ret, "success_rate": 1.0 if ret > 0 else 0.0,
-                          "mean_handovers": 1.0}}
+                          "mean_handovers": 1.0, "mean_rsrp_dbm": -80.0}}
     if n_envs > 1:
         record["n_envs"] = n_envs
     runs = directory / "runs"

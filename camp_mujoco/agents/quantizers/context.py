@@ -77,7 +77,7 @@ class ContextQuantizer(Quantizer):
     def __init__(self, dim, base="voda", n_contexts="auto", context_entry=-1, ignore=(),
                  base_params=None, seed=0):
         super().__init__(dim, seed)
-        from . import QUANTIZERS  # the registry imports this module
+        from . import QUANTIZERS, make_quantizer  # the registry imports this module
 
         if base not in QUANTIZERS or base == self.name:
             raise AgentConfigError(f"context: unknown base quantizer {base!r}; choose one of "
@@ -111,8 +111,6 @@ class ContextQuantizer(Quantizer):
             params.setdefault("dim", int(self.keep.size))
         if "seed" in params:
             raise AgentConfigError("base_params: the seed is the context quantizer's own")
-        from . import make_quantizer
-
         self.base = make_quantizer(base, seed=seed, **params)
         if self.base.dim != self.keep.size:
             raise AgentConfigError(f"context: base quantizer {base!r} has dimension "
@@ -189,9 +187,6 @@ class ContextQuantizer(Quantizer):
                                    f"[0, {self.contexts}), got {np.atleast_1d(bad)[:5].tolist()}")
         return ci
 
-    def _continuous(self, x: np.ndarray) -> np.ndarray:
-        return x[..., self.keep]
-
     # ------------------------------------------------------------------ API
     def _assign_one(self, x: np.ndarray) -> int:
         c = int(self._context(x[self.context_entry]))
@@ -203,12 +198,12 @@ class ContextQuantizer(Quantizer):
 
     def update(self, x: np.ndarray, step_size: float | None = None) -> list[Event]:
         x = self._check_x(x)
-        return expand_events(self.base.update(self._continuous(x), step_size=step_size),
+        return expand_events(self.base.update(x[..., self.keep], step_size=step_size),
                              self.contexts)
 
     def _update_batch(self, X: np.ndarray, step_size: float | None = None) -> list[Event]:
         X = self._check_x(X)
-        return expand_events(self.base.update_batch(self._continuous(X), step_size=step_size),
+        return expand_events(self.base.update_batch(X[..., self.keep], step_size=step_size),
                              self.contexts)
 
     def observe_td(self, x: np.ndarray, k: int, a: int, td: float) -> None:
