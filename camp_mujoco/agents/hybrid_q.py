@@ -67,7 +67,8 @@ the one p decisions earlier, 2 <= p <= ``loop_window``, for ``loop_patience`` co
 greedy decisions (the same p), the greedy policy is stuck in a cycle that learning has not
 broken; the p states of the cycle go to ``quantizer.split_at``, which gives each its own
 codevector (a ``Split`` child: a copy of its cell's Q row), and the history restarts. See the
-quantizer's docstring for why this breaks the cycle.
+quantizer's docstring for why this breaks the cycle. On the batched path each robot keeps
+its own history (``learn_batch(..., robot=rows)``, dropped by ``end_episode(robot=i)``).
 
 Greedy probes (``greedy_every = g >= 2``): every g-th training episode (episode index e with
 e % g == g - 1) runs at epsilon 0: the agent acts greedily from a training start and learns
@@ -120,6 +121,35 @@ from .replay import ReplayBuffer
 __all__ = ["HybridQAgent"]
 
 _FORMAT = "camp_mujoco.agents.HybridQAgent/1"
+
+
+class _LoopHistory:
+    """One episode's loop-detection state: the features since its last exploring decision
+    (at most ``loop_window + 1``) and (period, consecutive decisions that closed a cycle
+    of it)."""
+
+    __slots__ = ("states", "run")
+
+    def __init__(self):
+        self.states: list[np.ndarray] = []
+        self.run = (0, 0)
+
+
+def _loops_from_arrays(arrays: dict, dim: int, path) -> dict[int, _LoopHistory]:
+    """The batched path's per-robot loop histories of a checkpoint (``save``)."""
+    robots, lengths = arrays["loops/robots"], arrays["loops/lengths"]
+    runs, states = arrays["loops/runs"], arrays["loops/states"]
+    if robots.ndim != 1 or lengths.shape != robots.shape or runs.shape != (robots.size, 2) \
+            or (lengths < 0).any() or states.shape != (int(lengths.sum()), dim):
+        raise CheckpointError(f"{path}: inconsistent loop histories (robots {robots.shape}, "
+                              f"lengths {lengths.shape}, runs {runs.shape}, states {states.shape})")
+    loops, offset = {}, 0
+    for r, n, run in zip(robots.tolist(), lengths.tolist(), runs.tolist()):
+        loop = loops[int(r)] = _LoopHistory()
+        loop.states = [np.array(f, dtype=float) for f in states[offset:offset + n]]
+        loop.run = (int(run[0]), int(run[1]))
+        offset += n
+    return loops
 
 
 class HybridQAgent:
@@ -266,8 +296,9 @@ class HybridQAgent:
         self._version = 0  # bumped whenever the state -> index map may have changed
         self._option: list | None = None  # pending held action: [k, a, R, gamma^tau, tau, x0]
         self._greedy_choice = False  # whether the last act() chose the greedy action
-        self._loop_states: list[np.ndarray] = []  # features since the last exploring decision
-        self._loop_run = (0, 0)  # (period, consecutive decisions that closed a cycle of it)
+        self._loop = _LoopHistory()  # the per-sample episode's loop history
+        self._robot_loops: dict[int, _LoopHistory] = {}  # the batched path's, per robot
+        self._greedy_rows = np.zeros(0, dtype=bool)  # which robots the last act_batch had greedy
         self._pending: deque = deque()  # n-step: (x, a, r, greedy, next mask), oldest first
         self._pending_boot = None  # n-step: (next state, its allowed mask) of the newest
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
@@ -472,26 +503,31 @@ class HybridQAgent:
     def _track_loop(self, x: np.ndarray, x2: np.ndarray, terminated: bool) -> None:
         """Loop detection and loop splits (module docstring)."""
         greedy, self._greedy_choice = self._greedy_choice, False
-        hist = self._loop_states
-        f2 = self._features(x2)
+        self._loop_step(self._loop, self._features(x), self._features(x2), greedy, terminated)
+
+    def _loop_step(self, loop: "_LoopHistory", f: np.ndarray, f2: np.ndarray, greedy: bool,
+                   terminated: bool) -> None:
+        """One transition f -> f2 (features) of one episode's loop history ``loop``: a
+        cycle closed ``loop_patience`` times in a row goes to ``quantizer.split_at``."""
+        hist = loop.states
         if terminated or not greedy:
             hist.clear()
-            self._loop_run = (0, 0)
+            loop.run = (0, 0)
             if not terminated:
                 hist.append(f2)
             return
         if not hist:
-            hist.append(self._features(x))
+            hist.append(f)
         hist.append(f2)
         del hist[:-(self.loop_window + 1)]
         tol2 = self.loop_tol ** 2
         period = next((p for p in range(2, min(self.loop_window, len(hist) - 1) + 1)
                        if float(((f2 - hist[-1 - p]) ** 2).sum()) <= tol2), 0)
         if not period:
-            self._loop_run = (0, 0)
+            loop.run = (0, 0)
             return
-        run = self._loop_run[1] + 1 if self._loop_run[0] == period else 1
-        self._loop_run = (period, run)
+        run = loop.run[1] + 1 if loop.run[0] == period else 1
+        loop.run = (period, run)
         if run < self.loop_patience:
             return
         events = self.quantizer.split_at(np.array(hist[-period:]))
@@ -499,7 +535,7 @@ class HybridQAgent:
             self._apply(events)
             self._version += 1
         hist[:] = [f2]
-        self._loop_run = (0, 0)
+        loop.run = (0, 0)
 
     # ------------------------------------------------------------------ batched API
     def _check_batch(self, obs, what="obs") -> np.ndarray:
@@ -516,7 +552,6 @@ class HybridQAgent:
         unsupported = [name for name, on in (("hold_action", self.hold_action),
                                              ("replay_batch > 0", self.replay_batch > 0),
                                              ("use_action_mask", self.use_action_mask),
-                                             ("loop_split", self.loop_split),
                                              ("n_step > 1", self.n_step > 1)) if on]
         if unsupported:
             raise AgentConfigError(
@@ -589,13 +624,18 @@ class HybridQAgent:
             value = value + self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
         greedy = np.argmax(value, axis=1)
         if not explore:
+            self._greedy_rows = np.ones(x.shape[0], dtype=bool)
             return greedy + self.action_start
         eps = self.epsilon if episode is None else self.schedules(episode)[0]
         explore_rows = np.flatnonzero(self.rng.random(x.shape[0]) < eps)
         greedy[explore_rows] = self.rng.integers(self.n_actions, size=explore_rows.size)
+        # as act: a choice with the count bonus is not the greedy policy's
+        self._greedy_rows = np.full(x.shape[0], self.explore_bonus == 0.0)
+        self._greedy_rows[explore_rows] = False
         return greedy + self.action_start
 
-    def learn_batch(self, obs, action, reward, next_obs, terminated, episode=None) -> np.ndarray:
+    def learn_batch(self, obs, action, reward, next_obs, terminated, episode=None,
+                    robot=None) -> np.ndarray:
         """Learn from N transitions at once; returns their TD errors (N,).
 
         obs, next_obs (N, d); action (N,) ints in the action space; reward (N,) finite;
@@ -616,6 +656,13 @@ class HybridQAgent:
         returned (and told to a value-aware quantizer) are ``y_i - Q_before[k_i, a_i]``.
         With ``normalize`` the Welford statistics take in the N states first, and all N
         are standardised with the result (per sample: each with the statistics up to it).
+
+        With ``loop_split``, ``robot`` (N,) ints: the robot of each transition (its row in
+        the last ``act_batch``, which says whether its action was greedy); each robot keeps
+        its own loop history (dropped by ``end_episode(robot)``), and after the Q update
+        the transitions go through loop detection in row order, each split applied before
+        the next row is looked at (the per-sample rule per robot; the splits of one batch
+        see the Q update of the whole batch).
 
         Then the replay buffer takes all N transitions (priority |TD|), ``steps`` advances
         by N, and the quantizer gets the states the per-sample path would have fed it over
@@ -668,6 +715,8 @@ class HybridQAgent:
             else:
                 for xi, ki, ai, ti in zip(feats, k, a, td):
                     self.quantizer.observe_td(xi, int(ki), int(ai), float(ti))
+        if self.loop_split:
+            self._track_loops(x, x2, term, robot)
         if self.replay is not None:
             self.replay.add_batch(x, a, r, x2, term, np.abs(td))
         steps0 = self.steps
@@ -691,19 +740,39 @@ class HybridQAgent:
                 self._version += 1
         return td
 
+    def _track_loops(self, x: np.ndarray, x2: np.ndarray, terminated: np.ndarray,
+                     robot) -> None:
+        """Loop detection on the batched path (``learn_batch``), robot by robot."""
+        if robot is None:
+            raise ObservationError("learn_batch with loop_split needs robot= (the act_batch "
+                                   "row of each transition)")
+        robot = np.asarray(robot).astype(np.int64).reshape(-1)
+        greedy = self._greedy_rows
+        if robot.shape != (x.shape[0],) or robot.size and (
+                robot.min() < 0 or robot.max() >= greedy.size):
+            raise ObservationError(f"robot must be {x.shape[0]} rows of the last act_batch "
+                                   f"(0..{greedy.size - 1}), got {robot.tolist()}")
+        feats, feats2 = self._features(x), self._features(x2)
+        for i, row in enumerate(robot.tolist()):
+            loop = self._robot_loops.setdefault(row, _LoopHistory())
+            self._loop_step(loop, feats[i], feats2[i], bool(greedy[row]), bool(terminated[i]))
+
     def _epsilon_at(self, e: int) -> float:
         """Epsilon of episode index ``e``: the decayed schedule, or 0 in a greedy probe."""
         if self.greedy_every and e % self.greedy_every == self.greedy_every - 1:
             return 0.0
         return max(self.epsilon_min, self.epsilon0 * self.epsilon_decay ** e)
 
-    def end_episode(self) -> None:
-        """Advance the per-episode schedules of epsilon, alpha and beta (module docstring)."""
+    def end_episode(self, robot: int | None = None) -> None:
+        """Advance the per-episode schedules of epsilon, alpha and beta (module docstring).
+        ``robot``: on the batched path, the robot (index into ``act_batch``'s batch) whose
+        episode ended; its loop history is dropped."""
         self._flush_pending()  # a truncated episode's pending n-step targets bootstrap
         self.episodes += 1
         self._option = None
-        self._loop_states.clear()
-        self._loop_run = (0, 0)
+        self._loop = _LoopHistory()
+        if robot is not None:
+            self._robot_loops.pop(int(robot), None)
         e = self.episodes
         self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
@@ -750,6 +819,14 @@ class HybridQAgent:
             arrays.update({f"normalizer/{k}": v for k, v in self.normalizer.get_state().items()})
         if self.replay is not None:
             arrays.update({f"replay/{k}": v for k, v in self.replay.get_state().items()})
+        if self._robot_loops:  # batched checkpoints are taken mid-episode
+            robots = sorted(self._robot_loops)
+            loops = [self._robot_loops[r] for r in robots]
+            arrays["loops/robots"] = np.array(robots, dtype=np.int64)
+            arrays["loops/lengths"] = np.array([len(h.states) for h in loops], dtype=np.int64)
+            arrays["loops/runs"] = np.array([h.run for h in loops], dtype=np.int64).reshape(-1, 2)
+            arrays["loops/states"] = np.array([f for h in loops for f in h.states],
+                                              dtype=float).reshape(-1, self.obs_dim)
         return save_npz(path, arrays)
 
     @classmethod
@@ -782,6 +859,8 @@ class HybridQAgent:
             agent.episodes, agent.steps = int(counters["episodes"]), int(counters["steps"])
             agent.q_table = np.asarray(arrays["q_table"], dtype=float).copy()
             agent.visit_counts = np.asarray(arrays["visit_counts"], dtype=float).copy()
+            if "loops/robots" in arrays:
+                agent._robot_loops = _loops_from_arrays(arrays, agent.obs_dim, path)
         except CheckpointError:
             raise
         except (KeyError, TypeError, ValueError) as exc:

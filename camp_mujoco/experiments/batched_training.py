@@ -18,20 +18,22 @@ this one. In order:
    quantizer's mini-batch update, see `HybridQAgent.learn_batch`). Each robot explores and
    learns with the epsilon and alpha of its own episode index, the values that episode has
    in the per-sample loop (`HybridQAgent.schedules`): counting finished episodes instead
-   would run the schedules ahead, since short (colliding) episodes finish first. Then for
-   every robot whose episode ended (terminated or truncated; truncation bootstraps), in
-   robot order: ``agent.end_episode()`` (the agent's counters and SVQ / SOM step) and, while fewer than ``training.episodes`` episodes were started, a new
-   episode on that robot (a reset with its episode seed). Robots without an episode idle at
-   the end. The run ends when every started episode has ended;
+   would run the schedules ahead, since short (colliding) episodes finish first; with
+   loop splits each robot has its own loop history (``robot=`` of ``learn_batch``). Then
+   for every robot whose episode ended (terminated or truncated; truncation bootstraps),
+   in robot order: ``agent.end_episode(robot=i)`` (the agent's counters, SVQ / SOM step,
+   the robot's loop history) and, while fewer than ``training.episodes`` episodes were
+   started, a new episode on that robot (a reset with its episode seed). Robots without an
+   episode idle at the end. The run ends when every started episode has ended;
 4. after a step in which the count of finished episodes passed a multiple of ``eval_every``:
-   a greedy evaluation on the fixed starts in a single ``CampNav-v0`` (the protocol of
-   ``training.train``, `evaluation.evaluate`), one curve row whose ``episode`` is the
+   a greedy evaluation on the fixed starts (the protocol of ``training.train``,
+   `training.curve_evaluation`: the single env's numbers, in a vector env), one curve row whose ``episode`` is the
    finished count at that step (it may exceed the multiple by up to N - 1); likewise a
    checkpoint after ``checkpoint_every``;
 5. the end as ``training.train``.
 
-Checkpoints hold the agent and, per robot, its episode index, return so far and the actions
-of its current episode; resuming resets each robot with its episode seed and replays those
+Checkpoints hold the agent (with the robots' loop histories) and, per robot, its episode
+index, return so far and the actions of its current episode; resuming resets each robot with its episode seed and replays those
 actions (the env is deterministic), so a resumed run gives exactly the Q-table, codebook and
 curve of an uninterrupted one with the same N (tested). A different N is another run: the
 episodes interleave differently. Decisions count only robots in an episode.
@@ -50,21 +52,19 @@ from tqdm.auto import tqdm
 from camp_mujoco.agents import CheckpointError
 from camp_mujoco.experiments.config import ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
-from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, check_same_config,
-                                              curve_row, episode_seed, greedy_policy, make_env,
+from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, SENSING_KWARGS,
+                                              VECTOR_ENV_ID, check_same_config,
+                                              curve_evaluation, curve_row, episode_seed,
+                                              greedy_policy, make_env,
                                               open_training_checkpoint, save_checkpoint,
                                               write_curve, write_final_outputs, write_json)
 from camp_mujoco.files.atomic import remove_stale_temporaries
 
 __all__ = ["train_batched", "make_vector_env", "check_batched_config", "VECTOR_ENV_ID"]
 
-#: The one env id with a native vector env.
-VECTOR_ENV_ID = "camp_mujoco/CampNav-v0"
-#: env.kwargs of the single env that the vector env lacks (local sensing: lidar, masks).
-SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin", "empty_mask")
 #: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
 UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0,
-                           "loop_split": False, "n_step": 1}
+                           "n_step": 1}
 _IDLE = -1
 
 
@@ -279,9 +279,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
                 "batched": {"n_envs": n_envs, "next_episode": next_episode,
                             "robots": robots.to_json()}}
 
-    def greedy_eval(trajectories: bool = False):
-        return evaluate(greedy_policy(agent, eval_env), eval_env, starts,
-                        return_trajectories=trajectories)
+    curve_eval = curve_evaluation(config, agent, starts, eval_env)
 
     t_call = time.perf_counter()
     wall0 = counters["wall_s"]
@@ -299,13 +297,14 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
         next_obs, reward, terminated, truncated, _ = env.step(actions)
         rows = np.flatnonzero(active)
         agent.learn_batch(obs[rows], actions[rows], reward[rows], next_obs[rows],
-                          terminated[rows], episode=robots.episode[rows])  # truncation bootstraps
+                          terminated[rows], episode=robots.episode[rows],
+                          robot=rows)  # truncation bootstraps
         robots.ret[rows] += reward[rows]
         robots.record(actions)
         ended = active & (terminated | truncated)
         before = agent.episodes
         for i in np.flatnonzero(ended).tolist():
-            agent.end_episode()
+            agent.end_episode(robot=i)
             counters["returns_since_eval"].append(float(robots.ret[i]))
             if next_episode < tr.episodes:
                 robots.episode[i] = next_episode
@@ -324,7 +323,7 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
         bar.update(done - before)
 
         if tr.eval_every and done // tr.eval_every > before // tr.eval_every:
-            summary = summarize(greedy_eval())
+            summary = summarize(curve_eval())
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
             curve.append(curve_row(done, summary, agent, counters))
             counters["returns_since_eval"] = []
@@ -344,7 +343,8 @@ def train_batched(config: RunConfig, out_dir: str | os.PathLike, n_envs: int,
         eval_env.close()
         return {}
 
-    metrics, trajectories = greedy_eval(trajectories=True)
+    metrics, trajectories = evaluate(greedy_policy(agent, eval_env), eval_env, starts,
+                                     return_trajectories=True)
     summary = summarize(metrics)
     counters["wall_s"] = wall0 + time.perf_counter() - t_call
     save_checkpoint(out / FINAL_AGENT, agent, loop_state())

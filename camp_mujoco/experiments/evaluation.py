@@ -16,6 +16,13 @@ dB), and the throughput computed with `radio.link.serving_link` (the env's own d
 so the last sample equals the info's ``throughput_mbps``). `episode_metrics` turns them
 into the link metrics (mean and 5th-percentile throughput, outage, handover interruption).
 
+``evaluate_vector`` scores the same starts in one native vector env (`CampNavVectorEnv`,
+one robot per start, robot i bit for bit the single env from start i), for the learning
+curve's evaluations during training: the same episode metrics as ``evaluate`` except the
+throughput-based link metrics (NaN: the vector env keeps no per-tick path) and without
+trajectories, at a fraction of the cost (a failing policy runs every start to the decision
+limit, and ten single-env episodes of 1000 decisions dominated such a training run).
+
 ``save_trajectories`` / ``load_trajectories`` store the rollouts of an evaluation compactly
 (``final_trajectories.npz``: the starts and, per start, the positions thinned to at most
 `TRAJECTORY_POINTS` points, float32, first and last point kept), for figures drawn later.
@@ -29,7 +36,8 @@ import numpy as np
 
 from camp_mujoco.experiments.metrics import EpisodeMetrics, episode_metrics, iqm
 
-__all__ = ["evaluation_starts", "run_episode", "evaluate", "shortest_length_m", "summarize",
+__all__ = ["evaluation_starts", "run_episode", "evaluate", "evaluate_vector",
+           "shortest_length_m", "summarize", "EPISODE_INFO_KEYS",
            "path_throughput_mbps", "LINK_SUMMARY_FIELDS",
            "save_trajectories", "load_trajectories", "thin_trajectory", "TRAJECTORIES",
            "TRAJECTORY_POINTS"]
@@ -44,6 +52,10 @@ Start = tuple[float, float, float]
 #: Link-metric keys `summarize` adds (means over episodes of the `EpisodeMetrics` fields).
 LINK_SUMMARY_FIELDS = ("mean_throughput_mbps", "mean_p5_throughput_mbps", "mean_outage_s",
                        "mean_handover_interruption_s")
+#: The info entries `episode_metrics` reads (all `evaluate_vector` keeps of a step's info).
+EPISODE_INFO_KEYS = ("reward_delay", "reward_signal", "reward_handover", "handovers",
+                     "distance_m", "time_s", "is_success", "collided",
+                     "path_serving_rsrp_dbm", "path_dt_s")
 #: Largest |map RSRP - reported serving RSRP| [dB] accepted when identifying the serving cell.
 _SERVING_MATCH_DB = 1e-6
 
@@ -197,6 +209,50 @@ def evaluate(policy: Callable, env, starts: Sequence[Start], max_steps: int | No
         metrics.append(episode_metrics(infos, shortest_length_m=_lengths(layout, start)))
         trajectories.append(trajectory)
     return (metrics, trajectories) if return_trajectories else metrics
+
+
+def evaluate_vector(policy: Callable, env, starts: Sequence[Start]) -> list[EpisodeMetrics]:
+    """``evaluate`` from each start (same order) in one native vector env of
+    ``len(starts)`` robots, robot i from start i, until every robot's episode has ended.
+
+    Args:
+        policy: batched policy: observations (m, d) of the m robots still in their episode
+            (in robot order) -> m actions. For equal metrics with ``evaluate`` it must act
+            on each row as the single-env policy acts on that observation (e.g. a row-wise
+            ``agent.greedy_action``).
+        env: a `CampNavVectorEnv` (``gym.make_vec(..., vectorization_mode=
+            "vector_entry_point")``) with ``num_envs == len(starts)`` and the decision limit
+            of the single env that ``evaluate`` would use.
+        starts: (x, y, yaw) poses, as for ``evaluate``.
+
+    Returns the `EpisodeMetrics` of ``evaluate`` for the same policy and starts, equal
+    field by field (tested), except the throughput-based link metrics
+    (``mean_throughput_mbps``, ``p5_throughput_mbps``, ``outage_time_s``: NaN, the vector
+    env reports no per-tick path). No trajectories.
+    """
+    env = getattr(env, "unwrapped", env)
+    n = len(starts)
+    if getattr(env, "num_envs", None) != n:
+        raise ValueError(f"the vector env has {getattr(env, 'num_envs', None)} robots but "
+                         f"there are {n} starts")
+    if n == 0:
+        return []
+    obs, _ = env.reset(options={"start": np.asarray(starts, dtype=float).reshape(n, 3)})
+    episodes: list[list[dict]] = [[] for _ in range(n)]
+    running = np.ones(n, dtype=bool)
+    actions = np.zeros(n, dtype=np.int64)  # robots past their episode's end: ignored
+    while running.any():
+        rows = np.flatnonzero(running)
+        actions[:] = 0
+        actions[rows] = np.asarray(policy(obs[rows])).reshape(-1)
+        obs, _, terminated, truncated, info = env.step(actions)
+        columns = [(key, info[key]) for key in EPISODE_INFO_KEYS]
+        for i in rows.tolist():
+            episodes[i].append({key: value[i] for key, value in columns})
+        running &= ~(terminated | truncated)
+    layout = env.layout
+    return [episode_metrics(infos, shortest_length_m=_lengths(layout, start))
+            for infos, start in zip(episodes, starts)]
 
 
 def summarize(metrics: Sequence[EpisodeMetrics]) -> dict:

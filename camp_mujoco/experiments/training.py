@@ -8,8 +8,10 @@
 2. env and agent from the config (or, when resuming, the agent from ``checkpoint.npz``);
 3. the loop: per episode ``act -> env.step -> observe`` until the episode ends, then
    ``end_episode``; every ``eval_every`` episodes a greedy evaluation on the fixed starts
-   adds a row to the learning curve (``curve.csv``); every ``checkpoint_every`` episodes the
-   agent and the loop state go into ``checkpoint.npz``;
+   adds a row to the learning curve (``curve.csv``; `curve_evaluation`: in the native
+   vector env, one robot per start, when the env has one, with the same numbers as the
+   single env); every ``checkpoint_every`` episodes the agent and the loop state go into
+   ``checkpoint.npz``;
 4. the end: ``agent.npz`` (final agent + loop state), ``curve.csv``, ``final_eval.json``
    (per-start metrics and aggregates), ``final_trajectories.npz`` (the final greedy
    rollouts, thinned) and ``config.json`` (resolved configuration).
@@ -46,16 +48,21 @@ from tqdm.auto import tqdm
 from camp_mujoco.agents import CheckpointError, HybridQAgent
 from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
 from camp_mujoco.experiments.config import ConfigError, RunConfig
-from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluation_starts,
-                                                save_trajectories, summarize)
+from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluate_vector,
+                                                evaluation_starts, save_trajectories, summarize)
 from camp_mujoco.files.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
-__all__ = ["train", "train_episode", "greedy_policy", "episode_seed", "make_env", "load_checkpoint",
+__all__ = ["train", "train_episode", "greedy_policy", "curve_evaluation", "episode_seed",
+           "make_env", "load_checkpoint", "VECTOR_ENV_ID", "SENSING_KWARGS",
            "save_checkpoint", "check_scenario", "check_training_state",
            "check_agent_fits_env", "curve_row", "open_training_checkpoint",
            "check_same_config", "write_curve", "write_json", "write_final_outputs",
            "CURVE_FIELDS", "CHECKPOINT", "FINAL_AGENT"]
 
+#: The one env id with a native vector env (`camp_mujoco.envs.camp_nav_vector`).
+VECTOR_ENV_ID = "camp_mujoco/CampNav-v0"
+#: env.kwargs of the single env that the vector env lacks (local sensing: lidar, masks).
+SENSING_KWARGS = ("observe_scan", "lidar", "action_mask", "mask_margin", "empty_mask")
 CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
 #: Every file a run writes into its directory.
@@ -98,6 +105,30 @@ def greedy_policy(agent, env):
         return agent.greedy_action
     masks = env.unwrapped.action_masks
     return lambda obs: agent.greedy_action(obs, masks())
+
+
+def curve_evaluation(config: RunConfig, agent, starts, eval_env):
+    """The learning curve's evaluation: a callable ``() -> list[EpisodeMetrics]`` of the
+    agent's greedy policy from ``starts``, as it is when called.
+
+    For `VECTOR_ENV_ID` without local sensing (`SENSING_KWARGS`) and an agent without
+    action masks it runs `evaluation.evaluate_vector` in a native vector env of one robot
+    per start (made here), with a row-wise ``agent.greedy_action`` as the policy: the
+    success, return and every other metric of ``evaluate`` in ``eval_env``, bit for bit
+    (tested), except the throughput-based link metrics (NaN), which no curve column reads,
+    in about a third of the time. Otherwise ``evaluate`` in ``eval_env``. The run's final
+    evaluation (``final_eval.json``, trajectories, link metrics) is always ``evaluate``."""
+    vector = (config.env.id == VECTOR_ENV_ID and not getattr(agent, "use_action_mask", False)
+              and all(config.env.kwargs.get(key) in (None, False) for key in SENSING_KWARGS))
+    if not vector:
+        return lambda: evaluate(greedy_policy(agent, eval_env), eval_env, starts)
+    vec_env = gym.make_vec(config.env.id, num_envs=len(starts),
+                           vectorization_mode="vector_entry_point", **config.env.make_kwargs())
+
+    def rows(obs):
+        return np.array([agent.greedy_action(o) for o in obs], dtype=np.int64)
+
+    return lambda: evaluate_vector(rows, vec_env, starts)
 
 
 def train_episode(agent, env, seed: int) -> tuple[float, int]:
@@ -363,9 +394,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         return {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
                 "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
 
-    def greedy_eval(trajectories: bool = False):
-        return evaluate(greedy_policy(agent, eval_env), eval_env, starts,
-                        return_trajectories=trajectories)
+    curve_eval = curve_evaluation(config, agent, starts, eval_env)
 
     # -- the loop
     t_call = time.perf_counter()
@@ -383,7 +412,7 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         done = episode + 1
 
         if tr.eval_every and done % tr.eval_every == 0:
-            summary = summarize(greedy_eval())
+            summary = summarize(curve_eval())
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
             curve.append(curve_row(done, summary, agent, counters))
             counters["returns_since_eval"] = []
@@ -401,7 +430,8 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     # -- final artefacts
     if start_episode >= tr.episodes and not ckpt.exists():  # pragma: no cover - defensive
         save_checkpoint(ckpt, agent, loop_state(agent.episodes))
-    metrics, trajectories = greedy_eval(trajectories=True)
+    metrics, trajectories = evaluate(greedy_policy(agent, eval_env), eval_env, starts,
+                                     return_trajectories=True)
     summary = summarize(metrics)
     counters["wall_s"] = wall0 + time.perf_counter() - t_call
     save_checkpoint(out / FINAL_AGENT, agent, loop_state(agent.episodes))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from camp_mujoco.agents import AgentConfigError, HybridQAgent, make_quantizer
+from camp_mujoco.agents import AgentConfigError, HybridQAgent, ObservationError, make_quantizer
 from camp_mujoco.agents.quantizers import Split
 
 BOX = spaces.Box(0.0, 10.0, shape=(2,), dtype=np.float64)
@@ -120,10 +120,56 @@ def test_loop_split_needs_a_quantizer_that_splits_at_states():
         make_quantizer("voda", dim=2, K_max=8, loop_reserve=8)
 
 
-def test_the_batched_path_refuses_loop_splits():
-    agent, _ = _cycling_agent()
-    with pytest.raises(AgentConfigError, match="loop_split"):
-        agent.check_batchable()
+def _bounce_batch(agent, decisions, cycling=(True, False), x=None):
+    """Robots side by side on the batched path, from ``x`` (N, 2) or the cell boundary:
+    robot i bounces across it when ``cycling[i]``, else walks north (no cycle); returns
+    the last states."""
+    if x is None:
+        x = np.array([[4.5, 1.0 + 2.0 * i] for i in range(len(cycling))])
+    for _ in range(decisions):
+        a = agent.act_batch(x, explore=True)
+        step = np.where(a == EAST, 1.0, -1.0)[:, None] * np.array([[1.0, 0.0]])
+        x2 = np.where(np.array(cycling)[:, None], x + step, x + np.array([[0.0, 0.6]]))
+        agent.learn_batch(x, a, np.full(len(x), -1.0), x2, np.zeros(len(x), dtype=bool),
+                          robot=np.arange(len(x)))
+        x = x2
+    return x
+
+
+def test_the_batched_path_splits_a_robots_persistent_cycle_as_per_sample():
+    one, q_one = _cycling_agent(loop_patience=6)
+    _bounce(one, 7)
+    batched, q_batched = _cycling_agent(loop_patience=6)
+    batched.check_batchable()  # loop splits have a batched path
+    _bounce_batch(batched, 7)
+    assert q_batched.K == q_one.K == 4 and q_batched.n_loop_splits == 2
+    np.testing.assert_allclose(np.sort(q_batched.mu[2:, 0]), np.sort(q_one.mu[2:, 0]))
+
+
+def test_batched_loop_histories_are_per_robot_and_end_with_the_episode():
+    # two robots that each bounce: their histories do not mix (each closes its own cycle)
+    agent, q = _cycling_agent(loop_patience=6, loop_reserve=4)
+    x = _bounce_batch(agent, 5, cycling=(True, True))  # 4 closures each
+    assert q.K == 2 and set(agent._robot_loops) == {0, 1}
+    agent.end_episode(robot=0)  # robot 0's episode ended: its history is gone
+    assert set(agent._robot_loops) == {1}
+    _bounce_batch(agent, 2, cycling=(False, True), x=x)  # robot 1 reaches 6; 0 walks off
+    assert q.n_loop_splits == 2
+    with pytest.raises(ObservationError, match="robot="):
+        agent.learn_batch(np.zeros((1, 2)), [0], [0.0], np.zeros((1, 2)), [False])
+
+
+def test_batched_loop_histories_survive_a_checkpoint(tmp_path):
+    agent, q = _cycling_agent(loop_patience=6)
+    x = _bounce_batch(agent, 4)  # mid-cycle: 3 closures so far
+    loaded = HybridQAgent.load(agent.save(tmp_path / "a.npz"))
+    assert {r: (len(h.states), h.run) for r, h in loaded._robot_loops.items()} == \
+        {r: (len(h.states), h.run) for r, h in agent._robot_loops.items()}
+    assert agent._robot_loops[0].run == (2, 3)
+    for a in (agent, loaded):
+        _bounce_batch(a, 3, x=x)
+    assert loaded.quantizer.n_loop_splits == agent.quantizer.n_loop_splits == 2
+    np.testing.assert_array_equal(loaded.quantizer.mu, agent.quantizer.mu)
 
 
 def test_loop_state_survives_save_and_load(tmp_path):

@@ -18,6 +18,10 @@ SMALL = {"oda": ["quantizer.params.K_max=12", "quantizer.params.max_level_steps=
                  "quantizer.params.T_min=20.0"],
          "voda": ["quantizer.params.K_max=30", "quantizer.params.anneal_K_max=4",
                   "quantizer.params.max_level_steps=40", "quantizer.params.T_min=20.0"],
+         "voda_loop": ["quantizer.params.K_max=30", "quantizer.params.anneal_K_max=4",
+                       "quantizer.params.loop_reserve=10", "quantizer.params.max_level_steps=40",
+                       "quantizer.params.T_min=20.0", "agent.loop_patience=2",
+                       "agent.loop_tol=0.6", "agent.epsilon=0.1", "agent.epsilon_min=0.1"],
          "grid": ["quantizer.params.bins=[4, 4]"]}
 
 
@@ -77,7 +81,7 @@ def test_same_seed_same_numbers_and_another_seed_differs(tmp_path):
         not np.array_equal(a.q_table, c.q_table)
 
 
-@pytest.mark.parametrize("name", ["oda", "voda", "grid"])
+@pytest.mark.parametrize("name", ["oda", "voda", "voda_loop", "grid"])
 def test_resume_mid_episode_equals_uninterrupted(tmp_path, name):
     config = _config(name)
     full = train_batched(config, tmp_path / "full", 5, progress=False)
@@ -93,6 +97,9 @@ def test_resume_mid_episode_equals_uninterrupted(tmp_path, name):
     np.testing.assert_array_equal(a.visit_counts, b.visit_counts)
     np.testing.assert_array_equal(a.quantizer.mu, b.quantizer.mu)
     assert a.rng.bit_generator.state == b.rng.bit_generator.state
+    if name == "voda_loop":  # settings under which cycles split, before and after the stop
+        assert agent.quantizer.n_loop_splits < a.quantizer.n_loop_splits == b.quantizer.n_loop_splits
+        assert any(len(h.states) > 1 for h in agent._robot_loops.values())
     assert _curve(tmp_path / "full" / "curve.csv") == _curve(part / "curve.csv")
     assert full["per_start"] == resumed["per_start"]
     assert full["train_decisions"] == resumed["train_decisions"]

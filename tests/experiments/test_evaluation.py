@@ -130,3 +130,60 @@ def test_path_throughput_on_the_mujoco_env():
     for info in infos:
         assert info["path_throughput_mbps"][-1] == pytest.approx(info["throughput_mbps"],
                                                                  abs=1e-9)
+
+
+def _toward_goal(scenario: str):
+    """The heading (of 8) nearest the straight line to the goal: collides on a rack or arrives."""
+    goal = load_scenario(scenario).layout.goal
+    return lambda obs: int(round(np.arctan2(goal.y - obs[1], goal.x - obs[0]) / (np.pi / 4))) % 8
+
+
+def _shuttle(obs):
+    """East on even metres of x, west on odd ones: a cycle that runs to the decision limit."""
+    return 0 if int(obs[0]) % 2 == 0 else 4
+
+
+@pytest.mark.parametrize("scenario", ["open_hall", "thesis"])
+@pytest.mark.parametrize("kind", ["toward_goal", "shuttle"])
+def test_evaluate_vector_equals_evaluate(scenario, kind):
+    """Every metric but the throughput-based ones, bit for bit, over arrivals, collisions,
+    handovers and time-outs (the mix is asserted, so the comparison covers each)."""
+    from dataclasses import asdict
+
+    from camp_mujoco.experiments.evaluation import evaluate_vector
+
+    limit = 80
+    env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario, max_episode_steps=limit)
+    vec = gym.make_vec("camp_mujoco/CampNav-v0", num_envs=6, scenario=scenario,
+                       vectorization_mode="vector_entry_point", max_episode_steps=limit)
+    starts = evaluation_starts(env, 6, 3)
+    one = _toward_goal(scenario) if kind == "toward_goal" else _shuttle
+    seen = []
+    single = evaluate(one, env, starts)
+    vector = evaluate_vector(lambda obs: np.array([one(o) for o in obs]), vec, starts)
+    assert len(vector) == len(single) == 6
+    for a, b in zip(single, vector):
+        expected, got = asdict(a), asdict(b)
+        for key in ("mean_throughput_mbps", "p5_throughput_mbps", "outage_time_s"):
+            assert np.isfinite(expected.pop(key)) and np.isnan(got.pop(key))
+        np.testing.assert_equal(got, expected)  # NaN == NaN (relative length of a failure)
+        seen.append((a.success, a.collision, a.decisions == limit, a.handovers > 0))
+    if kind == "shuttle":
+        assert all(timeout for _, _, timeout, _ in seen)
+    elif scenario == "open_hall":
+        assert any(s[0] for s in seen) and any(s[1] for s in seen)
+    else:
+        assert any(s[3] for s in seen) and any(s[1] for s in seen)
+    # a second call starts afresh from the same starts
+    again = evaluate_vector(lambda obs: np.array([one(o) for o in obs]), vec, starts)
+    assert [m.full_return for m in again] == [m.full_return for m in vector]
+    env.close()
+
+
+def test_evaluate_vector_needs_one_robot_per_start():
+    from camp_mujoco.experiments.evaluation import evaluate_vector
+
+    vec = gym.make_vec("camp_mujoco/CampNav-v0", num_envs=3, scenario="thesis",
+                       vectorization_mode="vector_entry_point")
+    with pytest.raises(ValueError, match="3 robots but there are 2 starts"):
+        evaluate_vector(_shuttle, vec, evaluation_starts("thesis", 2, 0))

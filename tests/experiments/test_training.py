@@ -212,3 +212,33 @@ def test_masked_learner_trains_on_the_lidar_mask(tmp_path):
     assert not any(s["collision"] for s in final["per_start"])
     with pytest.raises(ConfigError, match="env.kwargs.action_mask = true"):
         train(load_config("grid", masked), tmp_path / "unmasked", progress=False)
+
+
+@pytest.mark.parametrize("path", ["per_sample", "batched"])
+def test_curve_evaluations_in_the_vector_env_equal_the_single_env(tmp_path, monkeypatch, path):
+    """The curve's evaluations run in a native vector env (`curve_evaluation`); with that
+    switched off (the env id no longer the vector env's) every curve number is the same.
+    (The rows' returns differ from each other: the policy changes between evaluations;
+    `test_evaluation` covers arrivals, collisions and handovers.)"""
+    from camp_mujoco.experiments import training
+    from camp_mujoco.experiments.batched_training import train_batched
+
+    overrides = ["training.episodes=30", "training.eval_every=5", "training.eval_starts=4",
+                 "training.checkpoint_every=0", 'env.scenario="open_hall"']
+    config = load_config("grid", overrides)
+
+    def run(out):
+        if path == "batched":
+            return train_batched(config, out, 4, progress=False)
+        return train(config, out, progress=False)
+
+    calls = []
+    real = training.evaluate_vector
+    monkeypatch.setattr(training, "evaluate_vector", lambda *a: calls.append(1) or real(*a))
+    fast = run(tmp_path / "vector")
+    assert len(calls) == 6  # one per curve row
+    monkeypatch.setattr(training, "VECTOR_ENV_ID", "not/this-one")
+    slow = run(tmp_path / "single")
+    assert len(calls) == 6
+    assert _curve(tmp_path / "vector" / "curve.csv") == _curve(tmp_path / "single" / "curve.csv")
+    assert fast["summary"] == slow["summary"]
