@@ -613,8 +613,10 @@ class HybridQAgent:
         episode would in the per-sample loop; None: ``self.epsilon`` for all. For N = 1
         these are exactly the draws of ``act``, so one robot's batched training is the
         per-sample one. Without
-        ``explore``: ``greedy_actions``. Options the batched path lacks (held actions,
-        action masks, replayed Q updates) raise ``AgentConfigError``.
+        ``explore``: ``greedy_actions``. Which robots acted greedily (not exploring, no
+        count bonus) is kept for loop detection in the next ``learn_batch``. Options the
+        batched path lacks (held actions, action masks, replayed Q updates, n-step
+        targets) raise ``AgentConfigError``.
         """
         self.check_batchable()
         x = self._check_batch(obs)
