@@ -70,6 +70,18 @@ codevector (a ``Split`` child: a copy of its cell's Q row), and the history rest
 quantizer's docstring for why this breaks the cycle. On the batched path each robot keeps
 its own history (``learn_batch(..., robot=rows)``, dropped by ``end_episode(robot=i)``).
 
+Conflict splits (``conflict_split``; needs ``split_at``, i.e. ``voda``): on a frozen codebook
+the agent counts, per (cell j, action a, other cell k), the one-step transitions from j
+under a that land in k, and sums the states they left from. Every ``conflict_every``
+episodes from episode ``conflict_start`` on, a pair of cells whose greedy actions lead into
+each other (k is the most frequent other cell reached from j under j's greedy action, and
+j from k under k's, each at least ``conflict_min`` times) is a greedy conflict: a robot
+that crosses their boundary can be sent back and forth. Each side's mean crossing state
+goes to ``quantizer.split_at`` (a ``Split`` child: a copy of its cell's Q row), within the
+quantizer's loop reserve. Unlike loop splits this needs no cycle to have been run: the
+conflict is read off the crossings, which exploration does not hide. The counts restart
+whenever the codebook changes. Per sample only.
+
 Greedy probes (``greedy_every = g >= 2``): every g-th training episode (episode index e with
 e % g == g - 1) runs at epsilon 0: the agent acts greedily from a training start and learns
 as always. A greedy cycle that exploration would break at random (and the loop detector
@@ -186,6 +198,10 @@ class HybridQAgent:
     greedy_every : int, 0 or >= 2   every n-th training episode a greedy probe (0: none)
     n_step : int >= 1               length of the Q targets [transitions] (1: one-step)
     n_step_cut : bool               cut n-step returns at non-greedy actions (Watkins)
+    conflict_split : bool           split the crossing regions of greedy conflicts
+    conflict_every : int >= 1       episodes between conflict checks
+    conflict_min : int >= 1         crossings each way before a pair counts as a conflict
+    conflict_start : int >= 0       first episode index of a conflict check
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -195,7 +211,9 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True, seed=0):
+                 loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
+                 conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
+                 seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -273,6 +291,18 @@ class HybridQAgent:
         if not isinstance(n_step_cut, (bool, np.bool_)):
             raise AgentConfigError(f"n_step_cut must be a bool, got {n_step_cut!r}")
         self.n_step_cut = bool(n_step_cut)
+        if not isinstance(conflict_split, (bool, np.bool_)):
+            raise AgentConfigError(f"conflict_split must be true or false, got {conflict_split!r}")
+        self.conflict_split = bool(conflict_split)
+        self.conflict_every = check_int("conflict_every", conflict_every, minimum=1)
+        self.conflict_min = check_int("conflict_min", conflict_min, minimum=1)
+        self.conflict_start = check_int("conflict_start", conflict_start, minimum=0)
+        if self.conflict_split and not hasattr(quantizer, "split_at"):
+            raise AgentConfigError(f"conflict_split needs a quantizer that can split at given "
+                                   f"states (voda), got {quantizer.name!r}")
+        if self.conflict_split and (self.hold_action or self.n_step > 1):
+            raise AgentConfigError("conflict_split counts one-step crossings; it does not "
+                                   "combine with hold_action or n_step > 1")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -299,6 +329,7 @@ class HybridQAgent:
         self._loop = _LoopHistory()  # the per-sample episode's loop history
         self._robot_loops: dict[int, _LoopHistory] = {}  # the batched path's, per robot
         self._greedy_rows = np.zeros(0, dtype=bool)  # which robots the last act_batch had greedy
+        self._crossings: tuple[np.ndarray, np.ndarray] | None = None  # conflict splits' counts
         self._pending: deque = deque()  # n-step: (x, a, r, greedy, next mask), oldest first
         self._pending_boot = None  # n-step: (next state, its allowed mask) of the newest
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
@@ -416,6 +447,7 @@ class HybridQAgent:
         if events:
             self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events,
                                                           fresh_value=self.q_init)
+            self._crossings = None  # counted on cells that no longer exist as they were
         if self.q_table.shape[0] != self.quantizer.K:  # pragma: no cover - invariant
             raise RuntimeError(f"Q-table has {self.q_table.shape[0]} rows but quantizer K={self.quantizer.K}")
 
@@ -475,6 +507,8 @@ class HybridQAgent:
                 td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
             else:
                 td = self._td(k, a, float(reward), k2, terminated, allowed, x)
+            if self.conflict_split and k2 != k:
+                self._count_crossing(k, a, k2, self._features(x))
         if self.replay is not None:
             self.replay.add(x, a, reward, x2, terminated, priority=abs(td))
             if self.replay_batch and len(self.replay) >= self.replay_batch:
@@ -537,6 +571,42 @@ class HybridQAgent:
         hist[:] = [f2]
         loop.run = (0, 0)
 
+    def _count_crossing(self, k: int, a: int, k2: int, f: np.ndarray) -> None:
+        """Count a transition from cell k under action a into another cell k2, and add up
+        the states it left from (conflict splits; only on a frozen codebook)."""
+        if not getattr(self.quantizer, "done", True) or getattr(self.quantizer, "track_step", 0.0) > 0:
+            return
+        if self._crossings is None:
+            K = self.q_table.shape[0]
+            self._crossings = (np.zeros((K, self.n_actions, K)),
+                               np.zeros((K, self.n_actions, K, f.size)))
+        counts, sums = self._crossings
+        counts[k, a, k2] += 1.0
+        sums[k, a, k2] += f
+
+    def _conflict_splits(self) -> None:
+        """Split the crossing regions of greedy conflicts (module docstring)."""
+        if self._crossings is None:
+            return
+        counts, sums = self._crossings
+        K = counts.shape[0]
+        cells = np.arange(K)
+        greedy = np.argmax(self.q_table, axis=1)
+        under_greedy = counts[cells, greedy]                      # (K, K) crossings
+        succ = under_greedy.argmax(axis=1)
+        seen = under_greedy[cells, succ] >= self.conflict_min
+        states = []
+        for j in np.flatnonzero(seen).tolist():
+            k = int(succ[j])
+            if k > j and seen[k] and succ[k] == j:
+                for a, b in ((j, k), (k, j)):
+                    states.append(sums[a, greedy[a], b] / counts[a, greedy[a], b])
+        if states:
+            events = self.quantizer.split_at(np.array(states))
+            if events:
+                self._apply(events)
+                self._version += 1
+
     # ------------------------------------------------------------------ batched API
     def _check_batch(self, obs, what="obs") -> np.ndarray:
         x = np.asarray(obs, dtype=float)
@@ -552,7 +622,8 @@ class HybridQAgent:
         unsupported = [name for name, on in (("hold_action", self.hold_action),
                                              ("replay_batch > 0", self.replay_batch > 0),
                                              ("use_action_mask", self.use_action_mask),
-                                             ("n_step > 1", self.n_step > 1)) if on]
+                                             ("n_step > 1", self.n_step > 1),
+                                             ("conflict_split", self.conflict_split)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -772,6 +843,9 @@ class HybridQAgent:
         self._flush_pending()  # a truncated episode's pending n-step targets bootstrap
         self.episodes += 1
         self._option = None
+        if self.conflict_split and self.episodes % self.conflict_every == 0 \
+                and self.episodes >= self.conflict_start:
+            self._conflict_splits()
         self._loop = _LoopHistory()
         if robot is not None:
             self._robot_loops.pop(int(robot), None)
@@ -795,6 +869,8 @@ class HybridQAgent:
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
             "loop_patience": self.loop_patience, "greedy_every": self.greedy_every,
             "n_step": self.n_step, "n_step_cut": self.n_step_cut,
+            "conflict_split": self.conflict_split, "conflict_every": self.conflict_every,
+            "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
             "seed": self.seed,
         }
 
@@ -821,6 +897,8 @@ class HybridQAgent:
             arrays.update({f"normalizer/{k}": v for k, v in self.normalizer.get_state().items()})
         if self.replay is not None:
             arrays.update({f"replay/{k}": v for k, v in self.replay.get_state().items()})
+        if self._crossings is not None:
+            arrays["conflicts/counts"], arrays["conflicts/sums"] = self._crossings
         if self._robot_loops:  # batched checkpoints are taken mid-episode
             robots = sorted(self._robot_loops)
             loops = [self._robot_loops[r] for r in robots]
@@ -861,6 +939,14 @@ class HybridQAgent:
             agent.episodes, agent.steps = int(counters["episodes"]), int(counters["steps"])
             agent.q_table = np.asarray(arrays["q_table"], dtype=float).copy()
             agent.visit_counts = np.asarray(arrays["visit_counts"], dtype=float).copy()
+            if "conflicts/counts" in arrays:
+                counts = np.asarray(arrays["conflicts/counts"], dtype=float).copy()
+                sums = np.asarray(arrays["conflicts/sums"], dtype=float).copy()
+                if counts.shape != (quant.K, agent.n_actions, quant.K) or \
+                        sums.shape != counts.shape + (agent.obs_dim,) or (counts < 0).any():
+                    raise CheckpointError(f"{path}: inconsistent conflict counts {counts.shape} "
+                                          f"/ sums {sums.shape} for K={quant.K}")
+                agent._crossings = (counts, sums)
             if "loops/robots" in arrays:
                 agent._robot_loops = _loops_from_arrays(arrays, agent.obs_dim, path)
         except CheckpointError:

@@ -353,3 +353,55 @@ def test_bad_n_step(kwargs, message):
 def test_n_step_has_no_batched_path():
     with pytest.raises(AgentConfigError, match="n_step > 1"):
         _chain_agent(n_step=2).check_batchable()
+
+
+# ------------------------------------------------------------------ conflict splits
+# (``conflict_split``: two cells whose greedy actions lead into each other get a codevector
+# at each side's mean crossing state, whether or not a greedy cycle was ever run)
+
+
+def _conflicting_agent(**kw):
+    q = _frozen([[2.0, 5.0], [8.0, 5.0]], loop_reserve=4)
+    agent = HybridQAgent(BOX, spaces.Discrete(2), q, epsilon=0.0, epsilon_min=0.0, vq_every=0,
+                         alpha=1e-9, conflict_split=True, conflict_every=1, **kw)
+    agent.q_table[:] = [[10.0, 0.0], [0.0, 10.0]]  # left says east, right says west
+    return agent, q
+
+
+def test_a_greedy_conflict_splits_at_the_mean_crossing_states():
+    agent, q = _conflicting_agent(conflict_min=3)
+    for x0 in (4.4, 4.5, 4.6):  # three crossings each way, in separate short episodes
+        agent.observe([x0, 5.0], EAST, -1.0, [x0 + 1.0, 5.0], False)
+        agent.observe([x0 + 1.0, 5.0], WEST, -1.0, [x0, 5.0], False)
+        assert q.K == 2
+    agent.end_episode()
+    assert q.K == 4 and q.n_loop_splits == 2
+    np.testing.assert_allclose(np.sort(q.mu[2:, 0]), [4.5, 5.5])
+    assert agent._crossings is None  # counts restart on the new partition
+
+
+def test_no_conflict_without_enough_crossings_or_when_one_side_leads_elsewhere(tmp_path):
+    agent, q = _conflicting_agent(conflict_min=4)
+    for x0 in (4.4, 4.5, 4.6):
+        agent.observe([x0, 5.0], EAST, -1.0, [x0 + 1.0, 5.0], False)
+        agent.observe([x0 + 1.0, 5.0], WEST, -1.0, [x0, 5.0], False)
+    agent.end_episode()
+    assert q.K == 2  # 3 < conflict_min crossings
+    loaded = HybridQAgent.load(agent.save(tmp_path / "a.npz"))  # the counts are kept
+    np.testing.assert_array_equal(loaded._crossings[0], agent._crossings[0])
+    np.testing.assert_array_equal(loaded._crossings[1], agent._crossings[1])
+    agent.q_table[1] = [10.0, 0.0]  # the right cell now says east: no conflict
+    agent.observe([4.5, 5.0], EAST, -1.0, [5.5, 5.0], False)
+    agent.end_episode()
+    assert q.K == 2
+
+
+def test_conflict_split_needs_a_splitting_quantizer_and_one_step_targets():
+    grid = make_quantizer("grid", low=[0, 0], high=[10, 10], bins=[2, 2])
+    with pytest.raises(AgentConfigError, match="conflict_split needs"):
+        HybridQAgent(BOX, spaces.Discrete(2), grid, conflict_split=True)
+    q = _frozen([[2.0, 5.0], [8.0, 5.0]], loop_reserve=4)
+    with pytest.raises(AgentConfigError, match="n_step"):
+        HybridQAgent(BOX, spaces.Discrete(2), q, conflict_split=True, n_step=3)
+    with pytest.raises(AgentConfigError, match="conflict_split"):
+        _conflicting_agent()[0].check_batchable()
