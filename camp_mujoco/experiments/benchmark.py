@@ -68,7 +68,7 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
 MASKED_LEARNERS = ("grid_K121", "oda", "voda")
 MASKED_PREFIX = "masked_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
-           "voda_cell",
+           "voda_cell", "voda_conflict",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS))
 #: Overrides that put a learner on the masked track.
@@ -80,7 +80,7 @@ GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
 #: Learners whose codebook is drawn (codevector-count curves, Voronoi figures).
-CODEBOOK_LEARNERS = ("oda", "voda", "voda_loop")
+CODEBOOK_LEARNERS = ("oda", "voda", "voda_loop", "voda_conflict")
 VQ_LEARNERS = (*CODEBOOK_LEARNERS, *MATCHED_BUDGETS)
 REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
 DEFAULT_OUT = "camp_results/benchmark"
