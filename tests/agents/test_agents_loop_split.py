@@ -405,3 +405,18 @@ def test_conflict_split_needs_a_splitting_quantizer_and_one_step_targets():
         HybridQAgent(BOX, spaces.Discrete(2), q, conflict_split=True, n_step=3)
     with pytest.raises(AgentConfigError, match="conflict_split"):
         _conflicting_agent()[0].check_batchable()
+
+
+def test_the_shipped_voda_conflict_config_is_the_tuned_variant():
+    """`voda_conflict.toml` holds the settings tuned in benchmarks/results/grid_vs_oda_2000ep/
+    tuning.md (session 9): voda with these overrides, and builds a conflict-splitting agent."""
+    from camp_mujoco.experiments.config import load_config
+
+    shipped = load_config("voda_conflict")
+    tuned = load_config("voda", ["quantizer.params.K_max=141", "quantizer.params.loop_reserve=20",
+                                 "agent.conflict_split=true", "agent.conflict_every=10",
+                                 "agent.conflict_min=20", "agent.conflict_start=500"])
+    assert shipped.quantizer == tuned.quantizer and shipped.agent == tuned.agent
+    assert shipped.env == tuned.env
+    agent = shipped.make_agent(BOX, spaces.Discrete(8))
+    assert agent.conflict_split and agent.quantizer.loop_reserve == 20
