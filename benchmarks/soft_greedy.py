@@ -13,9 +13,9 @@ with mu_j the codevectors (a grid's cell centres); T = 0 is the hard greedy poli
 question it answers: do the greedy cycles on Voronoi boundaries (``grid_vs_oda/discussion.md``)
 go away when the policy reads the neighbouring cells' values near a boundary?
 
-Each RUN_DIR is a ``camp train`` output (``agent.npz``, ``config.json``,
-``final_eval.json``); every policy is scored on the run's own evaluation starts
-(``training.eval_starts``, ``training.eval_seed``) with the full reward
+Each RUN_DIR is a ``camp train`` output (``agent.npz`` with its training state,
+``final_eval.json``); every policy is scored on the run's own evaluation starts (those the
+training state records) with the full reward
 (`evaluation.evaluate_vector`). T = 0 must reproduce the run's stored final mean return
 exactly, or the script stops (another env, scenario or code than the run's). Prints, per
 scenario and T, the mean over runs of the mean full return and of the success rate.
@@ -33,20 +33,20 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import gymnasium as gym  # noqa: E402
-
 import camp_mujoco  # noqa: E402,F401  (registers the envs)
 from camp_mujoco.agents import HybridQAgent  # noqa: E402
-from camp_mujoco.experiments.evaluation import (evaluate_vector, evaluation_starts,  # noqa: E402
-                                                summarize)
+from camp_mujoco.experiments.config import config_from_dict  # noqa: E402
+from camp_mujoco.experiments.evaluation import evaluate_vector, summarize  # noqa: E402
+from camp_mujoco.experiments.training import (FINAL_AGENT, greedy_rows,  # noqa: E402
+                                              load_checkpoint, open_vector_env)
 from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 
 def soft_greedy(agent: HybridQAgent, temperature: float):
     """The batched policy obs (m, d) -> actions (m,) at ``temperature`` (module docstring);
-    0: the agent's own greedy action, row by row."""
+    0: the agent's own greedy action, row by row (`training.greedy_rows`)."""
     if temperature == 0.0:
-        return lambda obs: np.array([agent.greedy_action(o) for o in obs], dtype=np.int64)
+        return greedy_rows(agent)
     mu = np.asarray(agent.quantizer.codevectors, dtype=float)
 
     def policy(obs):
@@ -61,15 +61,12 @@ def soft_greedy(agent: HybridQAgent, temperature: float):
 
 def evaluate_run(run: Path, temperatures) -> dict:
     """{"scenario", "seed", "K", T: (success rate, mean full return)} for one run."""
-    config = json.loads((run / "config.json").read_text())
+    agent, state = load_checkpoint(run / FINAL_AGENT)
+    config = config_from_dict(state["config"], source=f"{run / FINAL_AGENT} (training_state)")
     stored = json.loads((run / "final_eval.json").read_text())["summary"]["mean_full_return"]
-    env, training = config["env"], config["training"]
-    agent = HybridQAgent.load(run / "agent.npz")
-    starts = evaluation_starts(env["scenario"], training["eval_starts"], training["eval_seed"])
-    vec = gym.make_vec(env["id"], num_envs=len(starts), vectorization_mode="vector_entry_point",
-                       scenario=env["scenario"], reward_weights=env["reward_weights"],
-                       step_length=env["step_length"], **env.get("kwargs", {}))
-    row = {"scenario": env["scenario"], "seed": training["seed"], "K": agent.quantizer.K}
+    starts = [tuple(s) for s in state["eval_starts"]]
+    vec = open_vector_env(config, len(starts))
+    row = {"scenario": config.env.scenario, "seed": config.training.seed, "K": agent.quantizer.K}
     for t in temperatures:
         summary = summarize(evaluate_vector(soft_greedy(agent, t), vec, starts))
         row[t] = (summary["success_rate"], summary["mean_full_return"])

@@ -164,6 +164,17 @@ def _loops_from_arrays(arrays: dict, dim: int, path) -> dict[int, _LoopHistory]:
     return loops
 
 
+def _crossings_from_arrays(arrays: dict, shape: tuple, path) -> tuple[np.ndarray, np.ndarray]:
+    """Conflict splits' crossing counts (K, n, K) and state sums (K, n, K, d) of a
+    checkpoint (``save``); ``shape`` is (K, n, K, d)."""
+    counts = np.asarray(arrays["conflicts/counts"], dtype=float).copy()
+    sums = np.asarray(arrays["conflicts/sums"], dtype=float).copy()
+    if counts.shape != shape[:3] or sums.shape != shape or (counts < 0).any():
+        raise CheckpointError(f"{path}: inconsistent conflict counts {counts.shape} / sums "
+                              f"{sums.shape} for (K, actions, K, d) = {shape}")
+    return counts, sums
+
+
 class HybridQAgent:
     """Tabular Q-learning on the indices of an online quantizer.
 
@@ -574,7 +585,7 @@ class HybridQAgent:
     def _count_crossing(self, k: int, a: int, k2: int, f: np.ndarray) -> None:
         """Count a transition from cell k under action a into another cell k2, and add up
         the states it left from (conflict splits; only on a frozen codebook)."""
-        if not getattr(self.quantizer, "done", True) or getattr(self.quantizer, "track_step", 0.0) > 0:
+        if not getattr(self.quantizer, "frozen", True):
             return
         if self._crossings is None:
             K = self.q_table.shape[0]
@@ -940,13 +951,8 @@ class HybridQAgent:
             agent.q_table = np.asarray(arrays["q_table"], dtype=float).copy()
             agent.visit_counts = np.asarray(arrays["visit_counts"], dtype=float).copy()
             if "conflicts/counts" in arrays:
-                counts = np.asarray(arrays["conflicts/counts"], dtype=float).copy()
-                sums = np.asarray(arrays["conflicts/sums"], dtype=float).copy()
-                if counts.shape != (quant.K, agent.n_actions, quant.K) or \
-                        sums.shape != counts.shape + (agent.obs_dim,) or (counts < 0).any():
-                    raise CheckpointError(f"{path}: inconsistent conflict counts {counts.shape} "
-                                          f"/ sums {sums.shape} for K={quant.K}")
-                agent._crossings = (counts, sums)
+                agent._crossings = _crossings_from_arrays(arrays, (quant.K, agent.n_actions,
+                                                                   quant.K, agent.obs_dim), path)
             if "loops/robots" in arrays:
                 agent._robot_loops = _loops_from_arrays(arrays, agent.obs_dim, path)
         except CheckpointError:

@@ -45,18 +45,18 @@ import os
 import time
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
 from camp_mujoco.agents import CheckpointError
 from camp_mujoco.experiments.config import ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import evaluate, evaluation_starts, summarize
-from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT, SENSING_KWARGS,
+from camp_mujoco.experiments.training import (ARTEFACTS, CHECKPOINT, FINAL_AGENT,
                                               VECTOR_ENV_ID, check_same_config,
                                               curve_evaluation, curve_row, episode_seed,
-                                              greedy_policy, make_env,
+                                              greedy_policy, make_env, open_vector_env,
                                               open_training_checkpoint, save_checkpoint,
+                                              vector_env_obstacle,
                                               write_curve, write_final_outputs, write_json)
 from camp_mujoco.files.atomic import remove_stale_temporaries
 
@@ -70,19 +70,15 @@ _IDLE = -1
 
 def check_batched_config(config: RunConfig) -> None:
     """Raise ``ConfigError`` naming the first field of ``config`` that batched training does
-    not support: an env other than `VECTOR_ENV_ID` (e.g. the MuJoCo env), local sensing in
-    ``env.kwargs`` (`SENSING_KWARGS`; masked learners) or an agent option without a batched
-    path (`UNBATCHED_AGENT_OPTIONS`). Checks the config only; nothing is built."""
-    if config.env.id != VECTOR_ENV_ID:
-        raise ConfigError(config.source, "env.id", config.env.id,
-                          f"batched training needs {VECTOR_ENV_ID!r} (the only env with a native "
-                          "vector env); train the MuJoCo env without --batched")
-    for key in SENSING_KWARGS:
-        value = config.env.kwargs.get(key)
-        if value not in (None, False):
-            raise ConfigError(config.source, f"env.kwargs.{key}", value,
-                              "the native vector env has no local sensing (lidar scan, action "
-                              "mask); train this config without --batched")
+    not support: an env without a native vector env (`training.vector_env_obstacle`: the
+    MuJoCo env, local sensing for the masked learners) or an agent option without a
+    batched path (`UNBATCHED_AGENT_OPTIONS`). Checks the config only; nothing is built."""
+    obstacle = vector_env_obstacle(config)
+    if obstacle is not None:
+        field, value, why = obstacle
+        raise ConfigError(config.source, field, value,
+                          f"batched training needs the native vector env, and {why}; train "
+                          "this config without --batched")
     for key, off in UNBATCHED_AGENT_OPTIONS.items():
         value = config.agent.get(key, off)
         if value != off:
@@ -96,12 +92,7 @@ def make_vector_env(config: RunConfig, n_envs: int):
     Raises ``ConfigError`` for a config batched training does not take
     (`check_batched_config`) or env arguments the vector env rejects."""
     check_batched_config(config)
-    try:
-        return gym.make_vec(config.env.id, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                            **config.env.make_kwargs())
-    except ValueError as exc:
-        raise ConfigError(config.source, "env.kwargs", config.env.kwargs,
-                          f"the vector env does not take these arguments ({exc})") from None
+    return open_vector_env(config, n_envs)
 
 
 def _check_n_envs(n_envs) -> int:

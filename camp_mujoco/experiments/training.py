@@ -52,8 +52,9 @@ from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluate
                                                 evaluation_starts, save_trajectories, summarize)
 from camp_mujoco.files.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
-__all__ = ["train", "train_episode", "greedy_policy", "curve_evaluation", "episode_seed",
-           "make_env", "load_checkpoint", "VECTOR_ENV_ID", "SENSING_KWARGS",
+__all__ = ["train", "train_episode", "greedy_policy", "greedy_rows", "curve_evaluation",
+           "episode_seed", "make_env", "vector_env_obstacle", "open_vector_env",
+           "load_checkpoint", "VECTOR_ENV_ID", "SENSING_KWARGS",
            "save_checkpoint", "check_scenario", "check_training_state",
            "check_agent_fits_env", "curve_row", "open_training_checkpoint",
            "check_same_config", "write_curve", "write_json", "write_final_outputs",
@@ -88,6 +89,36 @@ def make_env(config: RunConfig, env_id: str | None = None):
     return gym.make(env_id or config.env.id, **config.env.make_kwargs())
 
 
+def vector_env_obstacle(config: RunConfig) -> tuple[str, object, str] | None:
+    """The first env field of ``config`` that keeps it from the native vector env, as
+    (field, value, why); None when the configured env has one (`VECTOR_ENV_ID`, no local
+    sensing in ``env.kwargs``)."""
+    if config.env.id != VECTOR_ENV_ID:
+        return ("env.id", config.env.id,
+                f"only {VECTOR_ENV_ID!r} has a native vector env (e.g. not the MuJoCo env)")
+    for key in SENSING_KWARGS:
+        value = config.env.kwargs.get(key)
+        if value not in (None, False):
+            return (f"env.kwargs.{key}", value,
+                    "the native vector env has no local sensing (lidar scan, action mask)")
+    return None
+
+
+def open_vector_env(config: RunConfig, n_envs: int):
+    """The configured env as a native vector env of ``n_envs`` robots (the registry's
+    1000-decision limit). Raises ``ConfigError`` naming the field when it has none
+    (`vector_env_obstacle`) or when the vector env rejects the env arguments."""
+    obstacle = vector_env_obstacle(config)
+    if obstacle is not None:
+        raise ConfigError(config.source, *obstacle)
+    try:
+        return gym.make_vec(config.env.id, num_envs=n_envs, vectorization_mode="vector_entry_point",
+                            **config.env.make_kwargs())
+    except ValueError as exc:
+        raise ConfigError(config.source, "env.kwargs", config.env.kwargs,
+                          f"the vector env does not take these arguments ({exc})") from None
+
+
 def _mask(agent, info: dict):
     """The env's action mask when the agent uses masks (``agent.use_action_mask``)."""
     if not getattr(agent, "use_action_mask", False):
@@ -107,28 +138,32 @@ def greedy_policy(agent, env):
     return lambda obs: agent.greedy_action(obs, masks())
 
 
+def greedy_rows(agent):
+    """The agent's greedy policy for a batch: observations (m, d) -> actions (m,), each row
+    by ``agent.greedy_action`` (so the cell of every row is the single env's, not the
+    batched path's matrix-product shortcut; for `evaluation.evaluate_vector`)."""
+    return lambda obs: np.array([agent.greedy_action(o) for o in obs], dtype=np.int64)
+
+
+def _curve_in_vector_env(config: RunConfig, agent) -> bool:
+    return vector_env_obstacle(config) is None and not getattr(agent, "use_action_mask", False)
+
+
 def curve_evaluation(config: RunConfig, agent, starts, eval_env):
     """The learning curve's evaluation: a callable ``() -> list[EpisodeMetrics]`` of the
     agent's greedy policy from ``starts``, as it is when called.
 
-    For `VECTOR_ENV_ID` without local sensing (`SENSING_KWARGS`) and an agent without
-    action masks it runs `evaluation.evaluate_vector` in a native vector env of one robot
-    per start (made here), with a row-wise ``agent.greedy_action`` as the policy: the
+    When the configured env has a native vector env (`vector_env_obstacle`) and the agent
+    uses no action masks it runs `evaluation.evaluate_vector` in one of one robot per
+    start (made here), with `greedy_rows` as the policy: the
     success, return and every other metric of ``evaluate`` in ``eval_env``, bit for bit
     (tested), except the throughput-based link metrics (NaN), which no curve column reads,
     in about a third of the time. Otherwise ``evaluate`` in ``eval_env``. The run's final
     evaluation (``final_eval.json``, trajectories, link metrics) is always ``evaluate``."""
-    vector = (config.env.id == VECTOR_ENV_ID and not getattr(agent, "use_action_mask", False)
-              and all(config.env.kwargs.get(key) in (None, False) for key in SENSING_KWARGS))
-    if not vector:
+    if not _curve_in_vector_env(config, agent):
         return lambda: evaluate(greedy_policy(agent, eval_env), eval_env, starts)
-    vec_env = gym.make_vec(config.env.id, num_envs=len(starts),
-                           vectorization_mode="vector_entry_point", **config.env.make_kwargs())
-
-    def rows(obs):
-        return np.array([agent.greedy_action(o) for o in obs], dtype=np.int64)
-
-    return lambda: evaluate_vector(rows, vec_env, starts)
+    vec_env = open_vector_env(config, len(starts))
+    return lambda: evaluate_vector(greedy_rows(agent), vec_env, starts)
 
 
 def train_episode(agent, env, seed: int) -> tuple[float, int]:

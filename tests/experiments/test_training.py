@@ -217,7 +217,7 @@ def test_masked_learner_trains_on_the_lidar_mask(tmp_path):
 @pytest.mark.parametrize("path", ["per_sample", "batched"])
 def test_curve_evaluations_in_the_vector_env_equal_the_single_env(tmp_path, monkeypatch, path):
     """The curve's evaluations run in a native vector env (`curve_evaluation`); with that
-    switched off (the env id no longer the vector env's) every curve number is the same.
+    switched off every curve number is the same.
     (The rows' returns differ from each other: the policy changes between evaluations;
     `test_evaluation` covers arrivals, collisions and handovers.)"""
     from camp_mujoco.experiments import training
@@ -237,7 +237,7 @@ def test_curve_evaluations_in_the_vector_env_equal_the_single_env(tmp_path, monk
     monkeypatch.setattr(training, "evaluate_vector", lambda *a: calls.append(1) or real(*a))
     fast = run(tmp_path / "vector")
     assert len(calls) == 6  # one per curve row
-    monkeypatch.setattr(training, "VECTOR_ENV_ID", "not/this-one")
+    monkeypatch.setattr(training, "_curve_in_vector_env", lambda config, agent: False)
     slow = run(tmp_path / "single")
     assert len(calls) == 6
     assert _curve(tmp_path / "vector" / "curve.csv") == _curve(tmp_path / "single" / "curve.csv")

@@ -215,6 +215,11 @@ class ContextQuantizer(Quantizer):
         self.base.observe_td_batch(np.asarray(X)[:, self.keep],
                                    np.asarray(k) // self.contexts, a, td)
 
+    @property
+    def frozen(self) -> bool:
+        """The base's ``frozen`` (True for a base that does not say)."""
+        return bool(getattr(self.base, "frozen", True))
+
     def _split_at(self, X: np.ndarray) -> list[Event]:
         X = np.asarray(X, dtype=float).reshape(-1, self.dim)
         return expand_events(self.base.split_at(X[:, self.keep]), self.contexts)

@@ -441,6 +441,12 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     def _growth_budget(self) -> int:
         return self.K_max - self.loop_reserve
 
+    @property
+    def frozen(self) -> bool:
+        """Whether the codevectors have stopped moving (annealing done, no tracking): the
+        only codebook ``split_at`` splits."""
+        return bool(self.done) and self.track_step <= 0.0
+
     def split_at(self, X: np.ndarray) -> list[Event]:
         """Loop splits (mechanism 4): each state of X (m, d), in order, that lies farther
         than ``loop_min_sep`` from every codevector (those added before it included) becomes
@@ -450,7 +456,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         Returns the events."""
         X = np.asarray(X, dtype=float).reshape(-1, self.dim)
         events: list[Event] = []
-        if not self.done or self.track_step > 0.0 or not np.isfinite(X).all():
+        if not self.frozen or not np.isfinite(X).all():
             return events
         sep2 = self.loop_min_sep ** 2
         K0 = self.K  # parents are cells of the codebook before this call
