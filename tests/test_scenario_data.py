@@ -1,5 +1,7 @@
 """The committed radio maps are exactly what their TOML files produce."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,11 @@ ARRAYS = ("x", "y", "rsrp_dbm", "los", "serving_cell", "handover_region",
           "handover_probability", "sinr_db", "throughput_mbps")
 
 
-@pytest.mark.parametrize("name", list_scenarios())
+#: Layouts held out from every tuning run (benchmarks/heldout/README.md): not shipped
+HELDOUT = sorted((Path(__file__).resolve().parents[1] / "benchmarks" / "heldout").glob("*.toml"))
+
+
+@pytest.mark.parametrize("name", list_scenarios() + [str(p) for p in HELDOUT])
 def test_committed_radio_map_regenerates_bit_for_bit(name):
     scenario = load_scenario(name)
     stored = load_radio_map(scenario.radio_map_path)
@@ -70,3 +76,11 @@ def test_model_label_document_matches_the_scenario_files():
         assert density == f"{100 * r:.1f} %", name
         assert heights.startswith(f"{bs:.1f} m") and heights.endswith(f"{rack:.1f} m"), name
         assert implied == _table_label(r, bs > rack), name
+
+
+def test_heldout_layouts_are_valid_and_not_shipped():
+    assert [p.stem for p in HELDOUT] == ["cross_dock", "pillar_yard", "s_route"]
+    for path in HELDOUT:
+        scenario = load_scenario(path)
+        assert scenario.name == path.stem and scenario.name not in list_scenarios()
+        assert scenario.radio_map.metadata["scenario_hash"] == scenario.hash

@@ -105,6 +105,26 @@ Two timescales need beta/alpha -> 0: for quantizers that take the agent's step s
 SOM) the constructor requires ``vq_step_decay < 1`` and either ``vq_step_decay < alpha_decay``
 or ``alpha_min > 0``. ODA's step size 1/(1 + bb_init + n bb_step) decays within each level and
 the codebook freezes when annealing ends, after which beta = 0.
+
+Visit-count step sizes (``alpha_count = True``): the update of Q[k, a] steps by
+``max(alpha_e, 1 / (1 + visit_counts[k, a]))``, so a pair's first update replaces its
+initial value, its n-th moves it by 1 / n (the running mean of its targets) until the
+episode schedule takes over. A row that appears late (novelty growth, a split's copy keeps
+its parent's counts) is learnt as fast as the early ones instead of at the decayed
+alpha_e, which is what lets optimistic initial values (``q_init``) wash out after a few
+tries wherever they are first tried (Even-Dar & Mansour 2003 for such step sizes).
+
+Soft state aggregation (``soft_temperature = T > 0``, feature units squared; Singh,
+Jaakkola & Jordan 1995): a state belongs to every codevector with ODA's Gibbs weights
+``w_j(x) ~ exp(-||x - mu_j||^2 / T)`` (normalised to sum 1), its values are the blend
+``Q(x, a) = sum_j w_j(x) Q[j, a]`` (acting, greedy policy and bootstrap alike), and an
+update moves every row toward the target in proportion to its weight,
+``Q[j, a] += alpha w_j(x) (y - Q[j, a])`` with ``y = r + gamma max_a' Q(x', a')``: each
+row is a weighted average of its members' targets (an averager, so the iteration stays a
+contraction). As T -> 0 it is the hard rule above. Near a Voronoi boundary both rows learn
+from and act on the same states, which removes the two-cell greedy cycles of the hard
+partition when the values themselves agree there. Visit counts, the TD errors told to a
+value-aware quantizer and loop/conflict bookkeeping stay on the nearest codevector.
 """
 
 from __future__ import annotations
@@ -188,6 +208,8 @@ class HybridQAgent:
         Any quantizer from ``make_quantizer``; the agent reseeds it from ``seed``.
     gamma : float in [0, 1]         discount (default 0.99)
     alpha, alpha_decay, alpha_min   Q learning rate and its per-episode decay (0.5, 0.999, 0.0)
+    alpha_count : bool              step at least 1 / (1 + visits of the pair) (module docstring)
+    soft_temperature : float >= 0   soft state aggregation at this temperature (0: hard)
     epsilon, epsilon_decay, epsilon_min   exploration (1.0, 0.995, 0.01)
     vq_every : int >= 0             quantizer update every n transitions; 0 disables
     vq_step, vq_step_decay          SVQ / SOM step size beta and its per-episode decay
@@ -224,7 +246,7 @@ class HybridQAgent:
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
                  loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
-                 seed=0):
+                 alpha_count=False, soft_temperature=0.0, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -245,6 +267,10 @@ class HybridQAgent:
         self.alpha0 = check_in_unit_interval("alpha", alpha)
         self.alpha_decay = check_in_unit_interval("alpha_decay", alpha_decay)
         self.alpha_min = check_in_unit_interval("alpha_min", alpha_min, allow_zero=True)
+        if not isinstance(alpha_count, (bool, np.bool_)):
+            raise AgentConfigError(f"alpha_count must be true or false, got {alpha_count!r}")
+        self.alpha_count = bool(alpha_count)
+        self.soft_temperature = check_nonnegative("soft_temperature", soft_temperature)
         self.epsilon0 = check_in_unit_interval("epsilon", epsilon, allow_zero=True)
         self.epsilon_decay = check_in_unit_interval("epsilon_decay", epsilon_decay)
         self.epsilon_min = check_in_unit_interval("epsilon_min", epsilon_min, allow_zero=True)
@@ -314,6 +340,10 @@ class HybridQAgent:
         if self.conflict_split and (self.hold_action or self.n_step > 1):
             raise AgentConfigError("conflict_split counts one-step crossings; it does not "
                                    "combine with hold_action or n_step > 1")
+        if self.soft_temperature > 0 and (self.hold_action or self.n_step > 1 or self.replay_batch
+                                          or self.explore_bonus > 0):
+            raise AgentConfigError("soft_temperature > 0 does not combine with hold_action, "
+                                   "n_step > 1, replay_batch > 0 or explore_bonus > 0")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -344,6 +374,7 @@ class HybridQAgent:
         self._pending: deque = deque()  # n-step: (x, a, r, greedy, next mask), oldest first
         self._pending_boot = None  # n-step: (next state, its allowed mask) of the newest
         self._cache_version, self._cache_key, self._cache_k = -1, b"", 0
+        self._soft_cache: tuple = (-1, b"", None)  # (version, state bytes, weights (K,))
         self._batch_cache: tuple | None = None  # (version, states, indices) of the batched path
         self._schedule_table = np.zeros((2, 0))  # (epsilon, alpha) per episode index, see schedules
 
@@ -386,11 +417,54 @@ class HybridQAgent:
         row = self.q_table[k]
         return float(row.max() if allowed is None else row[allowed].max())
 
+    def _soft_weights(self, x: np.ndarray) -> np.ndarray:
+        """Gibbs weights (K,) of raw state ``x`` over the codevectors (module docstring);
+        the last state's are cached until the codebook or the normaliser changes."""
+        key = x.tobytes()
+        version, cached_key, w = self._soft_cache
+        if version == self._version and cached_key == key:
+            return w
+        d2 = ((self.quantizer.codevectors - self._features(x)) ** 2).sum(axis=1)
+        w = np.exp(-(d2 - d2.min()) / self.soft_temperature)
+        w /= w.sum()
+        self._soft_cache = (self._version, key, w)
+        return w
+
+    def _values(self, x: np.ndarray) -> np.ndarray:
+        """Q(x, .) (n_actions,): the nearest codevector's row, or the soft blend."""
+        if self.soft_temperature > 0:
+            return self._soft_weights(x) @ self.q_table
+        return self.q_table[self._index(x)]
+
+    def _soft_td(self, x, k: int, a: int, r: float, x2, terminated: bool, allowed) -> float:
+        """The soft update of every row's Q[., a] (module docstring); returns the TD error
+        of the blended value, which the nearest codevector ``k`` is told."""
+        if terminated:
+            target = r
+        else:
+            q2 = self._values(x2)
+            target = r + self.gamma * float(q2.max() if allowed is None else q2[allowed].max())
+        w = self._soft_weights(x)
+        column = self.q_table[:, a]
+        td = target - float(w @ column)
+        alpha = self.alpha
+        if self.alpha_count:
+            alpha = max(alpha, 1.0 / (1.0 + self.visit_counts[k, a]))
+        column += alpha * w * (target - column)
+        self.visit_counts[k, a] += 1.0
+        if self._value_aware:
+            self.quantizer.observe_td(self._features(x), k, a, td)
+        return td
+
     def _move(self, k: int, a: int, target: float, x=None) -> float:
-        """Move Q[k, a] towards ``target`` (step alpha), count the visit and, with a
-        value-aware quantizer and the updated state ``x``, tell it the TD error."""
+        """Move Q[k, a] towards ``target`` (step alpha, or 1 / (1 + visits) when larger
+        with ``alpha_count``), count the visit and, with a value-aware quantizer and the
+        updated state ``x``, tell it the TD error."""
         td = target - self.q_table[k, a]
-        self.q_table[k, a] += self.alpha * td
+        alpha = self.alpha
+        if self.alpha_count:
+            alpha = max(alpha, 1.0 / (1.0 + self.visit_counts[k, a]))
+        self.q_table[k, a] += alpha * td
         self.visit_counts[k, a] += 1.0
         if x is not None and self._value_aware:
             self.quantizer.observe_td(self._features(x), k, a, float(td))
@@ -465,11 +539,11 @@ class HybridQAgent:
     # ------------------------------------------------------------------ API
     def greedy_action(self, obs, mask=None) -> int:
         """argmax_a Q(assign(obs), a) over the allowed actions (first maximum on ties)."""
-        k = self._index(self._check_obs(obs))
+        values = self._values(self._check_obs(obs))
         allowed = self._allowed(mask)
         if allowed is None:
-            return int(np.argmax(self.q_table[k])) + self.action_start
-        return int(np.argmax(np.where(allowed, self.q_table[k], -np.inf))) + self.action_start
+            return int(np.argmax(values)) + self.action_start
+        return int(np.argmax(np.where(allowed, values, -np.inf))) + self.action_start
 
     def act(self, obs, explore: bool = True, mask=None) -> int:
         """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
@@ -516,6 +590,8 @@ class HybridQAgent:
             k, k2 = self._index(x), self._index(x2)
             if self.hold_action:
                 td = self._hold(x, k, a, float(reward), k2, terminated, allowed)
+            elif self.soft_temperature > 0:
+                td = self._soft_td(x, k, a, float(reward), x2, terminated, allowed)
             else:
                 td = self._td(k, a, float(reward), k2, terminated, allowed, x)
             if self.conflict_split and k2 != k:
@@ -634,7 +710,8 @@ class HybridQAgent:
                                              ("replay_batch > 0", self.replay_batch > 0),
                                              ("use_action_mask", self.use_action_mask),
                                              ("n_step > 1", self.n_step > 1),
-                                             ("conflict_split", self.conflict_split)) if on]
+                                             ("conflict_split", self.conflict_split),
+                                             ("soft_temperature > 0", self.soft_temperature > 0)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -681,6 +758,8 @@ class HybridQAgent:
     def greedy_actions(self, obs) -> np.ndarray:
         """argmax_a Q(assign(obs_i), a) for a batch obs (N, d); int array (N,) (first
         maximum on ties, as ``greedy_action``)."""
+        if self.soft_temperature > 0:  # the blend, row by row
+            return np.array([self.greedy_action(o) for o in self._check_batch(obs)], dtype=np.int64)
         k = self._batch_indices(self._check_batch(obs))
         return np.argmax(self.q_table[k], axis=1) + self.action_start
 
@@ -736,7 +815,9 @@ class HybridQAgent:
         1 - prod_j (1 - alpha_j) stays below 1 however many robots share the pair (summing
         the m increments, as ``np.add.at`` of alpha * td would, overshoots once m alpha > 1,
         and plain fancy indexing keeps only one of them). ``episode`` (N,) ints: transition
-        i learns with the alpha of its episode index (``schedules``); None: ``self.alpha``. Visit counts add m. The TD errors
+        i learns with the alpha of its episode index (``schedules``); None: ``self.alpha``
+        (with ``alpha_count`` the j-th row of a pair seen n times before takes at least
+        1 / (1 + n + j - 1), as sequentially). Visit counts add m. The TD errors
         returned (and told to a value-aware quantizer) are ``y_i - Q_before[k_i, a_i]``.
         With ``normalize`` the Welford statistics take in the N states first, and all N
         are standardised with the result (per sample: each with the statistics up to it).
@@ -785,6 +866,10 @@ class HybridQAgent:
         order = np.argsort(flat, kind="stable")
         fs = flat[order]
         last = np.searchsorted(fs, fs, side="right") - 1          # last row of each pair
+        if self.alpha_count:  # the visits before each row: the table's plus the batch's
+            before = self.visit_counts.reshape(-1)[fs] + (np.arange(n) - np.searchsorted(fs, fs))
+            alpha = alpha.copy()
+            alpha[order] = np.maximum(alpha[order], 1.0 / (1.0 + before))
         log_keep = np.cumsum(np.log1p(-np.minimum(alpha[order], 1.0 - 1e-12)))
         weight = np.empty(n)
         weight[order] = alpha[order] * np.exp(log_keep[last] - log_keep)
@@ -882,6 +967,7 @@ class HybridQAgent:
             "n_step": self.n_step, "n_step_cut": self.n_step_cut,
             "conflict_split": self.conflict_split, "conflict_every": self.conflict_every,
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
+            "alpha_count": self.alpha_count, "soft_temperature": self.soft_temperature,
             "seed": self.seed,
         }
 

@@ -179,3 +179,48 @@ def test_replay_add_batch_equals_adds_in_order(n):
     many.add_batch(obs, act, rew, nxt, term, prio)
     for key, value in one.get_state().items():
         np.testing.assert_array_equal(value, many.get_state()[key])
+
+
+def test_visit_count_step_sizes_take_the_running_mean_of_a_pairs_targets():
+    agent = _grid_agent(alpha=0.1, alpha_count=True, q_init=100.0)
+    x = np.array([0.5, 0.5])
+    targets = [4.0, -2.0, 7.0, 1.0]
+    for y in targets:                       # terminal: the target is the reward
+        agent.observe(x, 0, y, x, True)
+    # steps 1, 1/2, 1/3, 1/4 (all above alpha = 0.1): the optimism is gone after one try
+    assert agent.q_table[0, 0] == pytest.approx(np.mean(targets), rel=1e-12)
+    assert agent.q_table[0, 1] == 100.0     # an untried action keeps its initial value
+    for _ in range(20):                     # from the 10th visit on, alpha = 0.1 again
+        agent.observe(x, 0, 50.0, x, True)
+    q_seq = np.mean(targets)
+    for n in range(5, 25):
+        q_seq += max(0.1, 1.0 / n) * (50.0 - q_seq)
+    assert agent.q_table[0, 0] == pytest.approx(q_seq, rel=1e-12)
+
+
+def test_visit_count_step_sizes_compose_in_a_batch_like_sequential_updates():
+    obs, act, rew, nxt = _transitions(64, seed=3)
+    term = np.ones(64, dtype=bool)
+    seq = _grid_agent(alpha=0.05, alpha_count=True, q_init=30.0)
+    bat = _grid_agent(alpha=0.05, alpha_count=True, q_init=30.0)
+    for agent in (seq, bat):                # some pairs seen before the batch
+        agent.observe(obs[0], act[0], 1.0, nxt[0], True)
+        agent.observe(obs[1], act[1], -1.0, nxt[1], True)
+    for i in range(64):
+        seq.observe(obs[i], act[i], rew[i], nxt[i], True)
+    bat.learn_batch(obs, act, rew, nxt, term)
+    np.testing.assert_allclose(bat.q_table, seq.q_table, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(bat.visit_counts, seq.visit_counts)
+    off = _grid_agent(alpha=0.05, q_init=30.0)
+    off.learn_batch(obs, act, rew, nxt, term)
+    assert not np.allclose(off.q_table, bat.q_table)  # the option changes the learner
+
+
+def test_alpha_count_is_checked_and_round_trips(tmp_path):
+    with pytest.raises(AgentConfigError, match="alpha_count"):
+        _grid_agent(alpha_count="yes")
+    agent = _grid_agent(alpha_count=True)
+    agent.observe(np.array([0.5, 0.5]), 0, 3.0, np.array([0.5, 0.5]), True)
+    loaded = HybridQAgent.load(agent.save(tmp_path / "a.npz"))
+    assert loaded.alpha_count is True
+    np.testing.assert_array_equal(loaded.q_table, agent.q_table)
