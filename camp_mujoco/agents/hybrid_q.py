@@ -417,6 +417,13 @@ class HybridQAgent:
         row = self.q_table[k]
         return float(row.max() if allowed is None else row[allowed].max())
 
+    def _step_size(self, k: int, a: int) -> float:
+        """The step of an update of Q[k, a]: alpha_e, or 1 / (1 + visits) when larger with
+        ``alpha_count`` (module docstring)."""
+        if self.alpha_count:
+            return max(self.alpha, 1.0 / (1.0 + self.visit_counts[k, a]))
+        return self.alpha
+
     def _soft_weights(self, x: np.ndarray) -> np.ndarray:
         """Gibbs weights (K,) of raw state ``x`` over the codevectors (module docstring);
         the last state's are cached until the codebook or the normaliser changes."""
@@ -447,10 +454,7 @@ class HybridQAgent:
         w = self._soft_weights(x)
         column = self.q_table[:, a]
         td = target - float(w @ column)
-        alpha = self.alpha
-        if self.alpha_count:
-            alpha = max(alpha, 1.0 / (1.0 + self.visit_counts[k, a]))
-        column += alpha * w * (target - column)
+        column += self._step_size(k, a) * w * (target - column)
         self.visit_counts[k, a] += 1.0
         if self._value_aware:
             self.quantizer.observe_td(self._features(x), k, a, td)
@@ -461,10 +465,7 @@ class HybridQAgent:
         with ``alpha_count``), count the visit and, with a value-aware quantizer and the
         updated state ``x``, tell it the TD error."""
         td = target - self.q_table[k, a]
-        alpha = self.alpha
-        if self.alpha_count:
-            alpha = max(alpha, 1.0 / (1.0 + self.visit_counts[k, a]))
-        self.q_table[k, a] += alpha * td
+        self.q_table[k, a] += self._step_size(k, a) * td
         self.visit_counts[k, a] += 1.0
         if x is not None and self._value_aware:
             self.quantizer.observe_td(self._features(x), k, a, float(td))
