@@ -12,11 +12,14 @@ ARRAYS = ("x", "y", "rsrp_dbm", "los", "serving_cell", "handover_region",
           "handover_probability", "sinr_db", "throughput_mbps")
 
 
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 #: Layouts held out from every tuning run (benchmarks/heldout/README.md): not shipped
-HELDOUT = sorted((Path(__file__).resolve().parents[1] / "benchmarks" / "heldout").glob("*.toml"))
+HELDOUT = sorted((BENCHMARKS / "heldout").glob("*.toml"))
+#: Layouts for tuning exploration on detours (benchmarks/tuning_layouts/README.md)
+TUNING_LAYOUTS = sorted((BENCHMARKS / "tuning_layouts").glob("*.toml"))
 
 
-@pytest.mark.parametrize("name", list_scenarios() + [str(p) for p in HELDOUT])
+@pytest.mark.parametrize("name", list_scenarios() + [str(p) for p in HELDOUT + TUNING_LAYOUTS])
 def test_committed_radio_map_regenerates_bit_for_bit(name):
     scenario = load_scenario(name)
     stored = load_radio_map(scenario.radio_map_path)
@@ -78,9 +81,10 @@ def test_model_label_document_matches_the_scenario_files():
         assert implied == _table_label(r, bs > rack), name
 
 
-def test_heldout_layouts_are_valid_and_not_shipped():
+def test_heldout_and_tuning_layouts_are_valid_and_not_shipped():
     assert [p.stem for p in HELDOUT] == ["cross_dock", "pillar_yard", "s_route"]
-    for path in HELDOUT:
+    assert [p.stem for p in TUNING_LAYOUTS] == ["back_door", "detour_u"]
+    for path in HELDOUT + TUNING_LAYOUTS:
         scenario = load_scenario(path)
         assert scenario.name == path.stem and scenario.name not in list_scenarios()
         assert scenario.radio_map.metadata["scenario_hash"] == scenario.hash
