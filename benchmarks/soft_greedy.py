@@ -35,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import camp_mujoco  # noqa: E402,F401  (registers the envs)
 from camp_mujoco.agents import HybridQAgent  # noqa: E402
+from camp_mujoco.agents.hybrid_q import gibbs_weights  # noqa: E402
 from camp_mujoco.experiments.config import config_from_dict  # noqa: E402
 from camp_mujoco.experiments.evaluation import evaluate_vector, summarize  # noqa: E402
 from camp_mujoco.experiments.training import (FINAL_AGENT, greedy_rows,  # noqa: E402
@@ -50,11 +51,8 @@ def soft_greedy(agent: HybridQAgent, temperature: float):
     mu = np.asarray(agent.quantizer.codevectors, dtype=float)
 
     def policy(obs):
-        x = agent._features(np.asarray(obs, dtype=float))
-        d = ((x[:, None, :] - mu[None, :, :]) ** 2).sum(axis=2)
-        w = np.exp(-(d - d.min(axis=1, keepdims=True)) / temperature)
-        q = (w / w.sum(axis=1, keepdims=True)) @ agent.q_table
-        return np.argmax(q, axis=1) + agent.action_start
+        w = gibbs_weights(agent._features(np.asarray(obs, dtype=float)), mu, temperature)
+        return np.argmax(w @ agent.q_table, axis=1) + agent.action_start
 
     return policy
 

@@ -19,6 +19,7 @@ __all__ = [
     "check_positive",
     "check_nonnegative",
     "check_int",
+    "check_bool",
 ]
 
 
@@ -62,6 +63,13 @@ def check_nonnegative(name: str, value: Any) -> float:
     if not _is_real(value) or not math.isfinite(float(value)) or float(value) < 0.0:
         raise AgentConfigError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
+
+
+def check_bool(name: str, value: Any) -> bool:
+    """Return ``value`` as bool if it is a Python or numpy bool (not 0 / 1 or a string)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise AgentConfigError(f"{name} must be true or false, got {value!r}")
+    return bool(value)
 
 
 def check_int(name: str, value: Any, *, minimum: int) -> int:

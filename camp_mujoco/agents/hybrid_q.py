@@ -141,6 +141,7 @@ from .errors import (
     AgentConfigError,
     CheckpointError,
     ObservationError,
+    check_bool,
     check_in_unit_interval,
     check_int,
     check_nonnegative,
@@ -150,7 +151,7 @@ from .normalization import WelfordNormalizer
 from .quantizers import Merge, Prune, Quantizer, apply_events, make_quantizer
 from .replay import ReplayBuffer
 
-__all__ = ["HybridQAgent"]
+__all__ = ["HybridQAgent", "gibbs_weights"]
 
 _FORMAT = "camp_mujoco.agents.HybridQAgent/1"
 
@@ -193,6 +194,21 @@ def _crossings_from_arrays(arrays: dict, shape: tuple, path) -> tuple[np.ndarray
         raise CheckpointError(f"{path}: inconsistent conflict counts {counts.shape} / sums "
                               f"{sums.shape} for (K, actions, K, d) = {shape}")
     return counts, sums
+
+
+def _row_max(row: np.ndarray, allowed: np.ndarray | None) -> float:
+    """max over the allowed actions (all when ``allowed`` is None) of one row of values."""
+    return float(row.max() if allowed is None else row[allowed].max())
+
+
+def gibbs_weights(x: np.ndarray, codevectors: np.ndarray, temperature: float) -> np.ndarray:
+    """ODA's association of states with codevectors: ``w_j(x) ~ exp(-||x - mu_j||^2 / T)``,
+    normalised to sum 1 over j. ``x`` (d,) or (m, d) features, ``codevectors`` (K, d),
+    ``temperature`` T > 0 [feature units^2]; returns (K,) or (m, K). Shifted by each
+    state's nearest distance, so no weight underflows to an all-zero row."""
+    d2 = ((np.asarray(x, dtype=float)[..., None, :] - codevectors) ** 2).sum(axis=-1)
+    w = np.exp(-(d2 - d2.min(axis=-1, keepdims=True)) / temperature)
+    return w / w.sum(axis=-1, keepdims=True)
 
 
 class HybridQAgent:
@@ -267,9 +283,7 @@ class HybridQAgent:
         self.alpha0 = check_in_unit_interval("alpha", alpha)
         self.alpha_decay = check_in_unit_interval("alpha_decay", alpha_decay)
         self.alpha_min = check_in_unit_interval("alpha_min", alpha_min, allow_zero=True)
-        if not isinstance(alpha_count, (bool, np.bool_)):
-            raise AgentConfigError(f"alpha_count must be true or false, got {alpha_count!r}")
-        self.alpha_count = bool(alpha_count)
+        self.alpha_count = check_bool("alpha_count", alpha_count)
         self.soft_temperature = check_nonnegative("soft_temperature", soft_temperature)
         self.epsilon0 = check_in_unit_interval("epsilon", epsilon, allow_zero=True)
         self.epsilon_decay = check_in_unit_interval("epsilon_decay", epsilon_decay)
@@ -298,19 +312,13 @@ class HybridQAgent:
         if self.vq_priority > 0 and not self.vq_replay_batch:
             raise AgentConfigError("vq_priority > 0 needs vq_replay_batch > 0 (it weights the replayed feed)")
         self.explore_bonus = check_nonnegative("explore_bonus", explore_bonus)
-        if not isinstance(hold_action, (bool, np.bool_)):
-            raise AgentConfigError(f"hold_action must be true or false, got {hold_action!r}")
-        self.hold_action = bool(hold_action)
+        self.hold_action = check_bool("hold_action", hold_action)
         self.hold_max = check_int("hold_max", hold_max, minimum=1)
-        if not isinstance(use_action_mask, (bool, np.bool_)):
-            raise AgentConfigError(f"use_action_mask must be true or false, got {use_action_mask!r}")
-        self.use_action_mask = bool(use_action_mask)
+        self.use_action_mask = check_bool("use_action_mask", use_action_mask)
         if self.hold_action and self.replay_batch:
             raise AgentConfigError("hold_action does not combine with replay_batch > 0 (replayed "
                                    "single-decision updates would reintroduce self-transitions)")
-        if not isinstance(loop_split, (bool, np.bool_)):
-            raise AgentConfigError(f"loop_split must be true or false, got {loop_split!r}")
-        self.loop_split = bool(loop_split)
+        self.loop_split = check_bool("loop_split", loop_split)
         self.loop_window = check_int("loop_window", loop_window, minimum=2)
         self.loop_tol = check_nonnegative("loop_tol", loop_tol)
         self.loop_patience = check_int("loop_patience", loop_patience, minimum=1)
@@ -328,9 +336,7 @@ class HybridQAgent:
         if not isinstance(n_step_cut, (bool, np.bool_)):
             raise AgentConfigError(f"n_step_cut must be a bool, got {n_step_cut!r}")
         self.n_step_cut = bool(n_step_cut)
-        if not isinstance(conflict_split, (bool, np.bool_)):
-            raise AgentConfigError(f"conflict_split must be true or false, got {conflict_split!r}")
-        self.conflict_split = bool(conflict_split)
+        self.conflict_split = check_bool("conflict_split", conflict_split)
         self.conflict_every = check_int("conflict_every", conflict_every, minimum=1)
         self.conflict_min = check_int("conflict_min", conflict_min, minimum=1)
         self.conflict_start = check_int("conflict_start", conflict_start, minimum=0)
@@ -414,8 +420,7 @@ class HybridQAgent:
         return allowed if allowed.any() else None
 
     def _best(self, k: int, allowed: np.ndarray | None) -> float:
-        row = self.q_table[k]
-        return float(row.max() if allowed is None else row[allowed].max())
+        return _row_max(self.q_table[k], allowed)
 
     def _step_size(self, k: int, a: int) -> float:
         """The step of an update of Q[k, a]: alpha_e, or 1 / (1 + visits) when larger with
@@ -431,9 +436,7 @@ class HybridQAgent:
         version, cached_key, w = self._soft_cache
         if version == self._version and cached_key == key:
             return w
-        d2 = ((self.quantizer.codevectors - self._features(x)) ** 2).sum(axis=1)
-        w = np.exp(-(d2 - d2.min()) / self.soft_temperature)
-        w /= w.sum()
+        w = gibbs_weights(self._features(x), self.quantizer.codevectors, self.soft_temperature)
         self._soft_cache = (self._version, key, w)
         return w
 
@@ -449,8 +452,7 @@ class HybridQAgent:
         if terminated:
             target = r
         else:
-            q2 = self._values(x2)
-            target = r + self.gamma * float(q2.max() if allowed is None else q2[allowed].max())
+            target = r + self.gamma * _row_max(self._values(x2), allowed)
         w = self._soft_weights(x)
         column = self.q_table[:, a]
         td = target - float(w @ column)

@@ -63,7 +63,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import AgentConfigError, check_in_unit_interval, check_int, check_nonnegative
+from ..errors import (AgentConfigError, check_bool, check_in_unit_interval, check_int,
+                      check_nonnegative)
 from .base import Event, Grow, Merge, Prune, Split
 from .oda import ODAQuantizer
 
@@ -125,10 +126,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                          bb_step=bb_step, max_level_steps=max_level_steps,
                          update_mode=update_mode, init_codevector=init_codevector,
                          track_step=track_step, seed=seed)
-        for flag, value in (("split_test", split_test), ("pace", pace)):
-            if not isinstance(value, (bool, np.bool_)):
-                raise AgentConfigError(f"{flag} must be true or false, got {value!r}")
-        self.split_test, self.pace = bool(split_test), bool(pace)
+        self.split_test, self.pace = check_bool("split_test", split_test), check_bool("pace", pace)
         self.split_min_samples = check_int("split_min_samples", split_min_samples, minimum=1)
         self.split_min_f = check_nonnegative("split_min_f", split_min_f)
         self.split_min_diff = check_nonnegative("split_min_diff", split_min_diff)
