@@ -95,6 +95,25 @@ when ``explore_bonus = c > 0`` and exploring, a count bonus: argmax_a Q[k, a] + 
 sqrt(1 + visit_counts[k, a]) (optimism for rarely tried actions of a cell; greedy
 evaluation never adds it).
 
+Novelty values (``novelty_bonus = b > 0``; MBIE-EB's count bonus, Strehl & Littman 2008,
+learnt as a separate value, as RND's intrinsic head, Burda et al. 2019): a second table U
+(K, n) learns the discounted sum of count bonuses along the behaviour,
+``U[k, a] += alpha (b / sqrt(1 + n[k, a]) + g (1 - terminated) max_a' U[k', a'] - U[k, a])``
+(n: the pair's visits before this one; g = ``novelty_gamma``, default the agent's gamma),
+from ``U = b / (1 - g)`` for every untried pair and every row that novelty growth adds.
+A shorter novelty horizon (g < gamma) makes U local: a region whose pairs have all been
+tried stops looking novel although an untried pair is still reachable a long way off. Exploring greedy choices take
+``argmax_a Q[k, a] + U[k, a]``; greedy evaluation reads Q alone, which learns off-policy
+from the same transitions as always. Why: a count bonus added when acting (``explore_bonus``)
+is myopic: it only favours the untried actions of the current cell. A route that first
+leads away from the goal (out of a room whose door faces away, around the end of a wall)
+pays a handover and negative progress before anything is gained, so with Q alone the
+cycle in front of the obstacle looks better than the first steps of the detour. U carries
+"how much untried territory lies down this action" back through the cells that lead
+there, and fades where everything is tried (the bonus falls as 1 / sqrt(n)). One-step,
+per-sample updates only (no held actions, n-step targets, replayed updates, soft
+aggregation or ``explore_bonus``).
+
 Schedules, e = number of finished episodes (``end_episode``):
 
     epsilon_e = max(epsilon_min, epsilon * epsilon_decay ** e)   (0 in a greedy probe)
@@ -236,6 +255,8 @@ class HybridQAgent:
     q_init : float                  initial Q value of every (row, action)
     vq_priority : float >= 0        exponent of the prioritised quantizer feed (0: uniform)
     explore_bonus : float >= 0      count bonus c of exploring greedy actions (0: none)
+    novelty_bonus : float >= 0      count bonus b of the novelty values U (0: none)
+    novelty_gamma : float in [0, 1) or None   discount g of U (None: gamma)
     hold_action : bool              hold each action until the cell changes (SMDP updates)
     hold_max : int >= 1             longest hold [decisions]
     use_action_mask : bool          the training loop passes the env's action masks
@@ -262,7 +283,8 @@ class HybridQAgent:
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
                  loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
-                 alpha_count=False, soft_temperature=0.0, seed=0):
+                 alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
+                 seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -350,6 +372,17 @@ class HybridQAgent:
                                           or self.explore_bonus > 0):
             raise AgentConfigError("soft_temperature > 0 does not combine with hold_action, "
                                    "n_step > 1, replay_batch > 0 or explore_bonus > 0")
+        self.novelty_bonus = check_nonnegative("novelty_bonus", novelty_bonus)
+        if self.novelty_bonus > 0 and (self.hold_action or self.n_step > 1 or self.replay_batch
+                                       or self.soft_temperature > 0 or self.explore_bonus > 0):
+            raise AgentConfigError("novelty_bonus > 0 does not combine with hold_action, n_step > 1, "
+                                   "replay_batch > 0, soft_temperature > 0 or explore_bonus > 0")
+        self.novelty_gamma = (None if novelty_gamma is None else
+                              check_in_unit_interval("novelty_gamma", novelty_gamma, allow_zero=True))
+        if self.novelty_bonus > 0 and self._novelty_discount >= 1.0:
+            raise AgentConfigError("novelty_bonus > 0 needs a novelty discount < 1 (untried pairs "
+                                   "start at novelty_bonus / (1 - novelty_gamma)); got "
+                                   f"gamma={self.gamma!r}, novelty_gamma={novelty_gamma!r}")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -365,6 +398,7 @@ class HybridQAgent:
             quantizer.bind(self.n_actions, box_low, box_high)
         self.q_table = np.full((quantizer.K, self.n_actions), self.q_init)
         self.visit_counts = np.zeros((quantizer.K, self.n_actions))
+        self.novelty_table = np.full((quantizer.K, self.n_actions), self._novelty_init)
         self.epsilon = self.epsilon0
         self.alpha = self.alpha0
         self.vq_step = self.vq_step0
@@ -385,6 +419,15 @@ class HybridQAgent:
         self._schedule_table = np.zeros((2, 0))  # (epsilon, alpha) per episode index, see schedules
 
     # ------------------------------------------------------------------ internals
+    @property
+    def _novelty_discount(self) -> float:
+        return self.gamma if self.novelty_gamma is None else self.novelty_gamma
+
+    @property
+    def _novelty_init(self) -> float:
+        """U of an untried pair: the largest discounted bonus sum, b / (1 - g) (0 off)."""
+        return self.novelty_bonus / (1.0 - self._novelty_discount) if self.novelty_bonus > 0 else 0.0
+
     def _check_obs(self, obs, what="obs") -> np.ndarray:
         x = np.asarray(obs, dtype=float)
         if x.shape != (self.obs_dim,):
@@ -475,6 +518,11 @@ class HybridQAgent:
 
     def _td(self, k: int, a: int, r: float, k2: int, terminated: bool, allowed=None,
             x=None) -> float:
+        if self.novelty_bonus > 0:  # before _move counts the visit
+            bonus = self.novelty_bonus / np.sqrt(1.0 + self.visit_counts[k, a])
+            u_target = bonus if terminated else bonus + self._novelty_discount * _row_max(
+                self.novelty_table[k2], allowed)
+            self.novelty_table[k, a] += self._step_size(k, a) * (u_target - self.novelty_table[k, a])
         target = r if terminated else r + self.gamma * self._best(k2, allowed)
         return self._move(k, a, target, x)
 
@@ -533,6 +581,9 @@ class HybridQAgent:
         if events and self._option is not None and any(isinstance(e, (Merge, Prune)) for e in events):
             self._option = None  # its cell index is no longer valid
         if events:
+            if self.novelty_bonus > 0:  # with the counts before the events
+                self.novelty_table = apply_events(self.novelty_table, self.visit_counts, events,
+                                                  fresh_value=self._novelty_init)[0]
             self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events,
                                                           fresh_value=self.q_init)
             self._crossings = None  # counted on cells that no longer exist as they were
@@ -550,7 +601,7 @@ class HybridQAgent:
 
     def act(self, obs, explore: bool = True, mask=None) -> int:
         """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
-        exploring greedy choices add the count bonus; a held action is returned while the state
+        exploring greedy choices add the count bonus or the novelty values; a held action is returned while the state
         stays in its cell (module docstring)."""
         self._greedy_choice = False
         if explore and self._option is not None:
@@ -563,9 +614,12 @@ class HybridQAgent:
                 return int(self.rng.integers(self.n_actions)) + self.action_start
             choices = np.flatnonzero(allowed)
             return int(choices[self.rng.integers(choices.size)]) + self.action_start
-        if explore and self.explore_bonus > 0.0:
+        if explore and (self.explore_bonus > 0.0 or self.novelty_bonus > 0.0):
             k = self._index(self._check_obs(obs))
-            value = self.q_table[k] + self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
+            if self.novelty_bonus > 0.0:
+                value = self.q_table[k] + self.novelty_table[k]
+            else:
+                value = self.q_table[k] + self.explore_bonus / np.sqrt(1.0 + self.visit_counts[k])
             if allowed is not None:
                 value = np.where(allowed, value, -np.inf)
             return int(np.argmax(value)) + self.action_start
@@ -714,7 +768,8 @@ class HybridQAgent:
                                              ("use_action_mask", self.use_action_mask),
                                              ("n_step > 1", self.n_step > 1),
                                              ("conflict_split", self.conflict_split),
-                                             ("soft_temperature > 0", self.soft_temperature > 0)) if on]
+                                             ("soft_temperature > 0", self.soft_temperature > 0),
+                                             ("novelty_bonus > 0", self.novelty_bonus > 0)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -971,6 +1026,7 @@ class HybridQAgent:
             "conflict_split": self.conflict_split, "conflict_every": self.conflict_every,
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
             "alpha_count": self.alpha_count, "soft_temperature": self.soft_temperature,
+            "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
             "seed": self.seed,
         }
 
@@ -992,6 +1048,8 @@ class HybridQAgent:
             "quantizer_rng": json_array(rng_to_json(self.quantizer.rng)),
             "q_table": self.q_table, "visit_counts": self.visit_counts,
         }
+        if self.novelty_bonus > 0:
+            arrays["novelty_table"] = self.novelty_table
         arrays.update({f"quantizer/{k}": v for k, v in self.quantizer.get_state().items()})
         if self.normalizer is not None:
             arrays.update({f"normalizer/{k}": v for k, v in self.normalizer.get_state().items()})
@@ -1039,6 +1097,10 @@ class HybridQAgent:
             agent.episodes, agent.steps = int(counters["episodes"]), int(counters["steps"])
             agent.q_table = np.asarray(arrays["q_table"], dtype=float).copy()
             agent.visit_counts = np.asarray(arrays["visit_counts"], dtype=float).copy()
+            if agent.novelty_bonus > 0:
+                agent.novelty_table = np.asarray(arrays["novelty_table"], dtype=float).copy()
+            else:
+                agent.novelty_table = np.zeros_like(agent.q_table)
             if "conflicts/counts" in arrays:
                 agent._crossings = _crossings_from_arrays(arrays, (quant.K, agent.n_actions,
                                                                    quant.K, agent.obs_dim), path)
@@ -1048,6 +1110,7 @@ class HybridQAgent:
             raise
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{path}: inconsistent checkpoint ({type(exc).__name__}: {exc})") from None
-        if agent.q_table.shape != (quant.K, agent.n_actions) or agent.visit_counts.shape != agent.q_table.shape:
+        if agent.q_table.shape != (quant.K, agent.n_actions) or agent.visit_counts.shape != agent.q_table.shape \
+                or agent.novelty_table.shape != agent.q_table.shape:
             raise CheckpointError(f"{path}: q_table shape {agent.q_table.shape} does not match K={quant.K}")
         return agent

@@ -64,7 +64,7 @@ __all__ = ["train_batched", "make_vector_env", "check_batched_config", "VECTOR_E
 
 #: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
 UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0,
-                           "n_step": 1}
+                           "n_step": 1, "novelty_bonus": 0.0}
 _IDLE = -1
 
 
@@ -79,6 +79,10 @@ def check_batched_config(config: RunConfig) -> None:
         raise ConfigError(config.source, field, value,
                           f"batched training needs the native vector env, and {why}; train "
                           "this config without --batched")
+    if config.training.explore_starts > 0:
+        raise ConfigError(config.source, "training.explore_starts", config.training.explore_starts,
+                          "exploring starts have no batched path; train this config without "
+                          "--batched")
     for key, off in UNBATCHED_AGENT_OPTIONS.items():
         value = config.agent.get(key, off)
         if value != off:

@@ -67,12 +67,20 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
 #: the dynamics and the reward are unchanged, a masked heading would still collide).
 MASKED_LEARNERS = ("grid_K121", "oda", "voda")
 MASKED_PREFIX = "masked_"
+#: Learners with exploring starts: ``explore_<method>`` is ``<method>`` whose training
+#: episodes start, with probability 0.5, from a rarely visited position the robot has
+#: reached (`camp_mujoco.experiments.explore_starts`); evaluation starts are unchanged.
+EXPLORE_LEARNERS = ("grid_K49", "grid_K121", "voda_K49", "voda_K121")
+EXPLORE_PREFIX = "explore_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
            "voda_cell", "voda_conflict",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
-           *(MASKED_PREFIX + m for m in MASKED_LEARNERS))
+           *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
+           *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS))
 #: Overrides that put a learner on the masked track.
 MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
+#: Overrides of the exploring-start learners.
+EXPLORE_OVERRIDES = ("training.explore_starts=0.5",)
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
@@ -127,6 +135,10 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
         raise SweepError(f"--batched {n_envs}: {', '.join(masked)} need the env's lidar action "
                          "mask, which the native vector env does not have; run the masked "
                          "learners without --batched")
+    exploring = [m for m in methods if m.startswith(EXPLORE_PREFIX)]
+    if n_envs > 1 and exploring:
+        raise SweepError(f"--batched {n_envs}: {', '.join(exploring)} use exploring starts, "
+                         "which have no batched path; run them without --batched")
     if not scenarios or not methods:
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
@@ -147,7 +159,7 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                                    f"training.eval_starts={eval_starts}"), method)
                           for seed in range(seeds)]
                 continue
-            learner = method.removeprefix(MASKED_PREFIX)
+            learner = method.removeprefix(MASKED_PREFIX).removeprefix(EXPLORE_PREFIX)
             config = "grid" if learner.startswith("grid") else learner
             extra = bounds_overrides(learner, scenario)
             if learner in GRID_BINS:
@@ -156,8 +168,10 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             if learner in MATCHED_BUDGETS:
                 config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")
-            if learner != method:
+            if method.startswith(MASKED_PREFIX):
                 extra += MASK_OVERRIDES
+            if method.startswith(EXPLORE_PREFIX):
+                extra += EXPLORE_OVERRIDES
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method, n_envs))
@@ -232,7 +246,8 @@ def aggregate(records: list[dict]) -> list[dict]:
 
 def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     """Per scenario and online VQ learner (`VQ_LEARNERS`: oda, voda and their matched-budget
-    runs; their ``masked_`` runs against the masked grids) with grid rows: the learner
+    runs; their ``masked_`` and ``explore_`` runs against the grids of the same track) with
+    grid rows: the learner
     against the grid budget of its track whose K is nearest to its mean final K
     (``"nearest K"``) and, for a matched-budget run ``X_K<n>``, against ``grid_K<n>``
     (``"same K_max"``). Returns rows with the IQM difference of the per-seed mean full
@@ -245,17 +260,19 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     table = {(r["scenario"], r["method"]): r for r in rows}
     out = []
     for scenario in sorted({r["scenario"] for r in rows}):
-        for learner in (*VQ_LEARNERS, *(MASKED_PREFIX + m for m in MASKED_LEARNERS
-                                         if m in VQ_LEARNERS)):
-            prefix = MASKED_PREFIX if learner.startswith(MASKED_PREFIX) else ""
+        tracks = [(MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS)]
+        for learner in (*VQ_LEARNERS, *(prefix + m for prefix, members in tracks
+                                         for m in members if m in VQ_LEARNERS)):
+            prefix = next((p for p, _ in tracks if learner.startswith(p)), "")
             grids = [r for (sc, m), r in table.items() if sc == scenario
                      and m.startswith(prefix + "grid") and not math.isnan(r["K"])]
             oda = table.get((scenario, learner))
             if oda is None or not grids or math.isnan(oda["K"]):
                 continue
             pairs = [("nearest K", min(grids, key=lambda r: (abs(r["K"] - oda["K"]), r["K"])))]
-            if learner in MATCHED_BUDGETS:
-                same = table.get((scenario, f"grid_K{MATCHED_BUDGETS[learner][1]}"))
+            base = learner.removeprefix(prefix)
+            if base in MATCHED_BUDGETS:
+                same = table.get((scenario, f"{prefix}grid_K{MATCHED_BUDGETS[base][1]}"))
                 pairs = [("same K_max", same)] if same is not None else []
             for basis, grid in pairs:
                 diff, low, high = iqm_difference_ci(by_label[(scenario, learner)],
@@ -299,7 +316,10 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         "number of codevectors (table rows for grids). Planners are deterministic (one row).",
         "", *([training_path, ""] if training_path else []),
         "Track: `blind` (the thesis task, no action mask) or `masked` (the learner acts on "
-        "the headings the lidar mask allows; same dynamics and reward).", "",
+        "the headings the lidar mask allows; same dynamics and reward). `explore_*` "
+        "learners are blind; half their training episodes start from a rarely visited "
+        "position the robot has reached (`training.explore_starts = 0.5`), and they are "
+        "evaluated from the same starts as every other method.", "",
         "| scenario | method | track | seeds | K | IQM full return [95 % CI] | "
         "fraction of oracle | success | handovers | mean RSRP [dBm] |",
         "|---|---|---|---|---|---|---|---|---|---|",

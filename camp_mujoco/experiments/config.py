@@ -26,6 +26,9 @@ below; an unknown key anywhere is an error naming the file, the field and the va
     eval_starts = 20            # number of fixed evaluation starts
     eval_seed = 12345           # seed of the evaluation starts (same for every method)
     checkpoint_every = 50       # checkpoint every n episodes (0: only at the end)
+    explore_starts = 0.0        # probability of an exploring start (experiments.explore_starts)
+    explore_cell_m = 1.0        # cell side of the exploring-start archive [m]
+    explore_until = 0           # exploring starts only in episodes < n (0: in every episode)
 
 ``load_config(name_or_path, overrides)`` reads a shipped config by name (``oda``, ``grid``,
 ``svq``, ``som``; see ``camp_mujoco/configs/``) or a TOML path, applies overrides such as
@@ -76,6 +79,9 @@ TRAINING_DEFAULTS: dict[str, Any] = {
     "eval_starts": 20,
     "eval_seed": 12345,
     "checkpoint_every": 50,
+    "explore_starts": 0.0,
+    "explore_cell_m": 1.0,
+    "explore_until": 0,
 }
 SECTIONS = ("env", "quantizer", "agent", "training")
 #: CampNavEnv arguments set by their own [env] keys or by the runner, not by [env.kwargs].
@@ -118,6 +124,9 @@ class TrainingConfig:
     eval_starts: int
     eval_seed: int
     checkpoint_every: int
+    explore_starts: float = 0.0
+    explore_cell_m: float = 1.0
+    explore_until: int = 0
 
 
 @dataclass(frozen=True)
@@ -412,7 +421,19 @@ def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ..
         eval_seed=_int(s("training.eval_seed"), "training.eval_seed", tr["eval_seed"], 0),
         checkpoint_every=_int(s("training.checkpoint_every"), "training.checkpoint_every",
                               tr["checkpoint_every"], 0),
+        explore_starts=_number(s("training.explore_starts"), "training.explore_starts",
+                               tr["explore_starts"]),
+        explore_cell_m=_number(s("training.explore_cell_m"), "training.explore_cell_m",
+                               tr["explore_cell_m"]),
+        explore_until=_int(s("training.explore_until"), "training.explore_until",
+                           tr["explore_until"], 0),
     )
+    if not 0.0 <= training.explore_starts <= 1.0:
+        raise ConfigError(s("training.explore_starts"), "training.explore_starts",
+                          training.explore_starts, "must be a probability in [0, 1]")
+    if training.explore_cell_m <= 0.0:
+        raise ConfigError(s("training.explore_cell_m"), "training.explore_cell_m",
+                          training.explore_cell_m, "must be > 0 [m]")
 
     # build the agent once so that every bad hyperparameter fails now
     import numpy as np

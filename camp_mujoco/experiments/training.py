@@ -47,9 +47,10 @@ from tqdm.auto import tqdm
 
 from camp_mujoco.agents import CheckpointError, HybridQAgent
 from camp_mujoco.agents.checkpoint import json_array, load_npz, read_json
-from camp_mujoco.experiments.config import ConfigError, RunConfig
+from camp_mujoco.experiments.config import TRAINING_DEFAULTS, ConfigError, RunConfig
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluate_vector,
                                                 evaluation_starts, save_trajectories, summarize)
+from camp_mujoco.experiments.explore_starts import StartArchive
 from camp_mujoco.files.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
 __all__ = ["train", "train_episode", "greedy_policy", "greedy_rows", "curve_evaluation",
@@ -166,9 +167,20 @@ def curve_evaluation(config: RunConfig, agent, starts, eval_env):
     return lambda: evaluate_vector(greedy_rows(agent), vec_env, starts)
 
 
-def train_episode(agent, env, seed: int) -> tuple[float, int]:
-    """One exploring episode from ``env.reset(seed=seed)``; returns (return, decisions)."""
-    obs, info = env.reset(seed=seed)
+def train_episode(agent, env, seed: int, start=None, archive: StartArchive | None = None
+                  ) -> tuple[float, int]:
+    """One exploring episode from ``env.reset(seed=seed)`` (at pose ``start`` (x, y, yaw)
+    when given); returns (return, decisions). ``archive``: counts the start and every
+    position the robot ends a decision in without the episode terminating."""
+    if start is not None and env.unwrapped.layout.in_collision(np.array([start[:2]]))[0]:
+        # a visited position the reset's exact disc test refuses (explore_starts docstring);
+        # tested here because a reset that raises leaves gymnasium's env checker broken
+        if archive is not None:
+            archive.forget(start[0], start[1])
+        start = None
+    obs, info = env.reset(seed=seed, options=None if start is None else {"start": start})
+    if archive is not None:
+        archive.add(float(obs[0]), float(obs[1]))
     mask = _mask(agent, info)
     episode_return, decisions = 0.0, 0
     while True:
@@ -176,6 +188,8 @@ def train_episode(agent, env, seed: int) -> tuple[float, int]:
         next_obs, reward, terminated, truncated, info = env.step(action)
         mask = _mask(agent, info)
         agent.observe(obs, action, reward, next_obs, terminated, next_mask=mask)  # truncation bootstraps
+        if archive is not None and not terminated:
+            archive.add(float(next_obs[0]), float(next_obs[1]))
         obs = next_obs
         episode_return += float(reward)
         decisions += 1
@@ -183,6 +197,25 @@ def train_episode(agent, env, seed: int) -> tuple[float, int]:
             break
     agent.end_episode()
     return episode_return, decisions
+
+
+def exploring_start(tr, archive: StartArchive | None, seed: int, episode: int = 0):
+    """The start (x, y, yaw) of training episode ``episode``, reset with ``seed``: with
+    probability ``tr.explore_starts`` one drawn from ``archive``
+    (`camp_mujoco.experiments.explore_starts`), else None (the scenario's start region);
+    always None from episode ``tr.explore_until`` on when that is > 0. The draws come from
+    a generator of ``seed`` alone, so a resumed run draws what an uninterrupted one does."""
+    if archive is None or not len(archive) or 0 < tr.explore_until <= episode:
+        return None
+    rng = np.random.default_rng([seed, 0x5747])  # "ST": a stream apart from the env's
+    return archive.sample(rng) if rng.random() < tr.explore_starts else None
+
+
+def _archive_from_state(state: dict, path) -> StartArchive:
+    try:
+        return StartArchive.from_json(state["start_archive"])
+    except (KeyError, ValueError) as exc:
+        raise CheckpointError(f"{path}: training_state.start_archive: {exc}") from None
 
 
 # ----------------------------------------------------------------------------- files
@@ -307,6 +340,8 @@ def _config_changes(old: dict, new: dict) -> list[str]:
     changes = []
     for section in sorted(set(old) | set(new)):
         a, b = old.get(section, {}), new.get(section, {})
+        if section == "training":  # a key added since the checkpoint was written: its default
+            a = {**TRAINING_DEFAULTS, **a}
         for key in sorted(set(a) | set(b)):
             if a.get(key) != b.get(key) and (section, key) not in _RESUMABLE_CHANGES:
                 changes.append(f"{section}.{key}: {a.get(key)!r} -> {b.get(key)!r}")
@@ -414,11 +449,13 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         curve = list(state["curve"])
         counters = dict(state["counters"])
         start_episode = int(state["episode"])
+        archive = _archive_from_state(state, ckpt) if tr.explore_starts > 0 else None
     else:
         agent = config.make_agent(env.observation_space, env.action_space)
         curve, start_episode = [], 0
         counters = {"train_decisions": 0, "train_wall_s": 0.0, "wall_s": 0.0,
                     "returns_since_eval": []}
+        archive = StartArchive(tr.explore_cell_m) if tr.explore_starts > 0 else None
 
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out, ARTEFACTS)  # left by a run killed while writing
@@ -426,8 +463,11 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
                                       "overrides": list(config.overrides)})
 
     def loop_state(episode: int) -> dict:
-        return {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
-                "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
+        state = {"config": resolved, "episode": episode, "curve": curve, "counters": counters,
+                 "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
+        if archive is not None:
+            state["start_archive"] = archive.to_json()
+        return state
 
     curve_eval = curve_evaluation(config, agent, starts, eval_env)
 
@@ -440,7 +480,9 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
                desc=desc or config.run_name(), unit="ep", dynamic_ncols=True, position=position)
     for episode in bar:
         t0 = time.perf_counter()
-        ret, decisions = train_episode(agent, env, episode_seed(tr.seed, episode))
+        seed = episode_seed(tr.seed, episode)
+        ret, decisions = train_episode(agent, env, seed,
+                                       exploring_start(tr, archive, seed, episode), archive)
         counters["train_wall_s"] += time.perf_counter() - t0
         counters["train_decisions"] += decisions
         counters["returns_since_eval"].append(ret)

@@ -2,51 +2,23 @@
 
 import numpy as np
 import pytest
-from gymnasium import spaces
 
-from camp_mujoco.agents import AgentConfigError, HybridQAgent, make_quantizer
-
-BOX = spaces.Box(np.zeros(2, np.float32), np.full(2, 4.0, np.float32))
-ACTIONS = spaces.Discrete(3)
-
-
-def _agent(quantizer="grid", **kw):
-    params = dict(alpha=0.5, alpha_decay=0.9, epsilon=0.5, epsilon_decay=0.9, vq_every=0, seed=3)
-    params.update(kw)
-    q = (make_quantizer("grid", low=[0, 0], high=[4, 4], bins=[4, 4]) if quantizer == "grid"
-         else make_quantizer("voda", dim=2, K_max=12, anneal_K_max=2,
-                                                novelty_radius=0.8))
-    return HybridQAgent(BOX, ACTIONS, q, **params)
-
-
-def _run(agent, steps=400, seed=0):
-    """A random walk on the box with a goal corner: terminal +10 near (4, 4)."""
-    rng = np.random.default_rng(seed)
-    x = np.array([0.3, 0.3])
-    for _ in range(steps):
-        a = agent.act(x)
-        x2 = np.clip(x + np.array([[0.35, 0.0], [0.0, 0.35], [-0.2, -0.2]])[a]
-                     + rng.normal(0.0, 0.05, 2), 0.0, 4.0)
-        done = bool(x2.sum() > 7.0)
-        agent.observe(x, a, 10.0 if done else -0.1, x2, done)
-        x = np.array([0.3, 0.3]) if done else x2
-        if done:
-            agent.end_episode()
-    return agent
+from box_agents import box_agent, random_walk
+from camp_mujoco.agents import AgentConfigError, HybridQAgent
 
 
 @pytest.mark.parametrize("quantizer", ["grid", "voda"])
 def test_a_tiny_temperature_is_the_hard_agent_bit_for_bit(quantizer):
     kw = {"vq_every": 1} if quantizer == "voda" else {}
-    hard = _run(_agent(quantizer, **kw))
-    soft = _run(_agent(quantizer, soft_temperature=1e-9, **kw))
+    hard = random_walk(box_agent(quantizer, **kw))
+    soft = random_walk(box_agent(quantizer, soft_temperature=1e-9, **kw))
     np.testing.assert_array_equal(soft.q_table, hard.q_table)
     np.testing.assert_array_equal(soft.visit_counts, hard.visit_counts)
     np.testing.assert_array_equal(soft.quantizer.codevectors, hard.quantizer.codevectors)
 
 
 def test_every_row_moves_toward_the_target_by_its_weight():
-    agent = _agent(soft_temperature=0.5, alpha=0.5)
+    agent = box_agent(soft_temperature=0.5, alpha=0.5)
     agent.q_table[:] = 2.0
     x = np.array([1.0, 0.5])          # on the border of cells (0, 0) and (1, 0)
     w = agent._soft_weights(x)
@@ -61,7 +33,7 @@ def test_every_row_moves_toward_the_target_by_its_weight():
 
 
 def test_the_greedy_policy_and_the_bootstrap_read_the_blend():
-    agent = _agent(soft_temperature=0.5, gamma=0.5, alpha=1.0)
+    agent = box_agent(soft_temperature=0.5, gamma=0.5, alpha=1.0)
     agent.q_table[:] = 0.0
     left, right = agent.quantizer.assign(np.array([[0.5, 0.5], [1.5, 0.5]]))
     agent.q_table[left] = [5.0, 0.0, 2.0]    # the cell centred at (0.5, 0.5)
@@ -81,14 +53,14 @@ def test_the_greedy_policy_and_the_bootstrap_read_the_blend():
 
 def test_soft_temperature_is_checked_and_round_trips(tmp_path):
     with pytest.raises(AgentConfigError, match="soft_temperature"):
-        _agent(soft_temperature=-1.0)
+        box_agent(soft_temperature=-1.0)
     for bad in ({"hold_action": True}, {"n_step": 3}, {"explore_bonus": 1.0},
                 {"replay_capacity": 10, "replay_batch": 2}):
         with pytest.raises(AgentConfigError, match="soft_temperature"):
-            _agent(soft_temperature=0.5, **bad)
+            box_agent(soft_temperature=0.5, **bad)
     with pytest.raises(AgentConfigError, match="soft_temperature"):
-        _agent(soft_temperature=0.5).check_batchable()
-    agent = _run(_agent(soft_temperature=0.5), steps=100)
+        box_agent(soft_temperature=0.5).check_batchable()
+    agent = random_walk(box_agent(soft_temperature=0.5), steps=100)
     loaded = HybridQAgent.load(agent.save(tmp_path / "a.npz"))
     assert loaded.soft_temperature == 0.5
     probes = np.random.default_rng(1).uniform(0, 4, (20, 2))
