@@ -68,8 +68,9 @@ __all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_ove
 MASKED_LEARNERS = ("grid_K121", "oda", "voda")
 MASKED_PREFIX = "masked_"
 #: Learners with exploring starts: ``explore_<method>`` is ``<method>`` whose training
-#: episodes start, with probability 0.5, from a rarely visited position the robot has
-#: reached (`camp_mujoco.experiments.explore_starts`); evaluation starts are unchanged.
+#: episodes in the first half of the budget start, with probability 0.5, from a rarely
+#: visited position the robot has reached (`camp_mujoco.experiments.explore_starts`); the
+#: second half starts in the start region only. Evaluation starts are unchanged.
 EXPLORE_LEARNERS = ("grid_K49", "grid_K121", "voda_K49", "voda_K121")
 EXPLORE_PREFIX = "explore_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
@@ -79,7 +80,8 @@ METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "v
            *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS))
 #: Overrides that put a learner on the masked track.
 MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
-#: Overrides of the exploring-start learners.
+#: Overrides of the exploring-start learners (and ``training.explore_until`` = half the
+#: episodes, set in `build_specs`).
 EXPLORE_OVERRIDES = ("training.explore_starts=0.5",)
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
@@ -171,7 +173,7 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             if method.startswith(MASKED_PREFIX):
                 extra += MASK_OVERRIDES
             if method.startswith(EXPLORE_PREFIX):
-                extra += EXPLORE_OVERRIDES
+                extra += [*EXPLORE_OVERRIDES, f"training.explore_until={max(1, episodes // 2)}"]
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method, n_envs))
@@ -317,8 +319,9 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         "", *([training_path, ""] if training_path else []),
         "Track: `blind` (the thesis task, no action mask) or `masked` (the learner acts on "
         "the headings the lidar mask allows; same dynamics and reward). `explore_*` "
-        "learners are blind; half their training episodes start from a rarely visited "
-        "position the robot has reached (`training.explore_starts = 0.5`), and they are "
+        "learners are blind; in the first half of the budget half their training episodes "
+        "start from a rarely visited position the robot has reached "
+        "(`training.explore_starts = 0.5`, `explore_until` = episodes / 2), and they are "
         "evaluated from the same starts as every other method.", "",
         "| scenario | method | track | seeds | K | IQM full return [95 % CI] | "
         "fraction of oracle | success | handovers | mean RSRP [dBm] |",

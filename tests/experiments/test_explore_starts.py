@@ -124,6 +124,7 @@ def test_the_benchmark_has_an_exploring_start_track():
                         2, 10, 3, False)
     by_label = {s.label: s for s in specs}
     assert "training.explore_starts=0.5" in by_label["explore_voda_K121"].overrides
+    assert "training.explore_until=5" in by_label["explore_voda_K121"].overrides
     assert "quantizer.params.K_max=121" in by_label["explore_voda_K121"].overrides
     assert "quantizer.params.bins=[11, 11]" in by_label["explore_grid_K121"].overrides
     assert not any("explore" in o for o in by_label["voda_K121"].overrides)
