@@ -1,0 +1,67 @@
+"""benchmarks/return_avoiding.py: greedy until a return, then the best action not taken
+there; the greedy column reproduces the stored run, and a run that does not is refused."""
+
+import json
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from camp_mujoco.agents import HybridQAgent, make_quantizer
+from camp_mujoco.experiments.config import load_config
+from camp_mujoco.experiments.training import train
+
+
+@pytest.fixture(scope="module")
+def script(load_benchmark):
+    return load_benchmark("return_avoiding")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("avoid") / "run"
+    train(load_config("grid", ["training.episodes=10", "training.eval_every=0",
+                               "training.eval_starts=3", "training.checkpoint_every=0",
+                               "quantizer.params.bins=[4, 4]"]), out, progress=False)
+    return out
+
+
+def _agent():
+    box = spaces.Box(np.zeros(2, np.float32), np.full(2, 4.0, np.float32))
+    q = make_quantizer("grid", low=[0, 0], high=[4, 4], bins=[2, 2])
+    agent = HybridQAgent(box, spaces.Discrete(3), q, seed=0)
+    agent.q_table[:] = [3.0, 2.0, 1.0]
+    return agent
+
+
+def test_greedy_until_a_return_then_the_best_action_not_taken_there(script):
+    policy = script.ReturnAvoidingGreedy(_agent(), tol_m=0.5)
+    assert policy(np.array([0.5, 0.5])) == 0          # greedy
+    assert policy(np.array([0.8, 0.5])) == 0          # near, but the last decision: no return
+    assert policy(np.array([1.5, 1.5])) == 0          # elsewhere: greedy
+    assert policy(np.array([0.6, 0.6])) == 1          # back near (0.5, 0.5): 0 is banned
+    assert policy(np.array([3.5, 3.5])) == 0          # elsewhere again
+    assert policy(np.array([0.55, 0.5])) == 2         # back: now 0 and 1 were taken near here
+    assert policy(np.array([3.4, 3.5])) == 0          # near only the last decision: greedy
+    assert policy(np.array([0.5, 0.52])) == 0         # all three banned: greedy again
+
+
+def test_the_greedy_column_is_the_stored_run(script, run):
+    row = script.evaluate_run(run)
+    stored = json.loads((run / "final_eval.json").read_text())["summary"]
+    assert row["greedy"] == (stored["success_rate"], stored["mean_full_return"])
+    assert 0.0 <= row["avoiding"][0] <= 1.0
+    text = script.table([row])
+    assert f"| {row['scenario']} | 1 |" in text and "mean over scenarios" in text
+
+
+def test_a_run_that_does_not_reproduce_is_refused(script, run, tmp_path):
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    final = json.loads((copy / "final_eval.json").read_text())
+    final["summary"]["mean_full_return"] += 1.0
+    (copy / "final_eval.json").write_text(json.dumps(final))
+    with pytest.raises(SystemExit, match="another env, scenario or code"):
+        script.evaluate_run(copy)
