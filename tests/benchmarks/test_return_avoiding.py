@@ -42,7 +42,7 @@ def test_greedy_until_a_return_then_the_best_action_not_taken_there(script):
     assert policy(np.array([0.6, 0.6])) == 1          # back near (0.5, 0.5): 0 is banned
     assert policy(np.array([3.5, 3.5])) == 0          # elsewhere again
     assert policy(np.array([0.55, 0.5])) == 2         # back: now 0 and 1 were taken near here
-    assert policy(np.array([3.4, 3.5])) == 0          # near only the last decision: greedy
+    assert policy(np.array([3.4, 3.5])) == 1          # back near (3.5, 3.5), left with 0
     assert policy(np.array([0.5, 0.52])) == 0         # all three banned: greedy again
 
 
