@@ -1,6 +1,6 @@
 """Return-avoiding greedy execution of trained agents (nothing is trained).
 
-    python benchmarks/return_avoiding.py RUN_DIR [RUN_DIR ...] [--out FILE.md]
+    python benchmarks/return_avoiding.py RUN_DIR [RUN_DIR ...]
 
 The learners lose starts to greedy cycles: the greedy action of cell j leads into cell k and
 k's leads back into j (``grid_vs_oda/discussion.md``). The return-avoiding policy is the
@@ -40,7 +40,6 @@ from camp_mujoco.experiments.config import config_from_dict  # noqa: E402
 from camp_mujoco.experiments.evaluation import evaluate, summarize  # noqa: E402
 from camp_mujoco.experiments.training import (FINAL_AGENT, greedy_policy,  # noqa: E402
                                               load_checkpoint, make_env)
-from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 
 class ReturnAvoidingGreedy:
@@ -112,17 +111,12 @@ def table(rows) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
-    p.add_argument("--out", type=Path, default=None, help="also write the table here")
-    args = p.parse_args(argv)
-    rows = []
-    for run in args.runs:
-        rows.append(evaluate_run(run))
-        g, a = rows[-1]["greedy"], rows[-1]["avoiding"]
-        print(run, f"greedy {g[0]:.2f}/{g[1]:.1f}  avoiding {a[0]:.2f}/{a[1]:.1f}", flush=True)
-    text = table(rows)
-    print(text)
-    if args.out is not None:
-        atomic_write_text(args.out, text)
+    rows = [evaluate_run(run) for run in p.parse_args(argv).runs]
+    for row in rows:
+        (gs, gr), (avs, avr) = row["greedy"], row["avoiding"]
+        print(f"{row['scenario']} seed {row['seed']}: greedy {gs:.2f}/{gr:.1f}, "
+              f"avoiding {avs:.2f}/{avr:.1f}")
+    print(table(rows))
     return 0
 
 

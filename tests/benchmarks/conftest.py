@@ -22,3 +22,36 @@ def load_benchmark():
         return loaded[name]
 
     return load
+
+
+@pytest.fixture(scope="session")
+def train_tiny(tmp_path_factory):
+    """``train_tiny(config, overrides)``: the directory of a finished ``camp train`` run of
+    the shipped config ``config`` with ``overrides`` (for scripts that read stored runs)."""
+    from camp_mujoco.experiments.config import load_config
+    from camp_mujoco.experiments.training import train
+
+    def run(config: str, overrides: list[str]) -> Path:
+        out = tmp_path_factory.mktemp(config) / "run"
+        train(load_config(config, overrides), out, progress=False)
+        return out
+
+    return run
+
+
+@pytest.fixture
+def tampered_copy(tmp_path):
+    """``tampered_copy(run)``: a copy of a stored run whose recorded final mean return is
+    off by 1 (a run the scripts must refuse as not reproducing)."""
+    import json
+    import shutil
+
+    def copy(run: Path) -> Path:
+        target = tmp_path / "tampered"
+        shutil.copytree(run, target)
+        final = json.loads((target / "final_eval.json").read_text())
+        final["summary"]["mean_full_return"] += 1.0
+        (target / "final_eval.json").write_text(json.dumps(final))
+        return target
+
+    return copy

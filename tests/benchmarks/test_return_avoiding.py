@@ -8,8 +8,6 @@ import pytest
 from gymnasium import spaces
 
 from camp_mujoco.agents import HybridQAgent, make_quantizer
-from camp_mujoco.experiments.config import load_config
-from camp_mujoco.experiments.training import train
 
 
 @pytest.fixture(scope="module")
@@ -18,12 +16,10 @@ def script(load_benchmark):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("avoid") / "run"
-    train(load_config("grid", ["training.episodes=10", "training.eval_every=0",
+def run(train_tiny):
+    return train_tiny("grid", ["training.episodes=10", "training.eval_every=0",
                                "training.eval_starts=3", "training.checkpoint_every=0",
-                               "quantizer.params.bins=[4, 4]"]), out, progress=False)
-    return out
+                               "quantizer.params.bins=[4, 4]"])
 
 
 def _agent():
@@ -55,13 +51,6 @@ def test_the_greedy_column_is_the_stored_run(script, run):
     assert f"| {row['scenario']} | 1 |" in text and "mean over scenarios" in text
 
 
-def test_a_run_that_does_not_reproduce_is_refused(script, run, tmp_path):
-    import shutil
-
-    copy = tmp_path / "run"
-    shutil.copytree(run, copy)
-    final = json.loads((copy / "final_eval.json").read_text())
-    final["summary"]["mean_full_return"] += 1.0
-    (copy / "final_eval.json").write_text(json.dumps(final))
+def test_a_run_that_does_not_reproduce_is_refused(script, run, tampered_copy):
     with pytest.raises(SystemExit, match="another env, scenario or code"):
-        script.evaluate_run(copy)
+        script.evaluate_run(tampered_copy(run))

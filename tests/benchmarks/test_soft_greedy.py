@@ -5,9 +5,6 @@ import json
 
 import pytest
 
-from camp_mujoco.experiments.config import load_config
-from camp_mujoco.experiments.training import train
-
 
 @pytest.fixture(scope="module")
 def script(load_benchmark):
@@ -15,14 +12,12 @@ def script(load_benchmark):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("soft") / "run"
-    train(load_config("voda", ["training.episodes=12", "training.eval_every=0",
+def run(train_tiny):
+    return train_tiny("voda", ["training.episodes=12", "training.eval_every=0",
                                "training.eval_starts=3", "training.checkpoint_every=0",
                                "quantizer.params.K_max=20", "quantizer.params.anneal_K_max=4",
                                "quantizer.params.max_level_steps=40",
-                               "quantizer.params.T_min=20.0"]), out, progress=False)
-    return out
+                               "quantizer.params.T_min=20.0"])
 
 
 def test_zero_and_near_zero_temperature_are_the_greedy_policy(script, run):
@@ -34,16 +29,9 @@ def test_zero_and_near_zero_temperature_are_the_greedy_policy(script, run):
     assert "| voda |" not in text and f"| {row['scenario']} | 1 |" in text
 
 
-def test_a_run_that_does_not_reproduce_is_refused(script, run, tmp_path):
-    import shutil
-
-    copy = tmp_path / "run"
-    shutil.copytree(run, copy)
-    final = json.loads((copy / "final_eval.json").read_text())
-    final["summary"]["mean_full_return"] += 1.0
-    (copy / "final_eval.json").write_text(json.dumps(final))
+def test_a_run_that_does_not_reproduce_is_refused(script, run, tampered_copy):
     with pytest.raises(SystemExit, match="another env, scenario or code"):
-        script.evaluate_run(copy, [0.0])
+        script.evaluate_run(tampered_copy(run), [0.0])
 
 
 def test_negative_temperatures_are_usage_errors(script, run, capsys):
