@@ -18,14 +18,13 @@ of one episode would avoid, and what does avoiding them cost elsewhere?
 Each RUN_DIR is a ``camp train`` output (``agent.npz`` with its training state,
 ``final_eval.json``). Both policies are scored in the single env on the run's own
 evaluation starts with the full reward. The greedy column must reproduce the run's stored
-final mean return, or the script stops (another env, scenario or code than the run's).
+final mean return (`camp_mujoco.experiments.stored_run.check_reproduces`).
 Prints, per scenario, the mean over runs of the mean full return and of the success rate.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -36,10 +35,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import camp_mujoco  # noqa: E402,F401  (registers the envs)
 from camp_mujoco.agents import HybridQAgent  # noqa: E402
-from camp_mujoco.experiments.config import config_from_dict  # noqa: E402
 from camp_mujoco.experiments.evaluation import evaluate, summarize  # noqa: E402
-from camp_mujoco.experiments.training import (FINAL_AGENT, greedy_policy,  # noqa: E402
-                                              load_checkpoint, make_env)
+from camp_mujoco.experiments.stored_run import check_reproduces, open_run  # noqa: E402
+from camp_mujoco.experiments.training import greedy_policy, make_env  # noqa: E402
 
 
 class ReturnAvoidingGreedy:
@@ -71,20 +69,15 @@ class ReturnAvoidingGreedy:
 
 def evaluate_run(run: Path) -> dict:
     """{"scenario", "seed", "greedy", "avoiding": (success rate, mean full return)}."""
-    agent, state = load_checkpoint(run / FINAL_AGENT)
-    config = config_from_dict(state["config"], source=f"{run / FINAL_AGENT} (training_state)")
-    stored = json.loads((run / "final_eval.json").read_text())["summary"]["mean_full_return"]
-    starts = [tuple(s) for s in state["eval_starts"]]
-    env = make_env(config)
-    greedy = summarize(evaluate(greedy_policy(agent, env), env, starts))
-    if not np.isclose(greedy["mean_full_return"], stored, rtol=0, atol=1e-9):
-        raise SystemExit(f"{run}: the greedy policy returns {greedy['mean_full_return']!r}, the "
-                         f"run stored {stored!r}: another env, scenario or code than the run's")
+    stored = open_run(run)
+    agent, env = stored.agent, make_env(stored.config)
+    greedy = summarize(evaluate(greedy_policy(agent, env), env, stored.starts))
+    check_reproduces(stored, greedy["mean_full_return"])
     metrics = []
-    for start in starts:  # one memory per episode
+    for start in stored.starts:  # one memory per episode
         metrics += evaluate(ReturnAvoidingGreedy(agent), env, [start])
     avoiding = summarize(metrics)
-    return {"scenario": config.env.scenario, "seed": config.training.seed,
+    return {"scenario": stored.config.env.scenario, "seed": stored.config.training.seed,
             "greedy": (greedy["success_rate"], greedy["mean_full_return"]),
             "avoiding": (avoiding["success_rate"], avoiding["mean_full_return"])}
 

@@ -36,10 +36,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import camp_mujoco  # noqa: E402,F401  (registers the envs)
 from camp_mujoco.agents import HybridQAgent  # noqa: E402
 from camp_mujoco.agents.hybrid_q import gibbs_weights  # noqa: E402
-from camp_mujoco.experiments.config import config_from_dict  # noqa: E402
 from camp_mujoco.experiments.evaluation import evaluate_vector, summarize  # noqa: E402
-from camp_mujoco.experiments.training import (FINAL_AGENT, greedy_rows,  # noqa: E402
-                                              load_checkpoint, open_vector_env)
+from camp_mujoco.experiments.stored_run import check_reproduces, open_run  # noqa: E402
+from camp_mujoco.experiments.training import greedy_rows, open_vector_env  # noqa: E402
 from camp_mujoco.files.atomic import atomic_write_text  # noqa: E402
 
 
@@ -59,18 +58,16 @@ def soft_greedy(agent: HybridQAgent, temperature: float):
 
 def evaluate_run(run: Path, temperatures) -> dict:
     """{"scenario", "seed", "K", T: (success rate, mean full return)} for one run."""
-    agent, state = load_checkpoint(run / FINAL_AGENT)
-    config = config_from_dict(state["config"], source=f"{run / FINAL_AGENT} (training_state)")
-    stored = json.loads((run / "final_eval.json").read_text())["summary"]["mean_full_return"]
-    starts = [tuple(s) for s in state["eval_starts"]]
-    vec = open_vector_env(config, len(starts))
-    row = {"scenario": config.env.scenario, "seed": config.training.seed, "K": agent.quantizer.K}
+    stored = open_run(run)
+    agent = stored.agent
+    vec = open_vector_env(stored.config, len(stored.starts))
+    row = {"scenario": stored.config.env.scenario, "seed": stored.config.training.seed,
+           "K": agent.quantizer.K}
     for t in temperatures:
-        summary = summarize(evaluate_vector(soft_greedy(agent, t), vec, starts))
+        summary = summarize(evaluate_vector(soft_greedy(agent, t), vec, stored.starts))
         row[t] = (summary["success_rate"], summary["mean_full_return"])
-    if 0.0 in row and row[0.0][1] != stored:
-        raise SystemExit(f"{run}: the greedy policy returns {row[0.0][1]!r}, the run stored "
-                         f"{stored!r}: another env, scenario or code than the run's")
+    if 0.0 in row:
+        check_reproduces(stored, row[0.0][1])
     return row
 
 

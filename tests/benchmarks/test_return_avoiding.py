@@ -8,6 +8,7 @@ import pytest
 from gymnasium import spaces
 
 from camp_mujoco.agents import HybridQAgent, make_quantizer
+from camp_mujoco.experiments.stored_run import StoredRunMismatch
 
 
 @pytest.fixture(scope="module")
@@ -52,5 +53,5 @@ def test_the_greedy_column_is_the_stored_run(script, run):
 
 
 def test_a_run_that_does_not_reproduce_is_refused(script, run, tampered_copy):
-    with pytest.raises(SystemExit, match="another env, scenario or code"):
+    with pytest.raises(StoredRunMismatch, match="another env, scenario or code"):
         script.evaluate_run(tampered_copy(run))

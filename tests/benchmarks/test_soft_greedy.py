@@ -5,6 +5,8 @@ import json
 
 import pytest
 
+from camp_mujoco.experiments.stored_run import StoredRunMismatch
+
 
 @pytest.fixture(scope="module")
 def script(load_benchmark):
@@ -30,7 +32,7 @@ def test_zero_and_near_zero_temperature_are_the_greedy_policy(script, run):
 
 
 def test_a_run_that_does_not_reproduce_is_refused(script, run, tampered_copy):
-    with pytest.raises(SystemExit, match="another env, scenario or code"):
+    with pytest.raises(StoredRunMismatch, match="another env, scenario or code"):
         script.evaluate_run(tampered_copy(run), [0.0])
 
 
