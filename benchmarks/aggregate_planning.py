@@ -6,8 +6,9 @@ A hybrid Q-learner's values are those of an aggregated MDP whose cells are its p
 and whose transitions are weighted by where the agent itself goes inside each cell.
 This script asks what the same partition gives when the model is planned instead:
 
-1. sample ``--per-cell`` free positions in every cell (uniform over the hall, then
-   assigned to the agent's cells; uniform yaw);
+1. sample free positions uniformly over the hall (4 x K x ``--per-cell`` of them),
+   assign them to the agent's cells and keep up to ``--per-cell`` per cell (a cell too
+   small to receive any stays unsampled); uniform yaw;
 2. from each, step every action once in the run's env and count the next cell, the
    reward and whether the episode terminated: P(k' | k, a), R(k, a);
 3. run value iteration (the agent's gamma) on that model; pairs never sampled get -inf;

@@ -59,7 +59,9 @@ class ReturnAvoidingGreedy:
             near = ((earlier[:, :2] - x[:2]) ** 2).sum(axis=1) <= self.tol2
             banned = {self.actions[i] for i in np.flatnonzero(near)}
         if banned and len(banned) < row.size:    # a return: the best action not taken here
-            a = int(np.argmax(np.where(np.isin(np.arange(row.size), list(banned)), -np.inf, row)))
+            allowed = row.copy()
+            allowed[list(banned)] = -np.inf
+            a = int(np.argmax(allowed))
         else:
             a = int(np.argmax(row))
         self.positions.append(x)

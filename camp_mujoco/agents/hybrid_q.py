@@ -102,9 +102,9 @@ learnt as a separate value, as RND's intrinsic head, Burda et al. 2019): a secon
 (n: the pair's visits before this one; g = ``novelty_gamma``, default the agent's gamma),
 from ``U = b / (1 - g)`` for every untried pair and every row that novelty growth adds.
 A shorter novelty horizon (g < gamma) makes U local: a region whose pairs have all been
-tried stops looking novel although an untried pair is still reachable a long way off. Exploring greedy choices take
-``argmax_a Q[k, a] + U[k, a]``; greedy evaluation reads Q alone, which learns off-policy
-from the same transitions as always. Why: a count bonus added when acting (``explore_bonus``)
+tried stops looking novel although an untried pair is still reachable a long way off.
+Exploring greedy choices take ``argmax_a Q[k, a] + U[k, a]``; greedy evaluation reads Q
+alone, which learns off-policy from the same transitions as always. Why: a count bonus added when acting (``explore_bonus``)
 is myopic: it only favours the untried actions of the current cell. A route that first
 leads away from the goal (out of a room whose door faces away, around the end of a wall)
 pays a handover and negative progress before anything is gained, so with Q alone the
@@ -581,9 +581,9 @@ class HybridQAgent:
         if events and self._option is not None and any(isinstance(e, (Merge, Prune)) for e in events):
             self._option = None  # its cell index is no longer valid
         if events:
-            if self.novelty_bonus > 0:  # with the counts before the events
-                self.novelty_table = apply_events(self.novelty_table, self.visit_counts, events,
-                                                  fresh_value=self._novelty_init)[0]
+            # U follows the rows (zeros when off), weighted by the counts before the events
+            self.novelty_table = apply_events(self.novelty_table, self.visit_counts, events,
+                                              fresh_value=self._novelty_init)[0]
             self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events,
                                                           fresh_value=self.q_init)
             self._crossings = None  # counted on cells that no longer exist as they were
@@ -601,8 +601,8 @@ class HybridQAgent:
 
     def act(self, obs, explore: bool = True, mask=None) -> int:
         """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
-        exploring greedy choices add the count bonus or the novelty values; a held action is returned while the state
-        stays in its cell (module docstring)."""
+        exploring greedy choices add the count bonus or the novelty values; a held action is
+        returned while the state stays in its cell (module docstring)."""
         self._greedy_choice = False
         if explore and self._option is not None:
             if self._index(self._check_obs(obs)) == self._option[0]:

@@ -83,6 +83,8 @@ MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
 #: Overrides of the exploring-start learners (and ``training.explore_until`` = half the
 #: episodes, set in `build_specs`).
 EXPLORE_OVERRIDES = ("training.explore_starts=0.5",)
+#: The tracks other than the blind one: (method prefix, learners on it).
+PREFIXED_TRACKS = ((MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS))
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
@@ -262,10 +264,9 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     table = {(r["scenario"], r["method"]): r for r in rows}
     out = []
     for scenario in sorted({r["scenario"] for r in rows}):
-        tracks = [(MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS)]
-        for learner in (*VQ_LEARNERS, *(prefix + m for prefix, members in tracks
+        for learner in (*VQ_LEARNERS, *(prefix + m for prefix, members in PREFIXED_TRACKS
                                          for m in members if m in VQ_LEARNERS)):
-            prefix = next((p for p, _ in tracks if learner.startswith(p)), "")
+            prefix = next((p for p, _ in PREFIXED_TRACKS if learner.startswith(p)), "")
             grids = [r for (sc, m), r in table.items() if sc == scenario
                      and m.startswith(prefix + "grid") and not math.isnan(r["K"])]
             oda = table.get((scenario, learner))

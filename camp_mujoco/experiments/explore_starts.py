@@ -71,13 +71,21 @@ class StartArchive:
     def _drawable(self) -> list[list]:
         return [c for c in self._cells.values() if c[1] is not None]
 
-    def weights(self) -> np.ndarray:
-        """Selection probabilities (cells with a position,) in first-visit order:
-        ``1 / sqrt(1 + n_c)``, normalised."""
-        cells = self._drawable()
+    @property
+    def n_positions(self) -> int:
+        """Cells that have a position, i.e. that `sample` can draw."""
+        return sum(c[1] is not None for c in self._cells.values())
+
+    @staticmethod
+    def _weights(cells: list[list]) -> np.ndarray:
         counts = np.fromiter((c[0] for c in cells), dtype=float, count=len(cells))
         w = 1.0 / np.sqrt(1.0 + counts)
         return w / w.sum()
+
+    def weights(self) -> np.ndarray:
+        """Selection probabilities (cells with a position,) in first-visit order:
+        ``1 / sqrt(1 + n_c)``, normalised."""
+        return self._weights(self._drawable())
 
     def sample(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """A start (x, y, yaw) [m, m, rad]: a cell drawn by `weights`, its first position,
@@ -85,8 +93,7 @@ class StartArchive:
         cells = self._drawable()
         if not cells:
             raise ValueError("the start archive is empty")
-        i = int(rng.choice(len(cells), p=self.weights()))
-        _, x, y = cells[i]
+        _, x, y = cells[int(rng.choice(len(cells), p=self._weights(cells)))]
         return x, y, float(rng.uniform(-math.pi, math.pi))
 
     def to_json(self) -> dict:

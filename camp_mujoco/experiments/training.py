@@ -205,7 +205,7 @@ def exploring_start(tr, archive: StartArchive | None, seed: int, episode: int = 
     (`camp_mujoco.experiments.explore_starts`), else None (the scenario's start region);
     always None from episode ``tr.explore_until`` on when that is > 0. The draws come from
     a generator of ``seed`` alone, so a resumed run draws what an uninterrupted one does."""
-    if archive is None or not len(archive) or 0 < tr.explore_until <= episode:
+    if archive is None or not archive.n_positions or 0 < tr.explore_until <= episode:
         return None
     rng = np.random.default_rng([seed, 0x5747])  # "ST": a stream apart from the env's
     return archive.sample(rng) if rng.random() < tr.explore_starts else None

@@ -45,6 +45,8 @@ def test_a_zero_bonus_is_the_plain_agent_bit_for_bit():
     zero = random_walk(box_agent("voda", vq_every=1, novelty_bonus=0.0))
     np.testing.assert_array_equal(zero.q_table, plain.q_table)
     np.testing.assert_array_equal(zero.quantizer.codevectors, plain.quantizer.codevectors)
+    assert zero.quantizer.K > 2                           # rows were grown, and U kept up
+    assert zero.novelty_table.shape == zero.q_table.shape and not zero.novelty_table.any()
 
 
 def test_novelty_values_fall_where_the_walk_has_been_and_follow_codebook_growth():

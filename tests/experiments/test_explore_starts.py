@@ -185,3 +185,12 @@ def test_exploring_starts_stop_at_explore_until():
     assert all(exploring_start(tr, archive, s, e) is None for s in range(5) for e in (5, 6, 100))
     with pytest.raises(ConfigError, match="training.explore_until"):
         load_config("grid", TINY + ["training.explore_until=-1"])
+
+
+def test_an_archive_of_forgotten_positions_gives_the_start_region():
+    archive = StartArchive(1.0)
+    archive.add(2.5, 2.5)
+    archive.forget(2.5, 2.5)
+    assert len(archive) == 1 and archive.n_positions == 0
+    on = load_config("grid", TINY + ["training.explore_starts=1.0"]).training
+    assert all(exploring_start(on, archive, s) is None for s in range(10))
