@@ -114,6 +114,26 @@ there, and fades where everything is tried (the bonus falls as 1 / sqrt(n)). One
 per-sample updates only (no held actions, n-step targets, replayed updates, soft
 aggregation or ``explore_bonus``).
 
+Averaged values for the greedy policy (``q_average = H >= 1`` episodes; iterate averaging,
+Ruppert 1988, Polyak & Juditsky 1992): at every episode end a second table
+``Qbar[k] += (Q[k] - Qbar[k]) / min(age_k, H)`` for every row k, with age_k the episode
+ends since the row's cell last changed: the plain mean of the row's episode-end values up
+to age H, then an exponential average with time constant H episodes. A row whose cell a
+split, merge or novelty growth creates or changes starts again from its age 0 (its
+Qbar is then Q at the next episode end), so a row that appears late is not read through
+an average of values it never had. ``greedy_action`` / ``greedy_actions`` (evaluation,
+figures, videos) read Qbar; learning and the exploring agent's greedy choices read Q, so
+training is the same number for number with or without it. Why: with a constant step
+floor (``alpha_min``) Q keeps moving by alpha times the TD noise, and under state
+aggregation the argmax of two near-equal actions of a cell can flip from one episode to
+the next; a greedy policy read off the last table is then a draw from that fluctuation,
+and one flipped cell on a route can turn it into a cycle (a lost start). The average over
+the last H episodes has the same mean and a fraction of the fluctuation. Measured
+(``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, session 12): alone it changes
+nothing on voda at K_max = 121, whose last tables are already stable; with replayed
+updates (``replay_batch``), whose last tables are not, it is what keeps the good policy.
+Per sample, hard aggregation only (no soft aggregation).
+
 Schedules, e = number of finished episodes (``end_episode``):
 
     epsilon_e = max(epsilon_min, epsilon * epsilon_decay ** e)   (0 in a greedy probe)
@@ -167,7 +187,7 @@ from .errors import (
 )
 from .divergences import SquaredEuclidean
 from .normalization import WelfordNormalizer
-from .quantizers import Merge, Prune, Quantizer, apply_events, make_quantizer
+from .quantizers import Grow, Merge, Prune, Quantizer, Split, apply_events, make_quantizer
 from .replay import ReplayBuffer
 
 __all__ = ["HybridQAgent", "gibbs_weights"]
@@ -213,6 +233,25 @@ def _crossings_from_arrays(arrays: dict, shape: tuple, path) -> tuple[np.ndarray
         raise CheckpointError(f"{path}: inconsistent conflict counts {counts.shape} / sums "
                               f"{sums.shape} for (K, actions, K, d) = {shape}")
     return counts, sums
+
+
+def _ages_after(age: np.ndarray, events) -> np.ndarray:
+    """Row ages (K',) after ``events`` (rules of ``apply_events``): a row that an event
+    creates (split child, growth) or whose cell it changes (split parent, merge survivor)
+    has age 0; the others keep theirs."""
+    age = np.array(age, dtype=float)
+    for ev in events:
+        if isinstance(ev, Split):
+            age[ev.parent] = 0.0
+            age = np.append(age, 0.0)
+        elif isinstance(ev, Grow):
+            age = np.append(age, 0.0)
+        elif isinstance(ev, Merge):
+            age[ev.keep] = 0.0
+            age = np.delete(age, ev.removed)
+        elif isinstance(ev, Prune):
+            age = np.delete(age, ev.removed)
+    return age
 
 
 def _row_max(row: np.ndarray, allowed: np.ndarray | None) -> float:
@@ -272,6 +311,8 @@ class HybridQAgent:
     conflict_every : int >= 1       episodes between conflict checks
     conflict_min : int >= 1         crossings each way before a pair counts as a conflict
     conflict_start : int >= 0       first episode index of a conflict check
+    q_average : int >= 0            greedy policy on Q averaged over episodes, horizon H [episodes]
+                                    (0: the current Q; module docstring)
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -284,7 +325,7 @@ class HybridQAgent:
                  loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
-                 seed=0):
+                 q_average=0, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -383,6 +424,10 @@ class HybridQAgent:
             raise AgentConfigError("novelty_bonus > 0 needs a novelty discount < 1 (untried pairs "
                                    "start at novelty_bonus / (1 - novelty_gamma)); got "
                                    f"gamma={self.gamma!r}, novelty_gamma={novelty_gamma!r}")
+        self.q_average = check_int("q_average", q_average, minimum=0)
+        if self.q_average and self.soft_temperature > 0:
+            raise AgentConfigError("q_average > 0 does not combine with soft_temperature > 0 "
+                                   "(the averaged table is read with hard aggregation)")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -399,6 +444,8 @@ class HybridQAgent:
         self.q_table = np.full((quantizer.K, self.n_actions), self.q_init)
         self.visit_counts = np.zeros((quantizer.K, self.n_actions))
         self.novelty_table = np.full((quantizer.K, self.n_actions), self._novelty_init)
+        self.q_average_table = self.q_table.copy()  # Qbar; follows the rows even when off
+        self.q_average_age = np.zeros(quantizer.K)  # episode ends since each row's cell changed
         self.epsilon = self.epsilon0
         self.alpha = self.alpha0
         self.vq_step = self.vq_step0
@@ -584,20 +631,34 @@ class HybridQAgent:
             # U follows the rows (zeros when off), weighted by the counts before the events
             self.novelty_table = apply_events(self.novelty_table, self.visit_counts, events,
                                               fresh_value=self._novelty_init)[0]
+            self.q_average_table = apply_events(self.q_average_table, self.visit_counts, events,
+                                                fresh_value=self.q_init)[0]
+            self.q_average_age = _ages_after(self.q_average_age, events)
             self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events,
                                                           fresh_value=self.q_init)
             self._crossings = None  # counted on cells that no longer exist as they were
         if self.q_table.shape[0] != self.quantizer.K:  # pragma: no cover - invariant
             raise RuntimeError(f"Q-table has {self.q_table.shape[0]} rows but quantizer K={self.quantizer.K}")
 
-    # ------------------------------------------------------------------ API
-    def greedy_action(self, obs, mask=None) -> int:
-        """argmax_a Q(assign(obs), a) over the allowed actions (first maximum on ties)."""
-        values = self._values(self._check_obs(obs))
+    def _argmax(self, values: np.ndarray, mask) -> int:
+        """The first best action of ``values`` (n,) over the allowed ones, in action space."""
         allowed = self._allowed(mask)
         if allowed is None:
             return int(np.argmax(values)) + self.action_start
         return int(np.argmax(np.where(allowed, values, -np.inf))) + self.action_start
+
+    # ------------------------------------------------------------------ API
+    @property
+    def policy_table(self) -> np.ndarray:
+        """The (K, n) table the greedy policy reads: Qbar with ``q_average``, else Q."""
+        return self.q_average_table if self.q_average else self.q_table
+
+    def greedy_action(self, obs, mask=None) -> int:
+        """argmax_a of the policy table's row of assign(obs) (Q, or Qbar with ``q_average``)
+        over the allowed actions (first maximum on ties)."""
+        x = self._check_obs(obs)
+        values = self.q_average_table[self._index(x)] if self.q_average else self._values(x)
+        return self._argmax(values, mask)
 
     def act(self, obs, explore: bool = True, mask=None) -> int:
         """Epsilon-greedy action when ``explore`` (one uniform draw per call), else greedy;
@@ -624,7 +685,9 @@ class HybridQAgent:
                 value = np.where(allowed, value, -np.inf)
             return int(np.argmax(value)) + self.action_start
         self._greedy_choice = True
-        return self.greedy_action(obs, mask)
+        if not explore:  # the greedy policy (Qbar with q_average)
+            return self.greedy_action(obs, mask)
+        return self._argmax(self._values(self._check_obs(obs)), mask)  # on Q, which is learnt
 
     def observe(self, obs, action, reward, next_obs, terminated, next_mask=None) -> float:
         """Learn from one transition (see module docstring); ``next_mask``: the action mask
@@ -769,7 +832,8 @@ class HybridQAgent:
                                              ("n_step > 1", self.n_step > 1),
                                              ("conflict_split", self.conflict_split),
                                              ("soft_temperature > 0", self.soft_temperature > 0),
-                                             ("novelty_bonus > 0", self.novelty_bonus > 0)) if on]
+                                             ("novelty_bonus > 0", self.novelty_bonus > 0),
+                                             ("q_average > 0", self.q_average > 0)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -819,7 +883,7 @@ class HybridQAgent:
         if self.soft_temperature > 0:  # the blend, row by row
             return np.array([self.greedy_action(o) for o in self._check_batch(obs)], dtype=np.int64)
         k = self._batch_indices(self._check_batch(obs))
-        return np.argmax(self.q_table[k], axis=1) + self.action_start
+        return np.argmax(self.policy_table[k], axis=1) + self.action_start
 
     def act_batch(self, obs, explore: bool = True, episode=None) -> np.ndarray:
         """Epsilon-greedy actions (N,) for N states obs (N, d), from the agent's own generator.
@@ -1004,6 +1068,10 @@ class HybridQAgent:
         if robot is not None:
             self._robot_loops.pop(int(robot), None)
         e = self.episodes
+        if self.q_average:
+            self.q_average_age += 1.0
+            step = 1.0 / np.minimum(self.q_average_age, self.q_average)
+            self.q_average_table += step[:, None] * (self.q_table - self.q_average_table)
         self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
         self.vq_step = self.vq_step0 * self.vq_step_decay ** e
@@ -1027,7 +1095,7 @@ class HybridQAgent:
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
             "alpha_count": self.alpha_count, "soft_temperature": self.soft_temperature,
             "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
-            "seed": self.seed,
+            "q_average": self.q_average, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -1050,6 +1118,9 @@ class HybridQAgent:
         }
         if self.novelty_bonus > 0:
             arrays["novelty_table"] = self.novelty_table
+        if self.q_average:
+            arrays["q_average_table"] = self.q_average_table
+            arrays["q_average_age"] = self.q_average_age
         arrays.update({f"quantizer/{k}": v for k, v in self.quantizer.get_state().items()})
         if self.normalizer is not None:
             arrays.update({f"normalizer/{k}": v for k, v in self.normalizer.get_state().items()})
@@ -1101,6 +1172,12 @@ class HybridQAgent:
                 agent.novelty_table = np.asarray(arrays["novelty_table"], dtype=float).copy()
             else:
                 agent.novelty_table = np.zeros_like(agent.q_table)
+            if agent.q_average:
+                agent.q_average_table = np.asarray(arrays["q_average_table"], dtype=float).copy()
+                agent.q_average_age = np.asarray(arrays["q_average_age"], dtype=float).copy()
+            else:
+                agent.q_average_table = agent.q_table.copy()
+                agent.q_average_age = np.zeros(quant.K)
             if "conflicts/counts" in arrays:
                 agent._crossings = _crossings_from_arrays(arrays, (quant.K, agent.n_actions,
                                                                    quant.K, agent.obs_dim), path)
@@ -1111,6 +1188,10 @@ class HybridQAgent:
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{path}: inconsistent checkpoint ({type(exc).__name__}: {exc})") from None
         if agent.q_table.shape != (quant.K, agent.n_actions) or agent.visit_counts.shape != agent.q_table.shape \
-                or agent.novelty_table.shape != agent.q_table.shape:
+                or agent.novelty_table.shape != agent.q_table.shape \
+                or agent.q_average_table.shape != agent.q_table.shape \
+                or agent.q_average_age.shape != (quant.K,):
             raise CheckpointError(f"{path}: q_table shape {agent.q_table.shape} does not match K={quant.K}")
+        if (agent.q_average_age < 0).any():
+            raise CheckpointError(f"{path}: entry 'q_average_age' holds negative ages")
         return agent

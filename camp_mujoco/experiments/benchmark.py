@@ -73,18 +73,28 @@ MASKED_PREFIX = "masked_"
 #: second half starts in the start region only. Evaluation starts are unchanged.
 EXPLORE_LEARNERS = ("grid_K49", "grid_K121", "voda_K49", "voda_K121")
 EXPLORE_PREFIX = "explore_"
+#: Learners with replayed Q updates and an averaged greedy policy: ``replay_<method>`` is
+#: ``<method>`` that replays 4 stored transitions after each one (``agent.replay_batch``)
+#: and whose greedy policy reads Q averaged over the last 100 episode ends
+#: (``agent.q_average``, `camp_mujoco.agents.hybrid_q`). Evaluation starts are unchanged.
+REPLAY_LEARNERS = ("grid_K49", "grid_K121", "voda_K49", "voda_K121")
+REPLAY_PREFIX = "replay_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
            "voda_cell", "voda_conflict",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
-           *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS))
+           *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS),
+           *(REPLAY_PREFIX + m for m in REPLAY_LEARNERS))
 #: Overrides that put a learner on the masked track.
 MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
 #: Overrides of the exploring-start learners (and ``training.explore_until`` = half the
 #: episodes, set in `build_specs`).
 EXPLORE_OVERRIDES = ("training.explore_starts=0.5",)
+#: Overrides of the replaying learners (the grid's config has no replay buffer of its own).
+REPLAY_OVERRIDES = ("agent.replay_capacity=50000", "agent.replay_batch=4", "agent.q_average=100")
 #: The tracks other than the blind one: (method prefix, learners on it).
-PREFIXED_TRACKS = ((MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS))
+PREFIXED_TRACKS = ((MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS),
+                   (REPLAY_PREFIX, REPLAY_LEARNERS))
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
@@ -143,6 +153,11 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
     if n_envs > 1 and exploring:
         raise SweepError(f"--batched {n_envs}: {', '.join(exploring)} use exploring starts, "
                          "which have no batched path; run them without --batched")
+    replaying = [m for m in methods if m.startswith(REPLAY_PREFIX)]
+    if n_envs > 1 and replaying:
+        raise SweepError(f"--batched {n_envs}: {', '.join(replaying)} use replayed Q updates "
+                         "and averaged values, which have no batched path; run them without "
+                         "--batched")
     if not scenarios or not methods:
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
@@ -163,7 +178,8 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                                    f"training.eval_starts={eval_starts}"), method)
                           for seed in range(seeds)]
                 continue
-            learner = method.removeprefix(MASKED_PREFIX).removeprefix(EXPLORE_PREFIX)
+            learner = next((method.removeprefix(p) for p, _ in PREFIXED_TRACKS
+                            if method.startswith(p)), method)
             config = "grid" if learner.startswith("grid") else learner
             extra = bounds_overrides(learner, scenario)
             if learner in GRID_BINS:
@@ -176,6 +192,8 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 extra += MASK_OVERRIDES
             if method.startswith(EXPLORE_PREFIX):
                 extra += [*EXPLORE_OVERRIDES, f"training.explore_until={max(1, episodes // 2)}"]
+            if method.startswith(REPLAY_PREFIX):
+                extra += REPLAY_OVERRIDES
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method, n_envs))
@@ -250,11 +268,12 @@ def aggregate(records: list[dict]) -> list[dict]:
 
 def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     """Per scenario and online VQ learner (`VQ_LEARNERS`: oda, voda and their matched-budget
-    runs; their ``masked_`` and ``explore_`` runs against the grids of the same track) with
-    grid rows: the learner
+    runs; their ``masked_``, ``explore_`` and ``replay_`` runs against the grids of the same
+    track) with grid rows: the learner
     against the grid budget of its track whose K is nearest to its mean final K
     (``"nearest K"``) and, for a matched-budget run ``X_K<n>``, against ``grid_K<n>``
-    (``"same K_max"``). Returns rows with the IQM difference of the per-seed mean full
+    (``"same K_max"``); a prefixed matched-budget run also against the blind track's
+    ``grid_K<n>`` when that ran (``"same K_max, blind grid"``). Returns rows with the IQM difference of the per-seed mean full
     returns (learner - grid) and its 95 % bootstrap CI (seeds resampled independently), and
     both success rates."""
     by_label: dict[tuple[str, str], list[float]] = defaultdict(list)
@@ -270,13 +289,18 @@ def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
             grids = [r for (sc, m), r in table.items() if sc == scenario
                      and m.startswith(prefix + "grid") and not math.isnan(r["K"])]
             oda = table.get((scenario, learner))
-            if oda is None or not grids or math.isnan(oda["K"]):
+            if oda is None or math.isnan(oda["K"]):
                 continue
-            pairs = [("nearest K", min(grids, key=lambda r: (abs(r["K"] - oda["K"]), r["K"])))]
+            pairs = ([("nearest K", min(grids, key=lambda r: (abs(r["K"] - oda["K"]), r["K"])))]
+                     if grids else [])
             base = learner.removeprefix(prefix)
             if base in MATCHED_BUDGETS:
-                same = table.get((scenario, f"{prefix}grid_K{MATCHED_BUDGETS[base][1]}"))
+                k_max = MATCHED_BUDGETS[base][1]
+                same = table.get((scenario, f"{prefix}grid_K{k_max}"))
                 pairs = [("same K_max", same)] if same is not None else []
+                blind = table.get((scenario, f"grid_K{k_max}")) if prefix else None
+                if blind is not None:  # the plain grid as well: what the track adds to both
+                    pairs.append(("same K_max, blind grid", blind))
             for basis, grid in pairs:
                 diff, low, high = iqm_difference_ci(by_label[(scenario, learner)],
                                                     by_label[(scenario, grid["method"])])
@@ -323,7 +347,10 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         "learners are blind; in the first half of the budget half their training episodes "
         "start from a rarely visited position the robot has reached "
         "(`training.explore_starts = 0.5`, `explore_until` = episodes / 2), and they are "
-        "evaluated from the same starts as every other method.", "",
+        "evaluated from the same starts as every other method. `replay_*` learners are "
+        "blind; they replay 4 stored transitions after each one (`agent.replay_batch = 4`) "
+        "and their greedy policy reads Q averaged over the last 100 episode ends "
+        "(`agent.q_average = 100`).", "",
         "| scenario | method | track | seeds | K | IQM full return [95 % CI] | "
         "fraction of oracle | success | handovers | mean RSRP [dBm] |",
         "|---|---|---|---|---|---|---|---|---|---|",

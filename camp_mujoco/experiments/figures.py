@@ -88,7 +88,7 @@ def codebook_figure(agent, env, path: Path, plt, title: str) -> Path:
     draw_map(ax, env, plt, alpha=0.6)
     ax.imshow(np.ma.masked_where(~edges, edges), origin="lower", extent=(0, u.layout.width, 0,
               u.layout.depth), cmap="gray_r", vmin=0, vmax=1, interpolation="nearest")
-    best = np.asarray(agent.q_table).argmax(1)
+    best = np.asarray(agent.policy_table).argmax(1)  # the greedy policy's table
     ax.quiver(mu[:, 0], mu[:, 1], np.cos(best * math.pi / 4), np.sin(best * math.pi / 4),
               color="w", scale=30)
     ax.plot(mu[:, 0], mu[:, 1], "k.", ms=4)

@@ -143,9 +143,12 @@ def test_explore_learners_are_compared_with_the_grid_of_their_track():
                      "seeds": 3})
         records += [{"scenario": "thesis", "label": method, "method": method,
                      "summary": {"mean_full_return": r}} for r in returns]
-    (row,) = oda_vs_equal_k_grid(records, rows)
+    row, blind = oda_vs_equal_k_grid(records, rows)
     assert row["learner"] == "explore_voda_K121" and row["grid"] == "explore_grid_K121"
     assert row["basis"] == "same K_max" and row["difference"] == pytest.approx(102.0 - 91.0)
+    # and against the blind track's grid, which has neither mechanism
+    assert blind["grid"] == "grid_K121" and blind["basis"] == "same K_max, blind grid"
+    assert blind["difference"] == pytest.approx(102.0 - 51.0)
 
 
 def test_a_refused_start_is_forgotten_and_the_episode_starts_in_the_start_region():
