@@ -135,14 +135,10 @@ def test_the_benchmark_has_an_exploring_start_track():
 
 def test_explore_learners_are_compared_with_the_grid_of_their_track():
     from camp_mujoco.experiments.benchmark import oda_vs_equal_k_grid
-    rows, records = [], []
-    for method, k, returns in (("explore_voda_K121", 118.0, [100.0, 102.0, 104.0]),
-                               ("explore_grid_K121", 121.0, [90.0, 91.0, 92.0]),
-                               ("grid_K121", 121.0, [50.0, 51.0, 52.0])):
-        rows.append({"scenario": "thesis", "method": method, "K": k, "success_rate": 1.0,
-                     "seeds": 3})
-        records += [{"scenario": "thesis", "label": method, "method": method,
-                     "summary": {"mean_full_return": r}} for r in returns]
+    from comparison_inputs import rows_and_records
+    rows, records = rows_and_records((("explore_voda_K121", 118.0, [100.0, 102.0, 104.0]),
+                                      ("explore_grid_K121", 121.0, [90.0, 91.0, 92.0]),
+                                      ("grid_K121", 121.0, [50.0, 51.0, 52.0])))
     row, blind = oda_vs_equal_k_grid(records, rows)
     assert row["learner"] == "explore_voda_K121" and row["grid"] == "explore_grid_K121"
     assert row["basis"] == "same K_max" and row["difference"] == pytest.approx(102.0 - 91.0)

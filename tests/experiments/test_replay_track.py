@@ -2,7 +2,9 @@
 
 import pytest
 
-from camp_mujoco.experiments.benchmark import METHODS, REPLAY_OVERRIDES, build_specs, oda_vs_equal_k_grid
+from comparison_inputs import rows_and_records
+from camp_mujoco.experiments.benchmark import (METHODS, REPLAY_OVERRIDES, build_specs,
+                                              oda_vs_equal_k_grid)
 from camp_mujoco.experiments.config import load_config
 from camp_mujoco.experiments.sweep import SweepError
 
@@ -33,14 +35,9 @@ def test_the_batched_path_refuses_the_track():
 
 
 def test_replay_learners_are_compared_with_both_grids_when_both_ran():
-    rows, records = [], []
-    for method, k, returns in (("replay_voda_K121", 118.0, [100.0, 102.0, 104.0]),
-                               ("replay_grid_K121", 121.0, [90.0, 91.0, 92.0]),
-                               ("grid_K121", 121.0, [95.0, 96.0, 97.0])):
-        rows.append({"scenario": "thesis", "method": method, "K": k, "success_rate": 1.0,
-                     "seeds": 3})
-        records += [{"scenario": "thesis", "label": method, "method": method,
-                     "summary": {"mean_full_return": r}} for r in returns]
+    rows, records = rows_and_records((("replay_voda_K121", 118.0, [100.0, 102.0, 104.0]),
+                                      ("replay_grid_K121", 121.0, [90.0, 91.0, 92.0]),
+                                      ("grid_K121", 121.0, [95.0, 96.0, 97.0])))
     same, blind = oda_vs_equal_k_grid(records, rows)
     assert (same["grid"], same["basis"]) == ("replay_grid_K121", "same K_max")
     assert same["difference"] == pytest.approx(11.0)
