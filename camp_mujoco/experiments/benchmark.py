@@ -95,6 +95,15 @@ REPLAY_OVERRIDES = ("agent.replay_capacity=50000", "agent.replay_batch=4", "agen
 #: The tracks other than the blind one: (method prefix, learners on it).
 PREFIXED_TRACKS = ((MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS),
                    (REPLAY_PREFIX, REPLAY_LEARNERS))
+#: Each prefixed track's overrides (the exploring track adds ``explore_until`` in
+#: `build_specs`) and why ``--batched`` refuses it.
+TRACK_OVERRIDES = {MASKED_PREFIX: MASK_OVERRIDES, EXPLORE_PREFIX: EXPLORE_OVERRIDES,
+                   REPLAY_PREFIX: REPLAY_OVERRIDES}
+UNBATCHED_TRACKS = {
+    MASKED_PREFIX: "need the env's lidar action mask, which the native vector env does not have",
+    EXPLORE_PREFIX: "use exploring starts, which have no batched path",
+    REPLAY_PREFIX: "use replayed Q updates and averaged values, which have no batched path",
+}
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
@@ -144,20 +153,11 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                          f"{', '.join(METHODS + DEEP_RL_METHODS)}")
     deep_rl_steps = _positive("--deep-rl-steps", deep_rl_steps)
     n_envs = _positive("--batched", n_envs)
-    masked = [m for m in methods if m.startswith(MASKED_PREFIX)]
-    if n_envs > 1 and masked:
-        raise SweepError(f"--batched {n_envs}: {', '.join(masked)} need the env's lidar action "
-                         "mask, which the native vector env does not have; run the masked "
-                         "learners without --batched")
-    exploring = [m for m in methods if m.startswith(EXPLORE_PREFIX)]
-    if n_envs > 1 and exploring:
-        raise SweepError(f"--batched {n_envs}: {', '.join(exploring)} use exploring starts, "
-                         "which have no batched path; run them without --batched")
-    replaying = [m for m in methods if m.startswith(REPLAY_PREFIX)]
-    if n_envs > 1 and replaying:
-        raise SweepError(f"--batched {n_envs}: {', '.join(replaying)} use replayed Q updates "
-                         "and averaged values, which have no batched path; run them without "
-                         "--batched")
+    for prefix, why in UNBATCHED_TRACKS.items():
+        refused = [m for m in methods if m.startswith(prefix)]
+        if n_envs > 1 and refused:
+            raise SweepError(f"--batched {n_envs}: {', '.join(refused)} {why}; run them "
+                             "without --batched")
     if not scenarios or not methods:
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
@@ -178,8 +178,8 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                                    f"training.eval_starts={eval_starts}"), method)
                           for seed in range(seeds)]
                 continue
-            learner = next((method.removeprefix(p) for p, _ in PREFIXED_TRACKS
-                            if method.startswith(p)), method)
+            prefix = next((p for p, _ in PREFIXED_TRACKS if method.startswith(p)), "")
+            learner = method.removeprefix(prefix)
             config = "grid" if learner.startswith("grid") else learner
             extra = bounds_overrides(learner, scenario)
             if learner in GRID_BINS:
@@ -188,12 +188,9 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             if learner in MATCHED_BUDGETS:
                 config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")
-            if method.startswith(MASKED_PREFIX):
-                extra += MASK_OVERRIDES
-            if method.startswith(EXPLORE_PREFIX):
-                extra += [*EXPLORE_OVERRIDES, f"training.explore_until={max(1, episodes // 2)}"]
-            if method.startswith(REPLAY_PREFIX):
-                extra += REPLAY_OVERRIDES
+            extra += TRACK_OVERRIDES.get(prefix, ())
+            if prefix == EXPLORE_PREFIX:
+                extra.append(f"training.explore_until={max(1, episodes // 2)}")
             for seed in range(seeds):
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method, n_envs))
@@ -269,12 +266,11 @@ def aggregate(records: list[dict]) -> list[dict]:
 def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     """Per scenario and online VQ learner (`VQ_LEARNERS`: oda, voda and their matched-budget
     runs; their ``masked_``, ``explore_`` and ``replay_`` runs against the grids of the same
-    track) with grid rows: the learner
-    against the grid budget of its track whose K is nearest to its mean final K
-    (``"nearest K"``) and, for a matched-budget run ``X_K<n>``, against ``grid_K<n>``
-    (``"same K_max"``); a prefixed matched-budget run also against the blind track's
-    ``grid_K<n>`` when that ran (``"same K_max, blind grid"``). Returns rows with the IQM difference of the per-seed mean full
-    returns (learner - grid) and its 95 % bootstrap CI (seeds resampled independently), and
+    track) with grid rows: the learner against the grid budget of its track whose K is
+    nearest to its mean final K (``"nearest K"``) and, for a matched-budget run
+    ``X_K<n>``, against ``grid_K<n>`` (``"same K_max"``); a prefixed matched-budget run
+    also against the blind track's ``grid_K<n>`` when that ran (``"same K_max, blind
+    grid"``). Returns rows with the IQM difference of the per-seed mean full returns (learner - grid) and its 95 % bootstrap CI (seeds resampled independently), and
     both success rates."""
     by_label: dict[tuple[str, str], list[float]] = defaultdict(list)
     for r in records:

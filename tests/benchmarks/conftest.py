@@ -26,14 +26,18 @@ def load_benchmark():
 
 @pytest.fixture(scope="session")
 def train_tiny(tmp_path_factory):
-    """``train_tiny(config, overrides)``: the directory of a finished ``camp train`` run of
-    the shipped config ``config`` with ``overrides`` (for scripts that read stored runs)."""
+    """``train_tiny(config, episodes, eval_starts, overrides)``: the directory of a finished
+    ``camp train`` run of the shipped config ``config`` for ``episodes`` episodes with
+    ``eval_starts`` final evaluation starts, no learning curve and no intermediate
+    checkpoint, plus ``overrides`` (for scripts that read stored runs)."""
     from camp_mujoco.experiments.config import load_config
     from camp_mujoco.experiments.training import train
 
-    def run(config: str, overrides: list[str]) -> Path:
+    def run(config: str, episodes: int, eval_starts: int, overrides: list[str] = ()) -> Path:
         out = tmp_path_factory.mktemp(config) / "run"
-        train(load_config(config, overrides), out, progress=False)
+        quiet = [f"training.episodes={episodes}", "training.eval_every=0",
+                 f"training.eval_starts={eval_starts}", "training.checkpoint_every=0"]
+        train(load_config(config, quiet + list(overrides)), out, progress=False)
         return out
 
     return run

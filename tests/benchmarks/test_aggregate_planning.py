@@ -19,9 +19,7 @@ def script(load_benchmark):
 
 @pytest.fixture(scope="module")
 def run(train_tiny):
-    return train_tiny("grid", ["training.episodes=10", "training.eval_every=0",
-                               "training.eval_starts=2", "training.checkpoint_every=0",
-                               "quantizer.params.bins=[3, 3]"])
+    return train_tiny("grid", 10, 2, ["quantizer.params.bins=[3, 3]"])
 
 
 def test_value_iteration_solves_a_two_state_chain(script):

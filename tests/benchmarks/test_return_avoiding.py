@@ -18,9 +18,7 @@ def script(load_benchmark):
 
 @pytest.fixture(scope="module")
 def run(train_tiny):
-    return train_tiny("grid", ["training.episodes=10", "training.eval_every=0",
-                               "training.eval_starts=3", "training.checkpoint_every=0",
-                               "quantizer.params.bins=[4, 4]"])
+    return train_tiny("grid", 10, 3, ["quantizer.params.bins=[4, 4]"])
 
 
 def _agent():

@@ -15,11 +15,9 @@ def script(load_benchmark):
 
 @pytest.fixture(scope="module")
 def run(train_tiny):
-    return train_tiny("voda", ["training.episodes=12", "training.eval_every=0",
-                               "training.eval_starts=3", "training.checkpoint_every=0",
-                               "quantizer.params.K_max=20", "quantizer.params.anneal_K_max=4",
-                               "quantizer.params.max_level_steps=40",
-                               "quantizer.params.T_min=20.0"])
+    return train_tiny("voda", 12, 3, ["quantizer.params.K_max=20", "quantizer.params.anneal_K_max=4",
+                                       "quantizer.params.max_level_steps=40",
+                                       "quantizer.params.T_min=20.0"])
 
 
 def test_zero_and_near_zero_temperature_are_the_greedy_policy(script, run):
