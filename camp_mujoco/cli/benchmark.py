@@ -53,6 +53,10 @@ def _add_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     p.add_argument("--seeds", type=_positive_int, default=10, metavar="N",
                    help="training seeds per learner, 0..N-1 (>= 10 for claims; default: "
                         "%(default)s)")
+    p.add_argument("--first-seed", type=int_at_least(0), default=0, metavar="S",
+                   help="first training seed: learners train on seeds S..S+N-1 (default: "
+                        "%(default)s); a confirmation on seeds nobody has tuned on sets it, "
+                        "e.g. 20")
     p.add_argument("--episodes", type=_positive_int, default=400, metavar="N",
                    help="training episodes per learner run (default: %(default)s)")
     p.add_argument("--eval-starts", type=_positive_int, default=10, metavar="N",
@@ -105,8 +109,10 @@ def add_benchmark_parser(commands, default_out: str = DEFAULT_OUT) -> argparse.A
 
 def _command_line(args) -> str:
     parts = ["--scenarios", ",".join(args.scenarios), "--methods",
-             ",".join(args.methods), "--seeds", str(args.seeds), "--episodes", str(args.episodes),
-             "--eval-starts", str(args.eval_starts)]
+             ",".join(args.methods), "--seeds", str(args.seeds)]
+    if args.first_seed:
+        parts += ["--first-seed", str(args.first_seed)]
+    parts += ["--episodes", str(args.episodes), "--eval-starts", str(args.eval_starts)]
     if any(m in DEEP_RL_METHODS for m in args.methods):
         parts += ["--deep-rl-steps", str(args.deep_rl_steps)]
     if args.reward_variants:
@@ -133,7 +139,8 @@ def cmd_benchmark(args) -> int:
                            backend=args.executor, workers=args.workers, out=out,
                            figures=args.figures, command=_command_line(args),
                            progress=args.progress, report_only=args.report_only,
-                           deep_rl_steps=args.deep_rl_steps, n_envs=args.batched)
+                           deep_rl_steps=args.deep_rl_steps, n_envs=args.batched,
+                           first_seed=args.first_seed)
     print(f"{len(result['computed'])} runs computed, {len(result['skipped'])} reused")
     if result["missing"]:
         print(f"{len(result['missing'])} runs of this selection are not stored yet (not in the tables)")

@@ -137,8 +137,12 @@ def _positive(name: str, value) -> int:
 
 def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 reward_variants: bool, overrides=(),
-                deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS, n_envs: int = 1) -> list[RunSpec]:
+                deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS, n_envs: int = 1,
+                first_seed: int = 0) -> list[RunSpec]:
     """The runs of a benchmark: every scenario x method (x seed for learners).
+
+    Learners train on seeds ``first_seed .. first_seed + seeds - 1`` (a confirmation on
+    seeds nobody has seen sets ``first_seed``); the planners are deterministic and run once.
 
     ``overrides`` (``KEY=VALUE``) are applied to every learner run after the benchmark's own
     (not to the deep-RL baselines, which train ``deep_rl_steps`` decisions). ``n_envs``:
@@ -162,6 +166,9 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
                                     _positive("--eval-starts", eval_starts))
+    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0:
+        raise SweepError(f"--first-seed {first_seed!r}: must be an integer >= 0")
+    seed_range = range(first_seed, first_seed + seeds)
     training = [f"training.episodes={episodes}", f"training.eval_every={max(1, episodes // 8)}",
                 f"training.checkpoint_every={max(1, episodes // 4)}",
                 f"training.eval_starts={eval_starts}"]
@@ -176,7 +183,7 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 specs += [RunSpec(method, scenario, seed,
                                   (f"deep_rl.total_steps={deep_rl_steps}",
                                    f"training.eval_starts={eval_starts}"), method)
-                          for seed in range(seeds)]
+                          for seed in seed_range]
                 continue
             prefix = next((p for p, _ in PREFIXED_TRACKS if method.startswith(p)), "")
             learner = method.removeprefix(prefix)
@@ -191,12 +198,12 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             extra += TRACK_OVERRIDES.get(prefix, ())
             if prefix == EXPLORE_PREFIX:
                 extra.append(f"training.explore_until={max(1, episodes // 2)}")
-            for seed in range(seeds):
+            for seed in seed_range:
                 specs.append(RunSpec(config, scenario, seed,
                                      tuple(training + extra + list(overrides)), method, n_envs))
         if reward_variants and "oda" in methods:
             for label, weights in REWARD_VARIANTS.items():
-                for seed in range(seeds):
+                for seed in seed_range:
                     specs.append(RunSpec("oda", scenario, seed,
                                          tuple(training + [f"env.reward_weights={weights}"]
                                                + list(overrides)), label, n_envs))
@@ -461,9 +468,9 @@ def write_figures(records: list[dict], out: Path) -> list[Path]:
 
 
 def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, plt) -> list[Path]:
-    """Greedy trajectories of seed 0 of every method from the first three evaluation
-    starts (stored by the runs), over the RSRP map; and ODA's codevectors with Voronoi
-    cells and greedy actions."""
+    """Greedy trajectories of the lowest seed of every method (seed 0 unless the benchmark
+    set ``first_seed``) from the first three evaluation starts (stored by the runs), over
+    the RSRP map; and ODA's codevectors with Voronoi cells and greedy actions."""
     import gymnasium as gym
 
     from camp_mujoco.agents import HybridQAgent
@@ -471,10 +478,12 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     name = scenario_label(scenario)
     env = gym.make("camp_mujoco/CampNav-v0", scenario=scenario)
     u = env.unwrapped
-    tracks = {}
+    first = {}
     for r in runs:
-        if r["seed"] != 0 or r["label"] in tracks:
-            continue
+        if r["label"] not in first or r["seed"] < first[r["label"]]["seed"]:
+            first[r["label"]] = r
+    tracks = {}
+    for r in first.values():
         stored = _stored_tracks(out, r, 3)
         if stored is None:
             print(f"{name}/{r['label']}: no stored trajectories in work/{r['key']}; "
@@ -485,11 +494,13 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     draw_map(ax, env, plt)
     if tracks:
         draw_tracks(ax, tracks)
-    ax.set_title(f"{name}: greedy trajectories from the same starts (seed 0)")
+    seeds = sorted({r["seed"] for r in first.values() if r["method"] not in PLANNERS})
+    ax.set_title(f"{name}: greedy trajectories from the same starts "
+                 f"(seed {', '.join(map(str, seeds)) or 0})")
     paths = [save_figure(fig, out / f"trajectories_{name}.png", plt)]
 
     for learner in CODEBOOK_LEARNERS:
-        oda = [r for r in runs if r["label"] == learner and r["seed"] == 0]
+        oda = [first[learner]] if learner in first else []
         agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
         if agent_path is not None and agent_path.is_file():
             agent = HybridQAgent.load(agent_path)
@@ -508,7 +519,8 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
                   out: str | os.PathLike = DEFAULT_OUT, figures: bool = True,
                   command: str = "camp benchmark", progress: bool | None = None,
                   report_only: bool = False,
-                  deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS, n_envs: int = 1) -> dict:
+                  deep_rl_steps: int = DEFAULT_DEEP_RL_STEPS, n_envs: int = 1,
+                  first_seed: int = 0) -> dict:
     """Build the specs, run the sweep (resuming), aggregate, write tables and figures.
 
     Everything is validated before any run starts or any file is written. Returns
@@ -519,7 +531,7 @@ def run_benchmark(scenarios, methods, *, seeds: int = 10, episodes: int = 400,
     for scenario in scenarios:
         load_scenario(scenario)  # ScenarioError names an unknown or malformed one
     specs = build_specs(scenarios, methods, seeds, episodes, eval_starts, reward_variants,
-                        overrides, deep_rl_steps, n_envs)
+                        overrides, deep_rl_steps, n_envs, first_seed)
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {out}: exists and is not a directory")

@@ -39,6 +39,33 @@ def test_build_specs_covers_scenarios_methods_seeds():
     assert PLANNER_EVAL["eval_starts"] == 10  # the CLI default matches the planners'
 
 
+def test_first_seed_moves_the_learners_seeds_not_the_planners():
+    specs = build_specs(["thesis"], ["grid_K49", "voda_K121", "oracle"], seeds=3, episodes=16,
+                        eval_starts=4, reward_variants=False, first_seed=20)
+    assert [s.seed for s in specs if s.label == "grid_K49"] == [20, 21, 22]
+    assert [s.seed for s in specs if s.label == "voda_K121"] == [20, 21, 22]
+    assert [s.seed for s in specs if s.label == "oracle"] == [0]
+    shifted = {s.key for s in specs}
+    plain = {s.key for s in build_specs(["thesis"], ["grid_K49", "voda_K121", "oracle"], 3, 16,
+                                        4, False)}
+    assert shifted & plain == {s.key for s in specs if s.label == "oracle"}  # new runs
+    for bad in (-1, 1.5, True):
+        with pytest.raises(SweepError, match="--first-seed"):
+            build_specs(["thesis"], ["oda"], 1, 1, 1, False, first_seed=bad)
+
+
+def test_first_seed_reaches_the_command_line():
+    from camp_mujoco.cli import build_parser
+    from camp_mujoco.cli.benchmark import _command_line
+
+    args = build_parser().parse_args(["benchmark", "--methods", "oda", "--seeds", "10",
+                                      "--first-seed", "20"])
+    assert args.first_seed == 20
+    assert "--seeds 10 --first-seed 20 --episodes" in _command_line(args)
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["benchmark", "--first-seed", "-1"])
+
+
 def _record(label, seed, mean, success=1.0, k=None, scenario="thesis"):
     method = label if label in ("astar", "oracle") else "oda"
     r = {"key": f"{label}{seed}", "scenario": scenario, "label": label, "method": method,
