@@ -83,6 +83,10 @@ def check_batched_config(config: RunConfig) -> None:
         raise ConfigError(config.source, "training.explore_starts", config.training.explore_starts,
                           "exploring starts have no batched path; train this config without "
                           "--batched")
+    if config.training.select_starts > 0:
+        raise ConfigError(config.source, "training.select_starts", config.training.select_starts,
+                          "policy selection on validation starts has no batched path; train "
+                          "this config without --batched")
     for key, off in UNBATCHED_AGENT_OPTIONS.items():
         value = config.agent.get(key, off)
         if value != off:

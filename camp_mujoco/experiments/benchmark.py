@@ -79,12 +79,19 @@ EXPLORE_PREFIX = "explore_"
 #: (``agent.q_average``, `camp_mujoco.agents.hybrid_q`). Evaluation starts are unchanged.
 REPLAY_LEARNERS = ("grid_K49", "grid_K121", "voda_K49", "voda_K121")
 REPLAY_PREFIX = "replay_"
+#: Learners of the replay track whose final policy is selected on validation starts:
+#: ``select_<method>`` is ``replay_<method>`` that evaluates its greedy policy every 50
+#: episodes from 10 validation starts (another seed than the evaluation starts') and ends
+#: with the best agent (`camp_mujoco.experiments.selection`). Evaluation starts are unchanged.
+SELECT_LEARNERS = REPLAY_LEARNERS
+SELECT_PREFIX = "select_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
            "voda_cell", "voda_conflict",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
            *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS),
-           *(REPLAY_PREFIX + m for m in REPLAY_LEARNERS))
+           *(REPLAY_PREFIX + m for m in REPLAY_LEARNERS),
+           *(SELECT_PREFIX + m for m in SELECT_LEARNERS))
 #: Overrides that put a learner on the masked track.
 MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
 #: Overrides of the exploring-start learners (and ``training.explore_until`` = half the
@@ -92,17 +99,20 @@ MASK_OVERRIDES = ("env.kwargs.action_mask=true", "agent.use_action_mask=true")
 EXPLORE_OVERRIDES = ("training.explore_starts=0.5",)
 #: Overrides of the replaying learners (the grid's config has no replay buffer of its own).
 REPLAY_OVERRIDES = ("agent.replay_capacity=50000", "agent.replay_batch=4", "agent.q_average=100")
+#: Overrides of the selecting learners: the replay track's plus validation.
+SELECT_OVERRIDES = (*REPLAY_OVERRIDES, "training.select_starts=10", "training.select_every=50")
 #: The tracks other than the blind one: (method prefix, learners on it).
 PREFIXED_TRACKS = ((MASKED_PREFIX, MASKED_LEARNERS), (EXPLORE_PREFIX, EXPLORE_LEARNERS),
-                   (REPLAY_PREFIX, REPLAY_LEARNERS))
+                   (REPLAY_PREFIX, REPLAY_LEARNERS), (SELECT_PREFIX, SELECT_LEARNERS))
 #: Each prefixed track's overrides (the exploring track adds ``explore_until`` in
 #: `build_specs`) and why ``--batched`` refuses it.
 TRACK_OVERRIDES = {MASKED_PREFIX: MASK_OVERRIDES, EXPLORE_PREFIX: EXPLORE_OVERRIDES,
-                   REPLAY_PREFIX: REPLAY_OVERRIDES}
+                   REPLAY_PREFIX: REPLAY_OVERRIDES, SELECT_PREFIX: SELECT_OVERRIDES}
 UNBATCHED_TRACKS = {
     MASKED_PREFIX: "need the env's lidar action mask, which the native vector env does not have",
     EXPLORE_PREFIX: "use exploring starts, which have no batched path",
     REPLAY_PREFIX: "use replayed Q updates and averaged values, which have no batched path",
+    SELECT_PREFIX: "use replayed Q updates and policy selection, which have no batched path",
 }
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
@@ -272,8 +282,8 @@ def aggregate(records: list[dict]) -> list[dict]:
 
 def oda_vs_equal_k_grid(records: list[dict], rows: list[dict]) -> list[dict]:
     """Per scenario and online VQ learner (`VQ_LEARNERS`: oda, voda and their matched-budget
-    runs; their ``masked_``, ``explore_`` and ``replay_`` runs against the grids of the same
-    track) with grid rows: the learner against the grid budget of its track whose K is
+    runs; their ``masked_``, ``explore_``, ``replay_`` and ``select_`` runs against the grids
+    of the same track) with grid rows: the learner against the grid budget of its track whose K is
     nearest to its mean final K (``"nearest K"``) and, for a matched-budget run
     ``X_K<n>``, against ``grid_K<n>`` (``"same K_max"``); a prefixed matched-budget run
     also against the blind track's ``grid_K<n>`` when that ran (``"same K_max, blind

@@ -29,6 +29,9 @@ below; an unknown key anywhere is an error naming the file, the field and the va
     explore_starts = 0.0        # probability of an exploring start (experiments.explore_starts)
     explore_cell_m = 1.0        # cell side of the exploring-start archive [m]
     explore_until = 0           # exploring starts only in episodes < n (0: in every episode)
+    select_starts = 0           # validation starts of policy selection (0: the last agent)
+    select_every = 50           # validate the greedy policy every n episodes
+    select_seed = 4321          # seed of the validation starts (must differ from eval_seed)
 
 ``load_config(name_or_path, overrides)`` reads a shipped config by name (``oda``, ``grid``,
 ``svq``, ``som``; see ``camp_mujoco/configs/``) or a TOML path, applies overrides such as
@@ -82,6 +85,9 @@ TRAINING_DEFAULTS: dict[str, Any] = {
     "explore_starts": 0.0,
     "explore_cell_m": 1.0,
     "explore_until": 0,
+    "select_starts": 0,
+    "select_every": 50,
+    "select_seed": 4321,
 }
 SECTIONS = ("env", "quantizer", "agent", "training")
 #: CampNavEnv arguments set by their own [env] keys or by the runner, not by [env.kwargs].
@@ -127,6 +133,9 @@ class TrainingConfig:
     explore_starts: float = 0.0
     explore_cell_m: float = 1.0
     explore_until: int = 0
+    select_starts: int = 0
+    select_every: int = 50
+    select_seed: int = 4321
 
 
 @dataclass(frozen=True)
@@ -427,7 +436,16 @@ def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ..
                                tr["explore_cell_m"]),
         explore_until=_int(s("training.explore_until"), "training.explore_until",
                            tr["explore_until"], 0),
+        select_starts=_int(s("training.select_starts"), "training.select_starts",
+                           tr["select_starts"], 0),
+        select_every=_int(s("training.select_every"), "training.select_every",
+                          tr["select_every"], 1),
+        select_seed=_int(s("training.select_seed"), "training.select_seed", tr["select_seed"], 0),
     )
+    if training.select_starts and training.select_seed == training.eval_seed:
+        raise ConfigError(s("training.select_seed"), "training.select_seed", training.select_seed,
+                          "must differ from training.eval_seed: selecting the policy on the "
+                          "evaluation starts would tune on the numbers it is judged by")
     if not 0.0 <= training.explore_starts <= 1.0:
         raise ConfigError(s("training.explore_starts"), "training.explore_starts",
                           training.explore_starts, "must be a probability in [0, 1]")

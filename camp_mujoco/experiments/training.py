@@ -11,8 +11,11 @@
    adds a row to the learning curve (``curve.csv``; `curve_evaluation`: in the native
    vector env, one robot per start, when the env has one, with the same numbers as the
    single env); every ``checkpoint_every`` episodes the agent and the loop state go into
-   ``checkpoint.npz``;
-4. the end: ``agent.npz`` (final agent + loop state), ``curve.csv``, ``final_eval.json``
+   ``checkpoint.npz``; with ``training.select_starts > 0``, every ``select_every`` episodes
+   (and after the last) a greedy evaluation on separate validation starts offers the agent
+   to `selection.PolicySelection`, which keeps the best one in ``selected.npz``;
+4. the end: ``agent.npz`` (final agent + loop state; the selected agent when selection is
+   on, while ``checkpoint.npz`` keeps the last one), ``curve.csv``, ``final_eval.json``
    (per-start metrics and aggregates), ``final_trajectories.npz`` (the final greedy
    rollouts, thinned) and ``config.json`` (resolved configuration).
 
@@ -51,6 +54,7 @@ from camp_mujoco.experiments.config import TRAINING_DEFAULTS, ConfigError, RunCo
 from camp_mujoco.experiments.evaluation import (TRAJECTORIES, evaluate, evaluate_vector,
                                                 evaluation_starts, save_trajectories, summarize)
 from camp_mujoco.experiments.explore_starts import StartArchive
+from camp_mujoco.experiments.selection import SELECTED, PolicySelection
 from camp_mujoco.files.atomic import atomic_path, atomic_write_text, remove_stale_temporaries
 
 __all__ = ["train", "train_episode", "greedy_policy", "greedy_rows", "curve_evaluation",
@@ -69,7 +73,7 @@ CHECKPOINT = "checkpoint.npz"
 FINAL_AGENT = "agent.npz"
 #: Every file a run writes into its directory.
 ARTEFACTS = (CHECKPOINT, FINAL_AGENT, "curve.csv", "config.json", "final_eval.json",
-             TRAJECTORIES)
+             TRAJECTORIES, SELECTED)
 CURVE_FIELDS = ("episode", "eval_mean_full_return", "eval_success_rate", "K", "epsilon",
                 "train_mean_return", "train_decisions", "train_wall_s", "wall_s",
                 "decisions_per_s")
@@ -450,12 +454,20 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
         counters = dict(state["counters"])
         start_episode = int(state["episode"])
         archive = _archive_from_state(state, ckpt) if tr.explore_starts > 0 else None
+        selection_state = state.get("selection")
     else:
         agent = config.make_agent(env.observation_space, env.action_space)
         curve, start_episode = [], 0
         counters = {"train_decisions": 0, "train_wall_s": 0.0, "wall_s": 0.0,
                     "returns_since_eval": []}
         archive = StartArchive(tr.explore_cell_m) if tr.explore_starts > 0 else None
+        selection_state = None
+    selection = None
+    if tr.select_starts:  # validation starts: drawn like the evaluation starts, another seed
+        validate = curve_evaluation(config, agent,
+                                    evaluation_starts(env, tr.select_starts, tr.select_seed),
+                                    eval_env)
+        selection = PolicySelection.resume(out / SELECTED, validate, selection_state, ckpt)
 
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out, ARTEFACTS)  # left by a run killed while writing
@@ -467,6 +479,8 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
                  "eval_starts": [list(s) for s in starts], "scenario_hash": scenario_hash}
         if archive is not None:
             state["start_archive"] = archive.to_json()
+        if selection is not None:
+            state["selection"] = selection.to_json()
         return state
 
     curve_eval = curve_evaluation(config, agent, starts, eval_env)
@@ -497,6 +511,9 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
             bar.set_postfix(success=f"{summary['success_rate']:.2f}", K=agent.quantizer.K,
                             ret=f"{summary['mean_full_return']:.0f}")
 
+        if selection is not None and (done % tr.select_every == 0 or done == tr.episodes):
+            selection.offer(agent, done)
+
         if tr.checkpoint_every and done % tr.checkpoint_every == 0 or done == end:
             counters["wall_s"] = wall0 + time.perf_counter() - t_call
             save_checkpoint(ckpt, agent, loop_state(done))
@@ -507,14 +524,20 @@ def train(config: RunConfig, out_dir: str | os.PathLike, resume: bool = True,
     # -- final artefacts
     if start_episode >= tr.episodes and not ckpt.exists():  # pragma: no cover - defensive
         save_checkpoint(ckpt, agent, loop_state(agent.episodes))
-    metrics, trajectories = evaluate(greedy_policy(agent, eval_env), eval_env, starts,
+    final_agent, extra = agent, None
+    if selection is not None:
+        final_agent = selection.selected()
+        extra = {"episodes": agent.episodes, "selected_episode": selection.best_episode,
+                 "selected_validation_return": selection.best_return,
+                 "validation_starts": tr.select_starts, "validation_seed": tr.select_seed}
+    metrics, trajectories = evaluate(greedy_policy(final_agent, eval_env), eval_env, starts,
                                      return_trajectories=True)
     summary = summarize(metrics)
     counters["wall_s"] = wall0 + time.perf_counter() - t_call
-    save_checkpoint(out / FINAL_AGENT, agent, loop_state(agent.episodes))
+    save_checkpoint(out / FINAL_AGENT, final_agent, loop_state(final_agent.episodes))
     save_checkpoint(ckpt, agent, loop_state(agent.episodes))
-    final = write_final_outputs(out, config, agent, counters, curve, summary, starts, metrics,
-                                trajectories)
+    final = write_final_outputs(out, config, final_agent, counters, curve, summary, starts,
+                                metrics, trajectories, extra)
     env.close()
     eval_env.close()
     return final
