@@ -363,7 +363,10 @@ def write_tables(records: list[dict], rows: list[dict], out: Path, command: str)
         "evaluated from the same starts as every other method. `replay_*` learners are "
         "blind; they replay 4 stored transitions after each one (`agent.replay_batch = 4`) "
         "and their greedy policy reads Q averaged over the last 100 episode ends "
-        "(`agent.q_average = 100`).", "",
+        "(`agent.q_average = 100`). `select_*` learners are `replay_*` learners that end "
+        "with the agent whose greedy policy did best on 10 validation starts of another "
+        "seed than the evaluation starts, checked every 50 episodes "
+        "(`training.select_starts = 10`).", "",
         "| scenario | method | track | seeds | K | IQM full return [95 % CI] | "
         "fraction of oracle | success | handovers | mean RSRP [dBm] |",
         "|---|---|---|---|---|---|---|---|---|---|",
