@@ -134,6 +134,17 @@ nothing on voda at K_max = 121, whose last tables are already stable; with repla
 updates (``replay_batch``), whose last tables are not, it is what keeps the good policy.
 Per sample, hard aggregation only (no soft aggregation).
 
+A frozen target table (``target_every = M >= 1`` episodes; DQN's target network, Mnih et
+al. 2015, for a table): the one-step, held-action and n-step targets bootstrap on
+``max_a Qt[k', a]`` instead of Q, where ``Qt`` is a copy of Q taken every M episode ends
+(and at the start). Qt follows the rows through splits, merges and novelty growth as Q
+does (a new row starts at ``q_init`` in both until the next copy). Why: with replayed
+updates a change of one row moves the targets of every row that bootstraps on it within
+the same episode, a feedback loop that can drive a learnt route out of the table
+(``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, sessions 12-13); with frozen
+targets the rows move towards values that stay put for M episodes. The greedy policy
+and exploration read Q (or Qbar) as before. Per sample, hard aggregation only.
+
 Schedules, e = number of finished episodes (``end_episode``):
 
     epsilon_e = max(epsilon_min, epsilon * epsilon_decay ** e)   (0 in a greedy probe)
@@ -313,6 +324,8 @@ class HybridQAgent:
     conflict_start : int >= 0       first episode index of a conflict check
     q_average : int >= 0            greedy policy on Q averaged over episodes, horizon H [episodes]
                                     (0: the current Q; module docstring)
+    target_every : int >= 0         bootstrap on a copy of Q refreshed every M episodes
+                                    [episodes] (0: on Q itself; module docstring)
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -325,7 +338,7 @@ class HybridQAgent:
                  loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
-                 q_average=0, seed=0):
+                 q_average=0, target_every=0, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -428,6 +441,10 @@ class HybridQAgent:
         if self.q_average and self.soft_temperature > 0:
             raise AgentConfigError("q_average > 0 does not combine with soft_temperature > 0 "
                                    "(the averaged table is read with hard aggregation)")
+        self.target_every = check_int("target_every", target_every, minimum=0)
+        if self.target_every and self.soft_temperature > 0:
+            raise AgentConfigError("target_every > 0 does not combine with soft_temperature > 0 "
+                                   "(the soft update bootstraps on the blended Q)")
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -446,6 +463,7 @@ class HybridQAgent:
         self.novelty_table = np.full((quantizer.K, self.n_actions), self._novelty_init)
         self.q_average_table = self.q_table.copy()  # Qbar; follows the rows even when off
         self.q_average_age = np.zeros(quantizer.K)  # episode ends since each row's cell changed
+        self.target_table = self.q_table.copy()  # Qt; follows the rows even when off
         self.epsilon = self.epsilon0
         self.alpha = self.alpha0
         self.vq_step = self.vq_step0
@@ -510,7 +528,8 @@ class HybridQAgent:
         return allowed if allowed.any() else None
 
     def _best(self, k: int, allowed: np.ndarray | None) -> float:
-        return _row_max(self.q_table[k], allowed)
+        """The bootstrap value max_a of row k: of Qt with ``target_every``, else of Q."""
+        return _row_max((self.target_table if self.target_every else self.q_table)[k], allowed)
 
     def _step_size(self, k: int, a: int) -> float:
         """The step of an update of Q[k, a]: alpha_e, or 1 / (1 + visits) when larger with
@@ -634,6 +653,8 @@ class HybridQAgent:
             self.q_average_table = apply_events(self.q_average_table, self.visit_counts, events,
                                                 fresh_value=self.q_init)[0]
             self.q_average_age = _ages_after(self.q_average_age, events)
+            self.target_table = apply_events(self.target_table, self.visit_counts, events,
+                                             fresh_value=self.q_init)[0]
             self.q_table, self.visit_counts = apply_events(self.q_table, self.visit_counts, events,
                                                           fresh_value=self.q_init)
             self._crossings = None  # counted on cells that no longer exist as they were
@@ -833,7 +854,8 @@ class HybridQAgent:
                                              ("conflict_split", self.conflict_split),
                                              ("soft_temperature > 0", self.soft_temperature > 0),
                                              ("novelty_bonus > 0", self.novelty_bonus > 0),
-                                             ("q_average > 0", self.q_average > 0)) if on]
+                                             ("q_average > 0", self.q_average > 0),
+                                             ("target_every > 0", self.target_every > 0)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -1072,6 +1094,8 @@ class HybridQAgent:
             self.q_average_age += 1.0
             step = 1.0 / np.minimum(self.q_average_age, self.q_average)
             self.q_average_table += step[:, None] * (self.q_table - self.q_average_table)
+        if self.target_every and e % self.target_every == 0:
+            self.target_table = self.q_table.copy()
         self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
         self.vq_step = self.vq_step0 * self.vq_step_decay ** e
@@ -1095,7 +1119,7 @@ class HybridQAgent:
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
             "alpha_count": self.alpha_count, "soft_temperature": self.soft_temperature,
             "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
-            "q_average": self.q_average, "seed": self.seed,
+            "q_average": self.q_average, "target_every": self.target_every, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -1121,6 +1145,8 @@ class HybridQAgent:
         if self.q_average:
             arrays["q_average_table"] = self.q_average_table
             arrays["q_average_age"] = self.q_average_age
+        if self.target_every:
+            arrays["target_table"] = self.target_table
         arrays.update({f"quantizer/{k}": v for k, v in self.quantizer.get_state().items()})
         if self.normalizer is not None:
             arrays.update({f"normalizer/{k}": v for k, v in self.normalizer.get_state().items()})
@@ -1178,6 +1204,10 @@ class HybridQAgent:
             else:
                 agent.q_average_table = agent.q_table.copy()
                 agent.q_average_age = np.zeros(quant.K)
+            if agent.target_every:
+                agent.target_table = np.asarray(arrays["target_table"], dtype=float).copy()
+            else:
+                agent.target_table = agent.q_table.copy()
             if "conflicts/counts" in arrays:
                 agent._crossings = _crossings_from_arrays(arrays, (quant.K, agent.n_actions,
                                                                    quant.K, agent.obs_dim), path)
@@ -1190,7 +1220,8 @@ class HybridQAgent:
         if agent.q_table.shape != (quant.K, agent.n_actions) or agent.visit_counts.shape != agent.q_table.shape \
                 or agent.novelty_table.shape != agent.q_table.shape \
                 or agent.q_average_table.shape != agent.q_table.shape \
-                or agent.q_average_age.shape != (quant.K,):
+                or agent.q_average_age.shape != (quant.K,) \
+                or agent.target_table.shape != agent.q_table.shape:
             raise CheckpointError(f"{path}: q_table shape {agent.q_table.shape} does not match K={quant.K}")
         if (agent.q_average_age < 0).any():
             raise CheckpointError(f"{path}: entry 'q_average_age' holds negative ages")

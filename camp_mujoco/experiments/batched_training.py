@@ -64,7 +64,8 @@ __all__ = ["train_batched", "make_vector_env", "check_batched_config", "VECTOR_E
 
 #: agent options without a batched path (`HybridQAgent.check_batchable`), with their "off".
 UNBATCHED_AGENT_OPTIONS = {"hold_action": False, "use_action_mask": False, "replay_batch": 0,
-                           "n_step": 1, "novelty_bonus": 0.0, "q_average": 0}
+                           "n_step": 1, "novelty_bonus": 0.0, "q_average": 0,
+                           "target_every": 0}
 _IDLE = -1
 
 
