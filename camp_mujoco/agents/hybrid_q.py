@@ -1192,22 +1192,15 @@ class HybridQAgent:
             counters = read_json(arrays, "counters", path)
             agent.epsilon, agent.alpha, agent.vq_step = counters["epsilon"], counters["alpha"], counters["vq_step"]
             agent.episodes, agent.steps = int(counters["episodes"]), int(counters["steps"])
-            agent.q_table = np.asarray(arrays["q_table"], dtype=float).copy()
-            agent.visit_counts = np.asarray(arrays["visit_counts"], dtype=float).copy()
-            if agent.novelty_bonus > 0:
-                agent.novelty_table = np.asarray(arrays["novelty_table"], dtype=float).copy()
-            else:
-                agent.novelty_table = np.zeros_like(agent.q_table)
-            if agent.q_average:
-                agent.q_average_table = np.asarray(arrays["q_average_table"], dtype=float).copy()
-                agent.q_average_age = np.asarray(arrays["q_average_age"], dtype=float).copy()
-            else:
-                agent.q_average_table = agent.q_table.copy()
-                agent.q_average_age = np.zeros(quant.K)
-            if agent.target_every:
-                agent.target_table = np.asarray(arrays["target_table"], dtype=float).copy()
-            else:
-                agent.target_table = agent.q_table.copy()
+            def stored(key, on=True, off=None):  # an option's saved array, or its "off" value
+                return np.asarray(arrays[key], dtype=float).copy() if on else off
+
+            agent.q_table, agent.visit_counts = stored("q_table"), stored("visit_counts")
+            q = agent.q_table
+            agent.novelty_table = stored("novelty_table", agent.novelty_bonus > 0, np.zeros_like(q))
+            agent.q_average_table = stored("q_average_table", agent.q_average > 0, q.copy())
+            agent.q_average_age = stored("q_average_age", agent.q_average > 0, np.zeros(quant.K))
+            agent.target_table = stored("target_table", agent.target_every > 0, q.copy())
             if "conflicts/counts" in arrays:
                 agent._crossings = _crossings_from_arrays(arrays, (quant.K, agent.n_actions,
                                                                    quant.K, agent.obs_dim), path)

@@ -139,9 +139,9 @@ def bounds_overrides(method: str, scenario: str) -> list[str]:
     return []
 
 
-def _positive(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise SweepError(f"{name} {value!r}: must be an integer >= 1")
+def _positive(name: str, value, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise SweepError(f"{name} {value!r}: must be an integer >= {minimum}")
     return value
 
 
@@ -176,8 +176,7 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
         raise SweepError("give at least one scenario and one method")
     seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
                                     _positive("--eval-starts", eval_starts))
-    if isinstance(first_seed, bool) or not isinstance(first_seed, int) or first_seed < 0:
-        raise SweepError(f"--first-seed {first_seed!r}: must be an integer >= 0")
+    first_seed = _positive("--first-seed", first_seed, minimum=0)
     seed_range = range(first_seed, first_seed + seeds)
     training = [f"training.episodes={episodes}", f"training.eval_every={max(1, episodes // 8)}",
                 f"training.checkpoint_every={max(1, episodes // 4)}",
@@ -513,8 +512,8 @@ def _trajectory_and_voronoi_figures(scenario: str, runs: list[dict], out: Path, 
     paths = [save_figure(fig, out / f"trajectories_{name}.png", plt)]
 
     for learner in CODEBOOK_LEARNERS:
-        oda = [first[learner]] if learner in first else []
-        agent_path = out / "work" / oda[0]["key"] / "agent.npz" if oda else None
+        run = first.get(learner)
+        agent_path = out / "work" / run["key"] / "agent.npz" if run else None
         if agent_path is not None and agent_path.is_file():
             agent = HybridQAgent.load(agent_path)
             paths.append(codebook_figure(
