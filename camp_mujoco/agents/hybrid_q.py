@@ -144,6 +144,12 @@ the same episode, a feedback loop that can drive a learnt route out of the table
 (``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, sessions 12-13); with frozen
 targets the rows move towards values that stay put for M episodes. The greedy policy
 and exploration read Q (or Qbar) as before. Per sample, hard aggregation only.
+``target_start = "goal"`` bootstraps on Q itself until the first terminal transition with
+a positive reward (in the CAMP reward only the goal's); the copy is taken at the end of
+that episode and refreshed every M episode ends from then on. Why: before the first
+arrival there is no goal value to protect, and frozen targets slow the spread of the
+step penalties that push exploration away from visited cells (dead_zone seeds 1000 and
+1001 never reach the goal with the copy from the start; tuning.md, session 13).
 
 Schedules, e = number of finished episodes (``end_episode``):
 
@@ -204,6 +210,7 @@ from .replay import ReplayBuffer
 __all__ = ["HybridQAgent", "gibbs_weights"]
 
 _FORMAT = "camp_mujoco.agents.HybridQAgent/1"
+TARGET_STARTS = ("start", "goal")  # when a frozen target table starts (``target_start``)
 
 
 class _LoopHistory:
@@ -326,6 +333,8 @@ class HybridQAgent:
                                     (0: the current Q; module docstring)
     target_every : int >= 0         bootstrap on a copy of Q refreshed every M episodes
                                     [episodes] (0: on Q itself; module docstring)
+    target_start : "start" | "goal" when the copy starts: at once, or at the end of the
+                                    first episode with a positive terminal reward
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -338,7 +347,7 @@ class HybridQAgent:
                  loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
-                 q_average=0, target_every=0, seed=0):
+                 q_average=0, target_every=0, target_start="start", seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -445,6 +454,9 @@ class HybridQAgent:
         if self.target_every and self.soft_temperature > 0:
             raise AgentConfigError("target_every > 0 does not combine with soft_temperature > 0 "
                                    "(the soft update bootstraps on the blended Q)")
+        if target_start not in TARGET_STARTS:
+            raise AgentConfigError(f"target_start must be one of {TARGET_STARTS}, got {target_start!r}")
+        self.target_start = target_start
         self.seed = check_int("seed", seed, minimum=0)
 
         agent_ss, quant_ss = np.random.SeedSequence(self.seed).spawn(2)
@@ -464,6 +476,8 @@ class HybridQAgent:
         self.q_average_table = self.q_table.copy()  # Qbar; follows the rows even when off
         self.q_average_age = np.zeros(quantizer.K)  # episode ends since each row's cell changed
         self.target_table = self.q_table.copy()  # Qt; follows the rows even when off
+        self.target_live = target_start == "start"  # bootstrap on Qt (with target_every)
+        self._goal_seen = False  # a positive terminal reward in the current episode
         self.epsilon = self.epsilon0
         self.alpha = self.alpha0
         self.vq_step = self.vq_step0
@@ -529,7 +543,8 @@ class HybridQAgent:
 
     def _best(self, k: int, allowed: np.ndarray | None) -> float:
         """The bootstrap value max_a of row k: of Qt with ``target_every``, else of Q."""
-        return _row_max((self.target_table if self.target_every else self.q_table)[k], allowed)
+        frozen = self.target_every and self.target_live
+        return _row_max((self.target_table if frozen else self.q_table)[k], allowed)
 
     def _step_size(self, k: int, a: int) -> float:
         """The step of an update of Q[k, a]: alpha_e, or 1 / (1 + visits) when larger with
@@ -721,6 +736,8 @@ class HybridQAgent:
         if not np.isfinite(reward):
             raise ObservationError(f"reward must be finite, got {reward!r}")
         terminated = bool(terminated)
+        if terminated and reward > 0:
+            self._goal_seen = True
         if self.normalizer is not None:
             self.normalizer.update(x)
             self._version += 1
@@ -1094,8 +1111,12 @@ class HybridQAgent:
             self.q_average_age += 1.0
             step = 1.0 / np.minimum(self.q_average_age, self.q_average)
             self.q_average_table += step[:, None] * (self.q_table - self.q_average_table)
+        if self.target_every and not self.target_live and self._goal_seen:
+            self.target_live = True  # target_start = "goal": the first copy
+            self.target_table = self.q_table.copy()
         if self.target_every and e % self.target_every == 0:
             self.target_table = self.q_table.copy()
+        self._goal_seen = False
         self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
         self.vq_step = self.vq_step0 * self.vq_step_decay ** e
@@ -1119,7 +1140,8 @@ class HybridQAgent:
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
             "alpha_count": self.alpha_count, "soft_temperature": self.soft_temperature,
             "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
-            "q_average": self.q_average, "target_every": self.target_every, "seed": self.seed,
+            "q_average": self.q_average, "target_every": self.target_every,
+            "target_start": self.target_start, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -1133,7 +1155,8 @@ class HybridQAgent:
             "action_space": {"n": self.n_actions, "start": self.action_start},
         }
         counters = {"epsilon": self.epsilon, "alpha": self.alpha, "vq_step": self.vq_step,
-                    "episodes": self.episodes, "steps": self.steps}
+                    "episodes": self.episodes, "steps": self.steps,
+                    "target_live": self.target_live, "goal_seen": self._goal_seen}
         arrays = {
             "config": json_array(config), "counters": json_array(counters),
             "rng": json_array(rng_to_json(self.rng)),
@@ -1192,6 +1215,13 @@ class HybridQAgent:
             counters = read_json(arrays, "counters", path)
             agent.epsilon, agent.alpha, agent.vq_step = counters["epsilon"], counters["alpha"], counters["vq_step"]
             agent.episodes, agent.steps = int(counters["episodes"]), int(counters["steps"])
+            # checkpoints older than target_start hold neither flag: they started at once
+            live = counters.get("target_live", agent.target_start == "start")
+            seen = counters.get("goal_seen", False)
+            for key, value in (("target_live", live), ("goal_seen", seen)):
+                if not isinstance(value, bool):
+                    raise CheckpointError(f"{path}: counters.{key} = {value!r}: must be true or false")
+            agent.target_live, agent._goal_seen = live, seen
             def stored(key, on=True, off=None):  # an option's saved array, or its "off" value
                 return np.asarray(arrays[key], dtype=float).copy() if on else off
 

@@ -1,11 +1,13 @@
 """HybridQAgent(target_every=M): targets bootstrap on a copy of Q refreshed every M episodes."""
 
+import json
+
 import numpy as np
 import pytest
 
 from box_agents import box_agent, random_walk
 from camp_mujoco.agents import AgentConfigError, CheckpointError, HybridQAgent
-from camp_mujoco.agents.checkpoint import load_npz, save_npz
+from camp_mujoco.agents.checkpoint import json_array, load_npz, save_npz
 from camp_mujoco.experiments.batched_training import check_batched_config
 from camp_mujoco.experiments.config import ConfigError, load_config
 
@@ -74,3 +76,43 @@ def test_refusals_name_the_option():
         box_agent(target_every=3).check_batchable()
     with pytest.raises(ConfigError, match="agent.target_every"):
         check_batched_config(load_config("voda", ["agent.target_every=3"]))
+
+
+def test_target_start_goal_bootstraps_on_q_until_the_first_positive_terminal():
+    agent = box_agent(target_every=100, target_start="goal", alpha=1.0, alpha_decay=1.0,
+                      gamma=0.5, epsilon=0.0)
+    x, x2, k, k2 = _two_cells(agent)
+    agent.q_table[k2] = 8.0
+    agent.observe(x, 0, 1.0, x2, False)
+    assert agent.q_table[k, 0] == pytest.approx(1.0 + 0.5 * 8.0)   # no copy yet: on Q
+    agent.observe(x, 1, -100.0, x2, True)                  # a collision does not start it
+    agent.end_episode()
+    assert not agent.target_live
+    agent.observe(x2, 0, 100.0, x, True)                   # the goal: the copy at episode end
+    assert not agent.target_live
+    agent.end_episode()
+    assert agent.target_live
+    np.testing.assert_array_equal(agent.target_table, agent.q_table)
+    assert agent.target_table[k2].max() == 100.0            # the goal's update is in the copy
+    agent.q_table[k2] = 200.0                               # Q moves, the copy does not
+    agent.observe(x, 2, 1.0, x2, False)
+    assert agent.q_table[k, 2] == pytest.approx(1.0 + 0.5 * 100.0)
+
+
+def test_target_start_survives_a_checkpoint_mid_episode(tmp_path):
+    agent = box_agent(target_every=4, target_start="goal")
+    x, x2, _, _ = _two_cells(agent)
+    agent.observe(x, 0, 100.0, x2, True)                    # goal seen, episode not ended
+    back = HybridQAgent.load(agent.save(tmp_path / "a.npz"))
+    assert back.target_start == "goal" and not back.target_live
+    back.end_episode()
+    assert back.target_live
+    arrays = load_npz(tmp_path / "a.npz")
+    counters = json.loads(str(arrays["counters"][()]))
+    counters["target_live"] = "yes"
+    arrays["counters"] = json_array(counters)
+    save_npz(tmp_path / "bad.npz", arrays)
+    with pytest.raises(CheckpointError, match="counters.target_live"):
+        HybridQAgent.load(tmp_path / "bad.npz")
+    with pytest.raises(AgentConfigError, match="target_start"):
+        box_agent(target_every=4, target_start="first_arrival")
