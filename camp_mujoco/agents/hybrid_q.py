@@ -67,7 +67,13 @@ the one p decisions earlier, 2 <= p <= ``loop_window``, for ``loop_patience`` co
 greedy decisions (the same p), the greedy policy is stuck in a cycle that learning has not
 broken; the p states of the cycle go to ``quantizer.split_at``, which gives each its own
 codevector (a ``Split`` child: a copy of its cell's Q row), and the history restarts. See the
-quantizer's docstring for why this breaks the cycle. On the batched path each robot keeps
+quantizer's docstring for why this breaks the cycle. ``loop_detect = "dwell"`` replaces the
+return test by a dwell test: the last ``loop_patience`` states after consecutive greedy
+decisions all lie within ``loop_tol`` of their mean (the policy made no progress; a
+decision moves the robot one step, so only a cycle or a stall stays in a small ball), and
+those states go to ``split_at``. It also catches cycles that do not repeat exactly (the
+greedy policy of a coarse cell wandering among three cells in front of a rack gap:
+tuning.md, session 14), which no return distance of the period closes. On the batched path each robot keeps
 its own history (``learn_batch(..., robot=rows)``, dropped by ``end_episode(robot=i)``).
 
 Conflict splits (``conflict_split``; needs ``split_at``, i.e. ``voda``): on a frozen codebook
@@ -211,12 +217,13 @@ __all__ = ["HybridQAgent", "gibbs_weights"]
 
 _FORMAT = "camp_mujoco.agents.HybridQAgent/1"
 TARGET_STARTS = ("start", "goal")  # when a frozen target table starts (``target_start``)
+LOOP_DETECTS = ("return", "dwell")  # what closes a greedy cycle (``loop_detect``)
 
 
 class _LoopHistory:
     """One episode's loop-detection state: the features since its last exploring decision
-    (at most ``loop_window + 1``) and (period, consecutive decisions that closed a cycle
-    of it)."""
+    (at most ``loop_window + 1``; ``loop_patience`` with the dwell test) and (period,
+    consecutive decisions that closed a cycle of it)."""
 
     __slots__ = ("states", "run")
 
@@ -322,6 +329,9 @@ class HybridQAgent:
     loop_tol : float >= 0           return distance that closes a cycle [feature units]
     loop_patience : int >= 1        consecutive greedy decisions that close a cycle before
                                     its cells split (a persistent cycle, not a transient)
+    loop_detect : "return" | "dwell"   what closes a cycle: a return within loop_tol of the
+                                    state p decisions earlier, or loop_patience states within
+                                    loop_tol of their mean (module docstring)
     greedy_every : int, 0 or >= 2   every n-th training episode a greedy probe (0: none)
     n_step : int >= 1               length of the Q targets [transitions] (1: one-step)
     n_step_cut : bool               cut n-step returns at non-greedy actions (Watkins)
@@ -344,7 +354,7 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, greedy_every=0, n_step=1, n_step_cut=True,
+                 loop_patience=10, loop_detect="return", greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
                  q_average=0, target_every=0, target_start="start", seed=0):
@@ -407,6 +417,9 @@ class HybridQAgent:
         self.loop_window = check_int("loop_window", loop_window, minimum=2)
         self.loop_tol = check_nonnegative("loop_tol", loop_tol)
         self.loop_patience = check_int("loop_patience", loop_patience, minimum=1)
+        if loop_detect not in LOOP_DETECTS:
+            raise AgentConfigError(f"loop_detect must be one of {LOOP_DETECTS}, got {loop_detect!r}")
+        self.loop_detect = loop_detect
         if self.loop_split and not hasattr(quantizer, "split_at"):
             raise AgentConfigError(f"loop_split needs a quantizer that can split at given states "
                                    f"(voda), got {quantizer.name!r}")
@@ -798,6 +811,9 @@ class HybridQAgent:
         if not hist:
             hist.append(f)
         hist.append(f2)
+        if self.loop_detect == "dwell":
+            self._dwell_step(loop)
+            return
         del hist[:-(self.loop_window + 1)]
         tol2 = self.loop_tol ** 2
         period = next((p for p in range(2, min(self.loop_window, len(hist) - 1) + 1)
@@ -815,6 +831,23 @@ class HybridQAgent:
             self._version += 1
         hist[:] = [f2]
         loop.run = (0, 0)
+
+    def _dwell_step(self, loop: "_LoopHistory") -> None:
+        """The dwell test of ``loop_detect = "dwell"`` on the greedy states of ``loop``
+        (the newest last): ``loop_patience`` of them within ``loop_tol`` of their mean go to
+        ``quantizer.split_at``, and the history restarts at the newest."""
+        hist = loop.states
+        del hist[:-self.loop_patience]
+        if len(hist) < self.loop_patience:
+            return
+        states = np.array(hist)
+        if float(((states - states.mean(axis=0)) ** 2).sum(axis=1).max()) > self.loop_tol ** 2:
+            return
+        events = self.quantizer.split_at(states)
+        if events:
+            self._apply(events)
+            self._version += 1
+        hist[:] = [hist[-1]]
 
     def _count_crossing(self, k: int, a: int, k2: int, f: np.ndarray) -> None:
         """Count a transition from cell k under action a into another cell k2, and add up
@@ -1134,7 +1167,8 @@ class HybridQAgent:
             "hold_action": self.hold_action, "hold_max": self.hold_max,
             "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
-            "loop_patience": self.loop_patience, "greedy_every": self.greedy_every,
+            "loop_patience": self.loop_patience, "loop_detect": self.loop_detect,
+            "greedy_every": self.greedy_every,
             "n_step": self.n_step, "n_step_cut": self.n_step_cut,
             "conflict_split": self.conflict_split, "conflict_every": self.conflict_every,
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,

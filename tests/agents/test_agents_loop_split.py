@@ -420,3 +420,44 @@ def test_the_shipped_voda_conflict_config_is_the_tuned_variant():
     assert shipped.env == tuned.env
     agent = shipped.make_agent(BOX, spaces.Discrete(8))
     assert agent.conflict_split and agent.quantizer.loop_reserve == 20
+
+
+def _wander(agent, decisions, rng, radius):
+    """Greedy-looking decisions whose states wander at random within ``radius`` of (5, 5):
+    a cycle that never returns to the same state."""
+    x = np.array([4.5, 5.0])
+    for _ in range(decisions):
+        agent._greedy_choice = True  # as if act had chosen greedily
+        x2 = np.array([5.0, 5.0]) + rng.uniform(-radius, radius, size=2) / np.sqrt(2.0)
+        agent.observe(x, EAST, -1.0, x2, False)
+        x = x2
+
+
+def test_the_dwell_test_catches_a_cycle_that_never_returns_exactly():
+    rng = np.random.default_rng(0)
+    agent, q = _cycling_agent(loop_patience=6, loop_tol=0.25, loop_window=4)
+    _wander(agent, 30, rng, radius=0.9)  # the return test with tol 0.25 m rarely closes it
+    assert q.K == 2
+    agent, q = _cycling_agent(loop_patience=6, loop_tol=1.0, loop_detect="dwell",
+                              loop_reserve=3)
+    _wander(agent, 6, np.random.default_rng(0), radius=0.9)
+    assert q.K == 2 + 3 and q.n_loop_splits == 3  # the reserve caps the split states
+    assert np.linalg.norm(q.mu[2:] - [5.0, 5.0], axis=1).max() <= 0.9
+
+
+def test_the_dwell_test_ignores_progress_and_explored_decisions():
+    agent, q = _cycling_agent(loop_patience=4, loop_tol=1.0, loop_detect="dwell")
+    x = np.array([0.5, 5.0])
+    for _ in range(9):  # one step east a decision: four states span 3 m, 1.5 m from their mean
+        agent._greedy_choice = True
+        agent.observe(x, EAST, -1.0, x + [1.0, 0.0], False)
+        x = x + [1.0, 0.0]
+    assert q.K == 2
+    _bounce(agent, 12)  # the exact bounce dwells as well
+    assert q.K > 2
+    agent, q = _cycling_agent(loop_patience=4, loop_tol=1.0, loop_detect="dwell")
+    agent.epsilon = 1.0  # every decision explores: no history
+    _bounce(agent, 12)
+    assert q.K == 2
+    with pytest.raises(AgentConfigError, match="loop_detect"):
+        _cycling_agent(loop_detect="cells")
