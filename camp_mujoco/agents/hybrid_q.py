@@ -73,7 +73,10 @@ decisions all lie within ``loop_tol`` of their mean (the policy made no progress
 decision moves the robot one step, so only a cycle or a stall stays in a small ball), and
 those states go to ``split_at``. It also catches cycles that do not repeat exactly (the
 greedy policy of a coarse cell wandering among three cells in front of a rack gap:
-tuning.md, session 14), which no return distance of the period closes. On the batched path each robot keeps
+tuning.md, session 14), which no return distance of the period closes. With
+``loop_start = E`` no cycle of the first E episodes counts: the greedy policy of early
+training dwells everywhere, and splits made then take the room of novelty growth, which
+stops at ``K_max - loop_reserve`` codevectors in all (tuning.md, candidate 25). On the batched path each robot keeps
 its own history (``learn_batch(..., robot=rows)``, dropped by ``end_episode(robot=i)``).
 
 Conflict splits (``conflict_split``; needs ``split_at``, i.e. ``voda``): on a frozen codebook
@@ -329,6 +332,7 @@ class HybridQAgent:
     loop_tol : float >= 0           return distance that closes a cycle [feature units]
     loop_patience : int >= 1        consecutive greedy decisions that close a cycle before
                                     its cells split (a persistent cycle, not a transient)
+    loop_start : int >= 0           first episode index whose greedy cycles may split
     loop_detect : "return" | "dwell"   what closes a cycle: a return within loop_tol of the
                                     state p decisions earlier, or loop_patience states within
                                     loop_tol of their mean (module docstring)
@@ -354,7 +358,7 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, loop_detect="return", greedy_every=0, n_step=1, n_step_cut=True,
+                 loop_patience=10, loop_start=0, loop_detect="return", greedy_every=0, n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
                  q_average=0, target_every=0, target_start="start", seed=0):
@@ -417,6 +421,7 @@ class HybridQAgent:
         self.loop_window = check_int("loop_window", loop_window, minimum=2)
         self.loop_tol = check_nonnegative("loop_tol", loop_tol)
         self.loop_patience = check_int("loop_patience", loop_patience, minimum=1)
+        self.loop_start = check_int("loop_start", loop_start, minimum=0)
         if loop_detect not in LOOP_DETECTS:
             raise AgentConfigError(f"loop_detect must be one of {LOOP_DETECTS}, got {loop_detect!r}")
         self.loop_detect = loop_detect
@@ -802,7 +807,7 @@ class HybridQAgent:
         """One transition f -> f2 (features) of one episode's loop history ``loop``: a
         cycle closed ``loop_patience`` times in a row goes to ``quantizer.split_at``."""
         hist = loop.states
-        if terminated or not greedy:
+        if terminated or not greedy or self.episodes < self.loop_start:
             hist.clear()
             loop.run = (0, 0)
             if not terminated:
@@ -1167,7 +1172,8 @@ class HybridQAgent:
             "hold_action": self.hold_action, "hold_max": self.hold_max,
             "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
-            "loop_patience": self.loop_patience, "loop_detect": self.loop_detect,
+            "loop_patience": self.loop_patience, "loop_start": self.loop_start,
+            "loop_detect": self.loop_detect,
             "greedy_every": self.greedy_every,
             "n_step": self.n_step, "n_step_cut": self.n_step_cut,
             "conflict_split": self.conflict_split, "conflict_every": self.conflict_every,

@@ -461,3 +461,16 @@ def test_the_dwell_test_ignores_progress_and_explored_decisions():
     assert q.K == 2
     with pytest.raises(AgentConfigError, match="loop_detect"):
         _cycling_agent(loop_detect="cells")
+
+
+def test_no_cycle_counts_before_loop_start():
+    agent, q = _cycling_agent(loop_patience=4, loop_tol=1.0, loop_detect="dwell", loop_start=2)
+    _bounce(agent, 12)
+    agent.end_episode()
+    _bounce(agent, 12)
+    assert q.K == 2  # episodes 0 and 1
+    agent.end_episode()
+    _bounce(agent, 12)
+    assert q.K > 2
+    with pytest.raises(AgentConfigError, match="loop_start"):
+        _cycling_agent(loop_start=-1)
