@@ -40,5 +40,7 @@ def test_a_run_reports_and_is_not_repeated(script, tmp_path, capsys):
 def test_reported_seeds_are_refused(script, tmp_path):
     for seeds in ("0-3", "25", "8-12"):
         with pytest.raises(SystemExit):
-            script.main(["run", "k121", "--out", str(tmp_path), "--seeds", seeds])
+            script.main(["run", "k121", "--out", str(tmp_path), "--seeds", seeds,
+                         "--scenarios", "open_hall", "--episodes", "1"])
+    assert not any(tmp_path.iterdir())  # refused before anything ran
     assert script.seed_range("1000-1002") == [1000, 1001, 1002]
