@@ -76,8 +76,10 @@ greedy policy of a coarse cell wandering among three cells in front of a rack ga
 tuning.md, session 14), which no return distance of the period closes. With
 ``loop_start = E`` no cycle of the first E episodes counts: the greedy policy of early
 training dwells everywhere, and splits made then take the room of novelty growth, which
-stops at ``K_max - loop_reserve`` codevectors in all (tuning.md, candidate 25). On the batched path each robot keeps
-its own history (``learn_batch(..., robot=rows)``, dropped by ``end_episode(robot=i)``).
+stops at ``K_max - loop_reserve`` codevectors in all. Measured on the tuning seeds
+(``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, candidates 25 and 26): dwell splits
+lose more starts than they save, from the start and from episode 1000 alike; not in any
+shipped config. On the batched path each robot keeps its own history (``learn_batch(..., robot=rows)``, dropped by ``end_episode(robot=i)``).
 
 Conflict splits (``conflict_split``; needs ``split_at``, i.e. ``voda``): on a frozen codebook
 the agent counts, per (cell j, action a, other cell k), the one-step transitions from j
@@ -155,10 +157,11 @@ targets the rows move towards values that stay put for M episodes. The greedy po
 and exploration read Q (or Qbar) as before. Per sample, hard aggregation only.
 ``target_start = "goal"`` bootstraps on Q itself until the first terminal transition with
 a positive reward (in the CAMP reward only the goal's); the copy is taken at the end of
-that episode and refreshed every M episode ends from then on. Why: before the first
-arrival there is no goal value to protect, and frozen targets slow the spread of the
-step penalties that push exploration away from visited cells (dead_zone seeds 1000 and
-1001 never reach the goal with the copy from the start; tuning.md, session 13).
+that episode and refreshed every M episode ends from then on. The hypothesis it tests:
+before the first arrival there is no goal value to protect, and frozen targets only slow
+the spread of the step penalties that push exploration away from visited cells. Measured
+(tuning.md, candidate 24): it does not help, because the first arrival comes early; with
+replay and M = 20 dead_zone's greedy policy reaches the goal at no evaluation either way.
 
 Schedules, e = number of finished episodes (``end_episode``):
 
@@ -358,7 +361,8 @@ class HybridQAgent:
                  replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
-                 loop_patience=10, loop_start=0, loop_detect="return", greedy_every=0, n_step=1, n_step_cut=True,
+                 loop_patience=10, loop_start=0, loop_detect="return", greedy_every=0,
+                 n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
                  q_average=0, target_every=0, target_start="start", seed=0):
@@ -1173,8 +1177,7 @@ class HybridQAgent:
             "use_action_mask": self.use_action_mask, "loop_split": self.loop_split,
             "loop_window": self.loop_window, "loop_tol": self.loop_tol,
             "loop_patience": self.loop_patience, "loop_start": self.loop_start,
-            "loop_detect": self.loop_detect,
-            "greedy_every": self.greedy_every,
+            "loop_detect": self.loop_detect, "greedy_every": self.greedy_every,
             "n_step": self.n_step, "n_step_cut": self.n_step_cut,
             "conflict_split": self.conflict_split, "conflict_every": self.conflict_every,
             "conflict_min": self.conflict_min, "conflict_start": self.conflict_start,
