@@ -48,6 +48,7 @@ CANDIDATES = {
     "rb1qa100": (*_K121, "agent.replay_batch=1", "agent.q_average=100"),
     "rb4qa100t20": (*_RB4QA100, "agent.target_every=20"),
     "k121t20": (*_K121, "agent.target_every=20"),
+    "rb4qa100t5": (*_RB4QA100, "agent.target_every=5"),
     "rb4qa100t20g": (*_RB4QA100, "agent.target_every=20", 'agent.target_start="goal"'),
     "k121dw": ("quantizer.params.K_max=141", "quantizer.params.loop_reserve=20",
                "agent.loop_split=true", 'agent.loop_detect="dwell"', "agent.loop_patience=12",
