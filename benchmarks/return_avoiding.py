@@ -1,6 +1,8 @@
-"""Return-avoiding greedy execution of trained agents (nothing is trained).
+"""Return-avoiding greedy execution of trained agents (nothing is trained), and greedy
+execution with inertia.
 
     python benchmarks/return_avoiding.py RUN_DIR [RUN_DIR ...]
+    python benchmarks/return_avoiding.py --policy inertia --delta 1.0 RUN_DIR [RUN_DIR ...]
 
 The learners lose starts to greedy cycles: the greedy action of cell j leads into cell k and
 k's leads back into j (``grid_vs_oda/discussion.md``). The return-avoiding policy is the
@@ -10,6 +12,14 @@ position where an earlier decision (not the last one) was taken, a return, the a
 taken there are excluded, and it takes the best remaining one of its cell's Q row. If
 every action is excluded, it takes the greedy one. Without a return it acts exactly
 greedily, so a route that never comes back to a place is unchanged.
+
+The inertia policy (``--policy inertia``) keeps the previous decision's action while its
+value in the current cell's row is within ``delta`` (reward units) of the row's maximum,
+and otherwise acts greedily. A cycle needs at least two different actions (its moves add
+up to no displacement), and the cycles examined in ``grid_vs_oda_2000ep/tuning.md``
+(session 14) sit in rows whose values are within a few units of each other; inertia asks
+whether holding a near-best heading carries the robot through them. Both policies read
+the table the greedy policy reads (``policy_table``: Q, or Qbar with ``q_average``).
 
 It uses only what the agent has: its Q-table, its quantizer, and its own trajectory in the
 episode. The question it answers: are the lost starts cycles that a planner with a memory
@@ -52,7 +62,7 @@ class ReturnAvoidingGreedy:
     def __call__(self, obs) -> int:
         agent = self.agent
         x = agent._check_obs(obs)
-        row = agent.q_table[agent._index(x)]
+        row = agent.policy_table[agent._index(x)]
         banned = set()
         if len(self.positions) >= 2:             # the last decision's start is not a return
             earlier = np.asarray(self.positions[:-1])
@@ -69,26 +79,52 @@ class ReturnAvoidingGreedy:
         return a + agent.action_start
 
 
-def evaluate_run(run: Path) -> dict:
-    """{"scenario", "seed", "greedy", "avoiding": (success rate, mean full return)}."""
+class InertiaGreedy:
+    """The inertia policy of the module docstring for one episode: the previous action
+    while it is within ``delta`` of the best value of the current row, else the greedy one."""
+
+    def __init__(self, agent: HybridQAgent, delta: float = 1.0):
+        if not delta >= 0.0:
+            raise ValueError(f"delta must be >= 0, got {delta!r}")
+        self.agent, self.delta = agent, float(delta)
+        self.previous: int | None = None
+
+    def __call__(self, obs) -> int:
+        agent = self.agent
+        row = agent.policy_table[agent._index(agent._check_obs(obs))]
+        a = int(np.argmax(row))
+        if self.previous is not None and row[self.previous] >= row[a] - self.delta:
+            a = self.previous
+        self.previous = a
+        return a + agent.action_start
+
+
+def memory_policy(agent: HybridQAgent, policy: str, delta: float):
+    """A fresh one-episode policy: ``"avoiding"`` or ``"inertia"``."""
+    return ReturnAvoidingGreedy(agent) if policy == "avoiding" else InertiaGreedy(agent, delta)
+
+
+def evaluate_run(run: Path, policy: str = "avoiding", delta: float = 1.0) -> dict:
+    """{"scenario", "seed", "greedy", "avoiding": (success rate, mean full return)}; the
+    "avoiding" entry is the chosen memory policy's (``policy``)."""
     stored = open_run(run)
     agent, env = stored.agent, make_env(stored.config)
     greedy = summarize(evaluate(greedy_policy(agent, env), env, stored.starts))
     check_reproduces(stored, greedy["mean_full_return"])
     metrics = []
     for start in stored.starts:  # one memory per episode
-        metrics += evaluate(ReturnAvoidingGreedy(agent), env, [start])
+        metrics += evaluate(memory_policy(agent, policy, delta), env, [start])
     avoiding = summarize(metrics)
     return {"scenario": stored.config.env.scenario, "seed": stored.config.training.seed,
             "greedy": (greedy["success_rate"], greedy["mean_full_return"]),
             "avoiding": (avoiding["success_rate"], avoiding["mean_full_return"])}
 
 
-def table(rows) -> str:
+def table(rows, label: str = "return-avoiding") -> str:
     by_scenario = defaultdict(list)
     for row in rows:
         by_scenario[row["scenario"]].append(row)
-    lines = ["| scenario | runs | greedy | return-avoiding |", "|---|---|---|---|"]
+    lines = [f"| scenario | runs | greedy | {label} |", "|---|---|---|---|"]
     means = defaultdict(list)
     for scenario, group in sorted(by_scenario.items()):
         cells = []
@@ -106,12 +142,19 @@ def table(rows) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
-    rows = [evaluate_run(run) for run in p.parse_args(argv).runs]
+    p.add_argument("--policy", choices=("avoiding", "inertia"), default="avoiding")
+    p.add_argument("--delta", type=float, default=1.0,
+                   help="inertia: largest value loss that keeps the previous action [reward]")
+    args = p.parse_args(argv)
+    if not args.delta >= 0.0:
+        p.error(f"--delta must be >= 0, got {args.delta}")
+    rows = [evaluate_run(run, args.policy, args.delta) for run in args.runs]
     for row in rows:
         (gs, gr), (avs, avr) = row["greedy"], row["avoiding"]
         print(f"{row['scenario']} seed {row['seed']}: greedy {gs:.2f}/{gr:.1f}, "
-              f"avoiding {avs:.2f}/{avr:.1f}")
-    print(table(rows))
+              f"{args.policy} {avs:.2f}/{avr:.1f}")
+    label = "return-avoiding" if args.policy == "avoiding" else f"inertia (delta {args.delta:g})"
+    print(table(rows, label))
     return 0
 
 

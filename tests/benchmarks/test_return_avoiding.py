@@ -53,3 +53,25 @@ def test_the_greedy_column_is_the_stored_run(script, run):
 def test_a_run_that_does_not_reproduce_is_refused(script, run, tampered_copy):
     with pytest.raises(StoredRunMismatch, match="another env, scenario or code"):
         script.evaluate_run(tampered_copy(run))
+
+
+def test_inertia_keeps_a_near_best_action_and_drops_a_poor_one(script):
+    agent = _agent()
+    policy = script.InertiaGreedy(agent, delta=1.0)
+    assert policy(np.array([0.5, 0.5])) == 0          # no previous action: greedy
+    agent.q_table[3] = [2.5, 3.0, 0.0]                # cell (1, 1): action 0 is 0.5 below the best
+    assert policy(np.array([3.5, 3.5])) == 0          # kept
+    agent.q_table[3] = [1.5, 3.0, 0.0]                # now 1.5 below: greedy again
+    assert policy(np.array([3.5, 3.5])) == 1
+    assert script.InertiaGreedy(agent, delta=0.0)(np.array([3.5, 3.5])) == 1
+    with pytest.raises(ValueError, match="delta"):
+        script.InertiaGreedy(agent, delta=-1.0)
+
+
+def test_the_command_line_runs_the_inertia_policy_and_refuses_a_negative_delta(script, run,
+                                                                              capsys):
+    assert script.main(["--policy", "inertia", "--delta", "1", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "| scenario | runs | greedy | inertia (delta 1) |" in out and ": greedy " in out
+    with pytest.raises(SystemExit):
+        script.main(["--policy", "inertia", "--delta", "-1", str(run)])
