@@ -4,7 +4,8 @@
 Every candidate is ``camp train --config voda`` at the thesis's budget (2000 episodes, per
 sample) on a tuning seed with the tuning evaluation starts (``training.eval_seed = 777``),
 plus the candidate's ``--set`` overrides (``CANDIDATES``; `k121` is the bar). Nothing
-here touches the reported seeds (0-9, 20-29) or the benchmark's starts (12345).
+here touches the reported seeds (0-29: the benchmark's seeds 0-9, voda_K121's fresh-seed
+check 10-19, the confirmation seeds 20-29) or the benchmark's starts (12345).
 
     python benchmarks/tuning_runs.py run k121dw --out /tmp/tune --seeds 1000-1007 --workers 2
     python benchmarks/tuning_runs.py report k121 k121dw --out /tmp/tune
@@ -28,11 +29,18 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from camp_mujoco.cli.types import int_at_least  # noqa: E402
+
 SCENARIOS = ("thesis", "dense_aisles", "long_hall", "open_hall", "dead_zone", "three_cell")
 TUNING_EVAL_SEED = 777
+REPORTED_SEEDS = range(0, 30)  # never a tuning seed (module docstring)
 _K121 = ("quantizer.params.K_max=121",)
 _RB4QA100 = (*_K121, "agent.replay_batch=4", "agent.q_average=100")
 _SELECT = ("training.select_starts=10", "training.select_every=50")
+_DWELL = ("quantizer.params.K_max=141", "quantizer.params.loop_reserve=20", "agent.loop_split=true",
+          'agent.loop_detect="dwell"', "agent.loop_patience=12", "agent.loop_tol=1.5")
 #: Candidate name (as in tuning.md) -> ``--set`` overrides on top of ``--config voda``.
 CANDIDATES = {
     "k121": _K121,
@@ -50,11 +58,9 @@ CANDIDATES = {
     "k121t20": (*_K121, "agent.target_every=20"),
     "rb4qa100t5": (*_RB4QA100, "agent.target_every=5"),
     "rb4qa100t20g": (*_RB4QA100, "agent.target_every=20", 'agent.target_start="goal"'),
-    "k121dw": ("quantizer.params.K_max=141", "quantizer.params.loop_reserve=20",
-               "agent.loop_split=true", 'agent.loop_detect="dwell"', "agent.loop_patience=12",
-               "agent.loop_tol=1.5"),
+    "k121dw": _DWELL,
+    "k121dw1000": (*_DWELL, "agent.loop_start=1000"),
 }
-CANDIDATES["k121dw1000"] = (*CANDIDATES["k121dw"], "agent.loop_start=1000")
 
 
 def seed_range(text: str) -> list[int]:
@@ -137,12 +143,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, required=True, help="root directory of the runs")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--seeds", default="1000-1007", help="tuning seeds, e.g. 1000-1007")
-    parser.add_argument("--episodes", type=int, default=2000)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--episodes", type=int_at_least(1), default=2000)
+    parser.add_argument("--workers", type=int_at_least(1), default=2)
     args = parser.parse_args(argv)
     scenarios, seeds = args.scenarios.split(","), seed_range(args.seeds)
-    if set(seeds) & set(range(0, 10)) | set(seeds) & set(range(20, 30)):
-        parser.error(f"--seeds {args.seeds} includes reported seeds (0-9, 20-29)")
+    if set(seeds) & set(REPORTED_SEEDS):
+        parser.error(f"--seeds {args.seeds} includes reported seeds (0-29)")
     if args.command == "run":
         jobs = [(c, sc, s) for sc in scenarios for s in seeds for c in args.candidates]
         with ThreadPoolExecutor(args.workers) as pool:

@@ -834,11 +834,16 @@ class HybridQAgent:
         loop.run = (period, run)
         if run < self.loop_patience:
             return
-        events = self.quantizer.split_at(np.array(hist[-period:]))
+        self._split_cycle(loop, np.array(hist[-period:]))
+
+    def _split_cycle(self, loop: "_LoopHistory", states: np.ndarray) -> None:
+        """Hand a closed cycle's ``states`` to ``quantizer.split_at`` and restart the
+        history at its newest state (both loop tests)."""
+        events = self.quantizer.split_at(states)
         if events:
             self._apply(events)
             self._version += 1
-        hist[:] = [f2]
+        loop.states[:] = [loop.states[-1]]
         loop.run = (0, 0)
 
     def _dwell_step(self, loop: "_LoopHistory") -> None:
@@ -850,13 +855,8 @@ class HybridQAgent:
         if len(hist) < self.loop_patience:
             return
         states = np.array(hist)
-        if float(((states - states.mean(axis=0)) ** 2).sum(axis=1).max()) > self.loop_tol ** 2:
-            return
-        events = self.quantizer.split_at(states)
-        if events:
-            self._apply(events)
-            self._version += 1
-        hist[:] = [hist[-1]]
+        if float(((states - states.mean(axis=0)) ** 2).sum(axis=1).max()) <= self.loop_tol ** 2:
+            self._split_cycle(loop, states)
 
     def _count_crossing(self, k: int, a: int, k2: int, f: np.ndarray) -> None:
         """Count a transition from cell k under action a into another cell k2, and add up

@@ -139,7 +139,7 @@ def bounds_overrides(method: str, scenario: str) -> list[str]:
     return []
 
 
-def _positive(name: str, value, minimum: int = 1) -> int:
+def _int_at_least(name: str, value, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise SweepError(f"{name} {value!r}: must be an integer >= {minimum}")
     return value
@@ -165,8 +165,8 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
     if unknown:
         raise SweepError(f"unknown methods {unknown}; known: "
                          f"{', '.join(METHODS + DEEP_RL_METHODS)}")
-    deep_rl_steps = _positive("--deep-rl-steps", deep_rl_steps)
-    n_envs = _positive("--batched", n_envs)
+    deep_rl_steps = _int_at_least("--deep-rl-steps", deep_rl_steps)
+    n_envs = _int_at_least("--batched", n_envs)
     for prefix, why in UNBATCHED_TRACKS.items():
         refused = [m for m in methods if m.startswith(prefix)]
         if n_envs > 1 and refused:
@@ -174,9 +174,10 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                              "without --batched")
     if not scenarios or not methods:
         raise SweepError("give at least one scenario and one method")
-    seeds, episodes, eval_starts = (_positive("--seeds", seeds), _positive("--episodes", episodes),
-                                    _positive("--eval-starts", eval_starts))
-    first_seed = _positive("--first-seed", first_seed, minimum=0)
+    seeds, episodes, eval_starts = (_int_at_least("--seeds", seeds),
+                                    _int_at_least("--episodes", episodes),
+                                    _int_at_least("--eval-starts", eval_starts))
+    first_seed = _int_at_least("--first-seed", first_seed, minimum=0)
     seed_range = range(first_seed, first_seed + seeds)
     training = [f"training.episodes={episodes}", f"training.eval_every={max(1, episodes // 8)}",
                 f"training.checkpoint_every={max(1, episodes // 4)}",
