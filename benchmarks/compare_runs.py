@@ -10,6 +10,14 @@ against the same learner trained with ``--batched N`` in another benchmark direc
 ``labels``: learner A against learner B in one benchmark directory (e.g. ``voda_cell:voda_K121``,
 the serving cell in the state on and off).
 
+``--reached`` scores each seed by its mean full return over the evaluation starts it
+reached the goal from, instead of over all of them: the difference a method would make
+if every lost start (a timeout or a collision) had gone like its reached ones. With the
+plain score beside it, it splits a difference into what lost starts cost and what the
+routes themselves cost. A seed that reaches no start has no such score, and its pair is
+skipped. The table then also lists the lost starts of each side (over all seeds) and the
+ratio of the mean decisions per reached start (B / A).
+
 Both read the run records (``DIR/runs/*.json``) of ``camp benchmark``. A pair (the same
 scenario) is compared only when both sides hold the same seeds, the same episode budget
 and the same evaluation starts; other pairs are listed as skipped, so a partial benchmark
@@ -64,10 +72,18 @@ def _starts(record: dict) -> list[str]:
     return [o for o in record["overrides"] if o.startswith(("training.eval_", "training.episodes"))]
 
 
+def _reached(record: dict, field: str) -> float:
+    """The mean of ``field`` over the evaluation starts ``record`` reached the goal from
+    (NaN if none)."""
+    values = [start[field] for start in record["per_start"] if start["success"]]
+    return float(np.mean(values)) if values else float("nan")
+
+
 def compare_pair(name: tuple, a: dict[int, dict], b: dict[int, dict], skipped: list[str],
-                 same_overrides: bool) -> dict | None:
+                 same_overrides: bool, reached: bool = False) -> dict | None:
     """One comparison row of the runs ``a`` and ``b`` ({seed: record}), or None (and a line
-    in ``skipped``) when their seeds or settings differ."""
+    in ``skipped``) when their seeds or settings differ, or with ``reached`` when a seed
+    reached no start or a record has no per-start results."""
     label = " / ".join(str(n) for n in name)
     if a.keys() != b.keys():
         skipped.append(f"{label}: seeds {sorted(a)} against {sorted(b)}")
@@ -84,7 +100,20 @@ def compare_pair(name: tuple, a: dict[int, dict], b: dict[int, dict], skipped: l
         return np.array([runs[s]["summary"][field] for s in seeds])
 
     ra, rb = column(a, "mean_full_return"), column(b, "mean_full_return")
-    return {"name": name, "seeds": len(seeds),
+    extra = {}
+    if reached:
+        if any("per_start" not in runs[s] for runs in (a, b) for s in seeds):
+            skipped.append(f"{label}: a record without per-start results")
+            return None
+        ra, rb = (np.array([_reached(runs[s], "full_return") for s in seeds]) for runs in (a, b))
+        if np.isnan(ra).any() or np.isnan(rb).any():
+            skipped.append(f"{label}: a seed that reached no start")
+            return None
+        lost = [sum(not st["success"] for s in seeds for st in runs[s]["per_start"])
+                for runs in (a, b)]
+        decisions = [np.mean([_reached(runs[s], "decisions") for s in seeds]) for runs in (a, b)]
+        extra = {"lost": tuple(lost), "decisions": decisions[1] / decisions[0]}
+    return {**extra, "name": name, "seeds": len(seeds),
             "success": (column(a, "success_rate").mean(), column(b, "success_rate").mean()),
             "handovers": (column(a, "mean_handovers").mean(), column(b, "mean_handovers").mean()),
             "iqm": (iqm_ci(ra), iqm_ci(rb)), "diff": iqm_difference_ci(rb, ra),
@@ -92,26 +121,29 @@ def compare_pair(name: tuple, a: dict[int, dict], b: dict[int, dict], skipped: l
                      np.mean([b[s]["wall_s"] for s in seeds]))}
 
 
-def compare_paths(per_sample: Runs, batched: Runs, skipped: list[str]) -> list[dict]:
+def compare_paths(per_sample: Runs, batched: Runs, skipped: list[str],
+                  reached: bool = False) -> list[dict]:
     """Every batched (scenario, label, N) against the per-sample (scenario, label, 1)."""
     rows = []
     for scenario, label, n in sorted(k for k in batched if k[2] > 1):
         a = per_sample.get((scenario, label, 1))
         if a is not None:
             row = compare_pair((scenario, label, n), a, batched[(scenario, label, n)],
-                               skipped, same_overrides=True)
+                               skipped, same_overrides=True, reached=reached)
             rows += [row] if row else []
     return rows
 
 
-def compare_labels(runs: Runs, pairs: list[tuple[str, str]], skipped: list[str]) -> list[dict]:
+def compare_labels(runs: Runs, pairs: list[tuple[str, str]], skipped: list[str],
+                   reached: bool = False) -> list[dict]:
     """Learner B against learner A, per scenario and training path, for each (A, B)."""
     rows = []
     for first, second in pairs:
         for scenario, label, n in sorted(runs):
             if label == first and (scenario, second, n) in runs:
                 row = compare_pair((scenario, f"{second} - {first}", n), runs[(scenario, first, n)],
-                                   runs[(scenario, second, n)], skipped, same_overrides=False)
+                                   runs[(scenario, second, n)], skipped, same_overrides=False,
+                                   reached=reached)
                 rows += [row] if row else []
     return rows
 
@@ -124,16 +156,21 @@ def _ci(value: tuple[float, float, float], sign: str = "") -> str:
 def markdown(title: str, rows: list[dict], skipped: list[str], sides: tuple[str, str],
              header: str, wall: bool) -> str:
     a, b = sides
+    reached = bool(rows) and "lost" in rows[0]
     lines = [f"# {title}", "", header, "",
              f"| scenario | compared | N | seeds | success {a} / {b} | handovers {a} / {b} | "
-             f"IQM {a} | IQM {b} | difference [95 % CI] |" + (" wall per run [s] |" if wall else ""),
-             "|---|---|---|---|---|---|---|---|---|" + ("---|" if wall else "")]
+             f"IQM {a} | IQM {b} | difference [95 % CI] |"
+             + (f" lost starts {a} / {b} | decisions per reached start {b} / {a} |" if reached else "")
+             + (" wall per run [s] |" if wall else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|---|" if reached else "")
+             + ("---|" if wall else "")]
     for r in rows:
         scenario, compared, n = r["name"]
         lines.append(f"| {scenario} | {compared} | {n} | {r['seeds']} | "
                      f"{r['success'][0]:.2f} / {r['success'][1]:.2f} | "
                      f"{r['handovers'][0]:.2f} / {r['handovers'][1]:.2f} | {_ci(r['iqm'][0])} | "
                      f"{_ci(r['iqm'][1])} | {_ci(r['diff'], '+')} |"
+                     + (f" {r['lost'][0]} / {r['lost'][1]} | {r['decisions']:.2f} |" if reached else "")
                      + (f" {r['wall'][0]:.0f} / {r['wall'][1]:.0f} |" if wall else ""))
 
     def names(selected):
@@ -160,14 +197,20 @@ def main(argv=None) -> int:
     for p in (p_paths, p_labels):
         p.add_argument("--episodes", type=int, default=2000, help="training episodes compared")
         p.add_argument("--out", type=Path, help="write the table here (default: print it)")
+        p.add_argument("--reached", action="store_true",
+                       help="score each seed over the starts it reached only (module docstring)")
     args = parser.parse_args(argv)
     skipped: list[str] = []
     common = ("IQM over seeds of each seed's mean full return on the benchmark's fixed "
               "evaluation starts (full reward), 95 % percentile-bootstrap CIs; the "
               "difference's seeds are resampled on their own.")
+    if args.reached:
+        common = common.replace("each seed's mean full return on the benchmark's fixed evaluation "
+                                "starts", "each seed's mean full return over the benchmark's "
+                                "fixed evaluation starts it reached the goal from (`--reached`)")
     if args.mode == "paths":
         rows = compare_paths(learner_runs(args.per_sample, args.episodes),
-                             learner_runs(args.batched, args.episodes), skipped)
+                             learner_runs(args.batched, args.episodes), skipped, args.reached)
         text = markdown("Per-sample vs batched training", rows, skipped,
                         ("per sample", "batched"),
                         f"Per sample: `{args.per_sample}`; batched: `{args.batched}`; "
@@ -181,7 +224,8 @@ def main(argv=None) -> int:
             if not sep or not first or not second:
                 parser.error(f"a pair is A:B (two learner labels), got {pair!r}")
             pairs.append((first, second))
-        rows = compare_labels(learner_runs(args.directory, args.episodes), pairs, skipped)
+        rows = compare_labels(learner_runs(args.directory, args.episodes), pairs, skipped,
+                              args.reached)
         text = markdown("Learner against learner", rows, skipped, ("A", "B"),
                         f"Benchmark `{args.directory}`, {args.episodes} training episodes; each "
                         f"row is B - A for the pair named `B - A`. {common}", wall=False)

@@ -29,7 +29,8 @@ codevectors, Voronoi cells and greedy actions), ``oda_K_<scenario>.png`` (codeve
 training).
 
 The command's argparse definition is `camp_mujoco.cli.benchmark`; the method tables are the
-constants below (`METHODS`, `GRID_BINS`, `MATCHED_BUDGETS`, `REWARD_VARIANTS`, ...).
+constants below (`METHODS`, `GRID_BINS`, `JITTER_GRIDS`, `MATCHED_BUDGETS`,
+`REWARD_VARIANTS`, ...).
 
 Bad input (an unknown method or scenario, an unknown config key in ``--set``, a bad
 number) is an error naming it before anything is run or written.
@@ -58,7 +59,7 @@ from camp_mujoco.experiments.sweep import (DEEP_RL_METHODS, PLANNERS, RunSpec, S
 from camp_mujoco.files.atomic import atomic_write_text
 from camp_mujoco.scenario import scenario_label
 
-__all__ = ["METHODS", "GRID_BINS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
+__all__ = ["METHODS", "GRID_BINS", "JITTER_GRIDS", "REWARD_VARIANTS", "DEFAULT_OUT", "bounds_overrides",
            "build_specs", "aggregate", "attach_training_info", "write_tables", "write_figures",
            "run_benchmark"]
 
@@ -85,8 +86,8 @@ REPLAY_PREFIX = "replay_"
 #: with the best agent (`camp_mujoco.experiments.selection`). Evaluation starts are unchanged.
 SELECT_LEARNERS = REPLAY_LEARNERS
 SELECT_PREFIX = "select_"
-METHODS = ("grid_K49", "grid_K121", "grid_K400", "svq", "som", "oda", "voda", "voda_loop",
-           "voda_cell", "voda_conflict",
+METHODS = ("grid_K49", "grid_K121", "grid_K400", "jitter_grid_K121", "svq", "som", "oda", "voda",
+           "voda_loop", "voda_cell", "voda_conflict",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
            *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS),
@@ -117,6 +118,11 @@ UNBATCHED_TRACKS = {
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
+#: Controls for the cells' shape: label -> (bins per side, jitter [cell widths]). The grid's
+#: K and density, its centres moved by up to jitter / 2 cells and states assigned to the
+#: nearest (`GridQuantizer`); each training seed draws its own centres (``jitter_seed`` =
+#: the seed). Not a "grid" in the comparison tables: no learner is measured against it.
+JITTER_GRIDS = {"jitter_grid_K121": (11, 0.5)}
 #: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
@@ -133,7 +139,7 @@ def bounds_overrides(method: str, scenario: str) -> list[str]:
     from camp_mujoco.scenario import load_scenario
 
     layout = load_scenario(scenario).layout
-    if method.startswith("grid") or method in ("svq", "som"):
+    if method.startswith("grid") or method in JITTER_GRIDS or method in ("svq", "som"):
         return ["quantizer.params.low=[0.0, 0.0]",
                 f"quantizer.params.high=[{layout.width}, {layout.depth}]"]
     return []
@@ -197,11 +203,14 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 continue
             prefix = next((p for p, _ in PREFIXED_TRACKS if method.startswith(p)), "")
             learner = method.removeprefix(prefix)
-            config = "grid" if learner.startswith("grid") else learner
+            config = "grid" if learner.startswith("grid") or learner in JITTER_GRIDS else learner
             extra = bounds_overrides(learner, scenario)
             if learner in GRID_BINS:
                 b = GRID_BINS[learner]
                 extra.append(f"quantizer.params.bins=[{b}, {b}]")
+            if learner in JITTER_GRIDS:
+                b, jitter = JITTER_GRIDS[learner]
+                extra += [f"quantizer.params.bins=[{b}, {b}]", f"quantizer.params.jitter={jitter}"]
             if learner in MATCHED_BUDGETS:
                 config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")
@@ -209,8 +218,11 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             if prefix == EXPLORE_PREFIX:
                 extra.append(f"training.explore_until={max(1, episodes // 2)}")
             for seed in seed_range:
+                own = ([f"quantizer.params.jitter_seed={seed}"] if learner in JITTER_GRIDS
+                       else [])
                 specs.append(RunSpec(config, scenario, seed,
-                                     tuple(training + extra + list(overrides)), method, n_envs))
+                                     tuple(training + extra + own + list(overrides)), method,
+                                     n_envs))
         if reward_variants and "oda" in methods:
             for label, weights in REWARD_VARIANTS.items():
                 for seed in seed_range:

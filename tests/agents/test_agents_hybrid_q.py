@@ -30,6 +30,33 @@ def test_grid_assign_by_hand():
     np.testing.assert_allclose(q.codevectors[5], [2.5, 1.5])
 
 
+def test_jittered_grid_is_a_seeded_voronoi_partition_of_moved_centres(tmp_path):
+    plain = GridQuantizer(low=[0, 0], high=[40, 20], bins=[4, 2])
+    x = np.random.default_rng(1).uniform([-5, -5], [45, 25], size=(2000, 2))
+    np.testing.assert_array_equal(GridQuantizer([0, 0], [40, 20], [4, 2], jitter=0.0).assign(x),
+                                  plain.assign(x))
+    q = GridQuantizer(low=[0, 0], high=[40, 20], bins=[4, 2], jitter=0.5, jitter_seed=7)
+    assert q.K == plain.K == 8
+    moved = q.codevectors - plain.codevectors  # within a quarter cell (10 x 10 m) each way
+    assert np.all(np.abs(moved) <= 0.25 * np.array([10.0, 10.0])) and np.abs(moved).min() > 0
+    nearest = np.argmin(((x[:, None, :] - q.codevectors[None]) ** 2).sum(axis=2), axis=1)
+    np.testing.assert_array_equal(q.assign(x), nearest)
+    assert q.assign(x[3]) == nearest[3]
+    assert (q.assign(x) != plain.assign(x)).any()  # the boundaries moved
+    again = GridQuantizer(low=[0, 0], high=[40, 20], bins=[4, 2], jitter=0.5, jitter_seed=7)
+    other = GridQuantizer(low=[0, 0], high=[40, 20], bins=[4, 2], jitter=0.5, jitter_seed=8)
+    np.testing.assert_array_equal(again.codevectors, q.codevectors)
+    assert not np.array_equal(other.codevectors, q.codevectors)
+    agent = HybridQAgent(spaces.Box(-50.0, 50.0, shape=(2,)), spaces.Discrete(2), q, vq_every=0,
+                         seed=3)
+    loaded = HybridQAgent.load(agent.save(tmp_path / "jitter.npz"))
+    assert loaded.quantizer.get_params() == q.get_params()
+    np.testing.assert_array_equal(loaded.quantizer.assign(x), q.assign(x))
+    for bad in ({"jitter": 1.0}, {"jitter": -0.1}, {"jitter": True}, {"jitter_seed": -1}):
+        with pytest.raises(AgentConfigError, match=next(iter(bad))):
+            GridQuantizer([0, 0], [1, 1], [2, 2], **bad)
+
+
 def test_one_q_update_by_hand():
     agent = _grid_agent(alpha=0.5, gamma=0.9)
     agent.q_table[3] = [1.0, 2.0]

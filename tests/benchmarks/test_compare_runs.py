@@ -65,6 +65,43 @@ def test_paths_pair_per_sample_with_each_batched_n_and_need_equal_overrides(scri
     assert "thesis / grid_K121 / 64: different config overrides" in text
 
 
+def test_reached_scores_each_seed_over_its_reached_starts(script, tmp_path):
+    def per_start(returns):  # a return <= 0 stands for a lost start
+        return [{"full_return": r, "success": r > 0, "decisions": 50 if r > 0 else 1000}
+                for r in returns]
+
+    starts = {"grid_K121": [[100.0, 102.0], [101.0, 103.0], [99.0, 100.0]],
+              "voda_K121": [[110.0, -100.0], [104.0, 106.0], [105.0, -90.0]]}
+    for label, seeds in starts.items():
+        for seed, returns in enumerate(seeds):
+            record = _record(tmp_path, label, seed, float(np.mean(returns)))
+            record["per_start"] = per_start(returns)
+            if label == "voda_K121" and seed == 0:
+                record["per_start"][0]["decisions"] = 60
+            (tmp_path / "runs" / f"{record['key']}.json").write_text(json.dumps(record))
+    out = tmp_path / "reached.md"
+    assert script.main(["labels", str(tmp_path), "grid_K121:voda_K121", "--episodes", "20",
+                        "--reached", "--out", str(out)]) == 0
+    text = out.read_text()
+    grid = np.array([101.0, 102.0, 99.5])
+    voda = np.array([110.0, 105.0, 105.0])
+    diff, low, high = iqm_difference_ci(voda, grid)
+    assert f"{diff:+.1f} [{low:+.1f}, {high:+.1f}] | 0 / 2 |" in text
+    decisions = np.mean([60.0, 50.0, 50.0]) / 50.0
+    assert f"| 0 / 2 | {decisions:.2f} |" in text
+    assert "reached the goal from (`--reached`)" in text
+    # a seed that reached nothing has no reached-start score
+    lost = _record(tmp_path, "voda_K121", 3, -100.0)
+    lost["per_start"] = per_start([-100.0, -95.0])
+    (tmp_path / "runs" / f"{lost['key']}.json").write_text(json.dumps(lost))
+    keep = _record(tmp_path, "grid_K121", 3, 100.0)
+    keep["per_start"] = per_start([100.0, 100.0])
+    (tmp_path / "runs" / f"{keep['key']}.json").write_text(json.dumps(keep))
+    with pytest.raises(SystemExit, match="a seed that reached no start"):
+        script.main(["labels", str(tmp_path), "grid_K121:voda_K121", "--episodes", "20",
+                     "--reached"])
+
+
 def test_nothing_to_compare_is_an_error(script, tmp_path):
     _record(tmp_path, "voda", 0, 1.0, episodes=500)
     with pytest.raises(SystemExit, match="nothing to compare"):

@@ -54,6 +54,26 @@ def test_first_seed_moves_the_learners_seeds_not_the_planners():
             build_specs(["thesis"], ["oda"], 1, 1, 1, False, first_seed=bad)
 
 
+def test_jittered_grid_is_the_grid_config_with_its_own_centres_per_seed():
+    specs = build_specs(["long_hall"], ["grid_K121", "jitter_grid_K121"], seeds=2, episodes=8,
+                        eval_starts=2, reward_variants=False)
+    grid = [s for s in specs if s.label == "grid_K121"]
+    jitter = [s for s in specs if s.label == "jitter_grid_K121"]
+    assert {s.method for s in specs} == {"grid"}
+    for g, j in zip(grid, jitter):
+        assert set(j.overrides) - set(g.overrides) == {"quantizer.params.jitter=0.5",
+                                                       f"quantizer.params.jitter_seed={j.seed}"}
+    assert len({s.key for s in specs}) == 4
+
+
+def test_jittered_grid_is_not_a_grid_the_learners_are_compared_with():
+    records = [_record("voda", s, 10.0 * s, k=121) for s in range(4)]
+    records += [_record("jitter_grid_K121", s, 50.0, k=121) for s in range(4)]
+    records += [_record("grid_K400", s, 100.0, k=400) for s in range(4)]
+    (row,) = oda_vs_equal_k_grid(records, aggregate(records))
+    assert row["grid"] == "grid_K400"
+
+
 def test_first_seed_reaches_the_command_line():
     from camp_mujoco.cli import build_parser
     from camp_mujoco.cli.benchmark import _command_line

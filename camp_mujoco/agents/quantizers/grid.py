@@ -1,4 +1,12 @@
-"""Uniform grid ("ad hoc") discretisation: fixed codevectors, no updates."""
+"""Uniform grid ("ad hoc") discretisation: fixed codevectors, no updates.
+
+``jitter > 0`` moves every cell centre by a uniform draw of up to ``jitter / 2`` cell widths
+per dimension and assigns states to the nearest moved centre: the Voronoi cells of a
+perturbed lattice, with the grid's K and density but boundaries that are neither straight
+nor aligned with the axes. It is a control, not a method: against the plain grid it
+measures what the cells' shape alone is worth, apart from where an adaptive quantizer puts
+its codevectors (``benchmarks/results/grid_vs_oda_2000ep/reached_starts.md``).
+"""
 
 from __future__ import annotations
 
@@ -48,16 +56,30 @@ class GridQuantizer(Quantizer):
     outside the box fall into the nearest edge cell. ``codevectors`` are the cell centres, so
     ``assign`` equals nearest-centre assignment. ``update`` never changes anything (thesis
     §4.1.2: lines 6-8 of Alg. 1 are skipped).
+
+    ``jitter`` in [0, 1): centre i moves by ``(u_i - 0.5) * jitter`` cell widths per
+    dimension, u_i ~ U[0, 1) from ``numpy.random.default_rng(jitter_seed)`` (independent of
+    ``seed``, which the agent reseeds), and ``assign`` is then nearest-centre (Voronoi)
+    assignment; 0 keeps the exact bins (module docstring).
     """
 
     name = "grid"
 
-    def __init__(self, low, high, bins, seed=0):
+    def __init__(self, low, high, bins, jitter=0.0, jitter_seed=0, seed=0):
         dim = max(np.size(low), np.size(high), np.size(bins))  # scalars broadcast
         super().__init__(dim, seed)
         self.low, self.high, self.bins = _validate_box(low, high, bins, self.dim)
+        if isinstance(jitter, bool) or not isinstance(jitter, (int, float)) or not 0 <= jitter < 1:
+            raise AgentConfigError(f"jitter must be a number in [0, 1) [cell widths], got {jitter!r}")
+        if isinstance(jitter_seed, bool) or not isinstance(jitter_seed, (int, np.integer)) or jitter_seed < 0:
+            raise AgentConfigError(f"jitter_seed must be an integer >= 0, got {jitter_seed!r}")
+        self.jitter, self.jitter_seed = float(jitter), int(jitter_seed)
+        width = (self.high - self.low) / self.bins
         self.mu = grid_points(self.low, self.high, self.bins)
-        self._inv_width = self.bins / (self.high - self.low)
+        if self.jitter:
+            u = np.random.default_rng(self.jitter_seed).random(self.mu.shape)
+            self.mu = self.mu + (u - 0.5) * self.jitter * width
+        self._inv_width = 1.0 / width
         self._strides = np.array([int(np.prod(self.bins[i + 1:])) for i in range(self.dim)])
 
     def _cells(self, x):
@@ -65,14 +87,15 @@ class GridQuantizer(Quantizer):
         return np.clip(cell, 0, self.bins - 1) @ self._strides
 
     def _assign_one(self, x):
-        return int(self._cells(x))
+        return super()._assign_one(x) if self.jitter else int(self._cells(x))
 
     def _assign_many(self, x):
-        return self._cells(x)
+        return super()._assign_many(x) if self.jitter else self._cells(x)
 
     def update(self, x, step_size=None) -> list[Event]:
         self._check_x(x)
         return []
 
     def get_params(self) -> dict:
-        return {"low": self.low.tolist(), "high": self.high.tolist(), "bins": self.bins.tolist()}
+        return {"low": self.low.tolist(), "high": self.high.tolist(), "bins": self.bins.tolist(),
+                "jitter": self.jitter, "jitter_seed": self.jitter_seed}
