@@ -5,7 +5,9 @@ per dimension and assigns states to the nearest moved centre: the Voronoi cells 
 perturbed lattice, with the grid's K and density but boundaries that are neither straight
 nor aligned with the axes. It is a control, not a method: against the plain grid it
 measures what the cells' shape alone is worth, apart from where an adaptive quantizer puts
-its codevectors (``benchmarks/results/grid_vs_oda_2000ep/reached_starts.md``).
+its codevectors. Measured at K = 121 on the six shipped halls (2000 episodes, 10 seeds,
+``benchmarks/results/grid_vs_oda_2000ep/README.md``, session 15): level with the square grid
+on every one (jitter 0.5).
 """
 
 from __future__ import annotations
