@@ -60,6 +60,7 @@ CANDIDATES = {
     "rb4qa100t20g": (*_RB4QA100, "agent.target_every=20", 'agent.target_start="goal"'),
     "k121dw": _DWELL,
     "k121dw1000": (*_DWELL, "agent.loop_start=1000"),
+    "k121tr": (*_K121, "quantizer.params.track_step=0.001"),
 }
 
 
