@@ -77,7 +77,11 @@ class ODAQuantizer(Quantizer):
         first sample seen
     track_step : float in [0, 1)  0 (default, the algorithm as published): the codebook
         freezes when annealing ends. > 0: it keeps following the data with this constant
-        SA step at the final temperature, K fixed (see ``_track``)
+        SA step at the final temperature, K fixed (see ``_track``). The final temperature
+        is the one annealing ended at: T_min, or a higher T when K reached the budget
+        first, where the Gibbs weights can span the whole state space and tracking pulls
+        every codevector towards the data's mean (voda with ``anneal_K_max``: all of them
+        to one point, ``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, candidate 27)
     """
 
     name = "oda"
