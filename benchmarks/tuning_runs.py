@@ -61,6 +61,8 @@ CANDIDATES = {
     "k121dw": _DWELL,
     "k121dw1000": (*_DWELL, "agent.loop_start=1000"),
     "k121tr": (*_K121, "quantizer.params.track_step=0.001"),
+    "k121trc": (*_K121, "quantizer.params.track_step=0.001",
+                "quantizer.params.track_temperature=0.5"),
 }
 
 

@@ -216,3 +216,30 @@ def test_track_step_keeps_following_the_data_after_annealing():
     assert tracking.codevectors[:, 0].max() > 4.0  # some codevector moved to the new data
     with pytest.raises(Exception, match="track_step"):
         make_quantizer("oda", dim=2, track_step=1.5)
+
+
+def test_track_temperature_sets_the_temperature_tracking_runs_at():
+    from camp_mujoco.agents.quantizers import make_quantizer
+
+    rng = np.random.default_rng(1)
+    data = np.concatenate([rng.normal([-3.0, 0.0], 0.3, size=(3000, 2)),
+                           rng.normal([3.0, 0.0], 0.3, size=(3000, 2))])
+    rng.shuffle(data)
+    later = rng.normal([3.0, 0.0], 0.3, size=(6000, 2))  # only the right cluster is visited
+    kw = dict(dim=2, K_max=2, T_max=100.0, T_min=0.01, seed=0)  # the budget ends annealing
+    at_end = make_quantizer("oda", track_step=0.01, **kw)
+    cold = make_quantizer("oda", track_step=0.01, track_temperature=0.5, **kw)
+    frozen = make_quantizer("oda", track_temperature=0.5, **kw)  # no tracking: no effect
+    for q in (at_end, cold, frozen):
+        q.update(data)
+        assert q.done and q.K == 2 and q.codevectors[:, 0].min() < -1.5
+    assert at_end.T > 1.0 and frozen.T == at_end.T and cold.T == 0.5
+    for q in (at_end, cold):
+        q.update(later)
+    # at the end temperature the right cluster's states reach the left codevector too, and
+    # both end on the right (candidate 27's collapse); at 0.5 each follows its own cell
+    assert at_end.codevectors[:, 0].min() > 2.5
+    assert cold.codevectors[:, 0].min() < -2.5 and cold.codevectors[:, 0].max() > 2.5
+    assert cold.get_params()["track_temperature"] == 0.5
+    with pytest.raises(Exception, match="track_temperature"):
+        make_quantizer("oda", dim=2, track_step=0.01, track_temperature=0.0)

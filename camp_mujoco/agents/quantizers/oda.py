@@ -82,6 +82,10 @@ class ODAQuantizer(Quantizer):
         first, where the Gibbs weights can span the whole state space and tracking pulls
         every codevector towards the data's mean (voda with ``anneal_K_max``: all of them
         to one point, ``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, candidate 27)
+    track_temperature : float > 0 or None  None (default): tracking runs at the temperature
+        annealing ended at. A number [divergence units]: T is set to it when annealing
+        ends (with ``track_step`` > 0 only), e.g. T_min for a Lloyd-like relaxation in
+        which each codevector follows the states of its own cell
     """
 
     name = "oda"
@@ -90,7 +94,7 @@ class ODAQuantizer(Quantizer):
                  divergence="euclidean", divergence_params=None, perturb=0.1, merge_threshold=0.5,
                  prune_threshold=1e-4, conv_tol=0.01, conv_count=5, bb_init=0.9, bb_step=0.9,
                  max_level_steps=None, update_mode="batch", init_codevector=None,
-                 track_step=0.0, seed=0):
+                 track_step=0.0, track_temperature=None, seed=0):
         super().__init__(dim, seed)
         self.K_max = check_int("K_max", K_max, minimum=1)
         self.T_max = check_positive("T_max", T_max)
@@ -118,6 +122,8 @@ class ODAQuantizer(Quantizer):
         self.track_step = check_nonnegative("track_step", track_step)
         if self.track_step >= 1.0:
             raise AgentConfigError(f"track_step must lie in [0, 1), got {track_step!r}")
+        self.track_temperature = (None if track_temperature is None
+                                  else check_positive("track_temperature", track_temperature))
         if init_codevector is None:
             self.init_codevector = None
             mu0 = np.zeros((1, self.dim))
@@ -242,6 +248,8 @@ class ODAQuantizer(Quantizer):
         self.history.append((self.n_samples, self.T, self.K))
         if self.T <= self.T_min or self.K >= self._anneal_budget():
             self.done = True
+            if self.track_step > 0.0 and self.track_temperature is not None:
+                self.T = self.track_temperature
         else:
             idx = self.level - 1
             g = self.gamma_schedule[idx] if idx < len(self.gamma_schedule) else self.gamma
@@ -416,6 +424,7 @@ class ODAQuantizer(Quantizer):
             "conv_count": self.conv_count, "bb_init": self.bb_init, "bb_step": self.bb_step,
             "max_level_steps": self.max_level_steps, "update_mode": self.update_mode,
             "init_codevector": self.init_codevector, "track_step": self.track_step,
+            "track_temperature": self.track_temperature,
         }
 
     _SCALARS = ("T", "level", "n_level", "bb", "conv_hits", "perturbed", "done", "initialized", "n_samples")

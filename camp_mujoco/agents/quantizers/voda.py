@@ -114,7 +114,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                  divergence="euclidean", divergence_params=None, perturb=0.1, merge_threshold=0.5,
                  prune_threshold=1e-4, conv_tol=0.01, conv_count=5, bb_init=0.9, bb_step=0.9,
                  max_level_steps=None, update_mode="batch", init_codevector=None,
-                 track_step=0.0, split_test=True, split_min_samples=20, split_min_f=8.0,
+                 track_step=0.0, track_temperature=None, split_test=True, split_min_samples=20, split_min_f=8.0,
                  split_min_diff=2.0, split_min_size=0.5, stats_window=2000, pace=True, pace_block=500, pace_tol=0.05,
                  min_level_steps=500, refine_every=0, novelty_radius=0.0, anneal_K_max=None,
                  loop_reserve=0, loop_min_sep=0.5, seed=0):
@@ -125,7 +125,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                          conv_tol=conv_tol, conv_count=conv_count, bb_init=bb_init,
                          bb_step=bb_step, max_level_steps=max_level_steps,
                          update_mode=update_mode, init_codevector=init_codevector,
-                         track_step=track_step, seed=seed)
+                         track_step=track_step, track_temperature=track_temperature, seed=seed)
         self.split_test, self.pace = check_bool("split_test", split_test), check_bool("pace", pace)
         self.split_min_samples = check_int("split_min_samples", split_min_samples, minimum=1)
         self.split_min_f = check_nonnegative("split_min_f", split_min_f)
