@@ -85,7 +85,9 @@ class ODAQuantizer(Quantizer):
     track_temperature : float > 0 or None  None (default): tracking runs at the temperature
         annealing ended at. A number [divergence units]: T is set to it when annealing
         ends (with ``track_step`` > 0 only), e.g. T_min for a Lloyd-like relaxation in
-        which each codevector follows the states of its own cell
+        which each codevector follows the states of its own cell. That follows the visit
+        density: voda's grown codebook bunches where the robot spends its time (candidate
+        28 of the same tuning.md)
     """
 
     name = "oda"
