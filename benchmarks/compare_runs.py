@@ -201,13 +201,10 @@ def main(argv=None) -> int:
                        help="score each seed over the starts it reached only (module docstring)")
     args = parser.parse_args(argv)
     skipped: list[str] = []
-    common = ("IQM over seeds of each seed's mean full return on the benchmark's fixed "
-              "evaluation starts (full reward), 95 % percentile-bootstrap CIs; the "
-              "difference's seeds are resampled on their own.")
-    if args.reached:
-        common = common.replace("each seed's mean full return on the benchmark's fixed evaluation "
-                                "starts", "each seed's mean full return over the benchmark's "
-                                "fixed evaluation starts it reached the goal from (`--reached`)")
+    starts = ("over the benchmark's fixed evaluation starts it reached the goal from "
+              "(`--reached`)" if args.reached else "on the benchmark's fixed evaluation starts")
+    common = (f"IQM over seeds of each seed's mean full return {starts} (full reward), 95 % "
+              "percentile-bootstrap CIs; the difference's seeds are resampled on their own.")
     if args.mode == "paths":
         rows = compare_paths(learner_runs(args.per_sample, args.episodes),
                              learner_runs(args.batched, args.episodes), skipped, args.reached)

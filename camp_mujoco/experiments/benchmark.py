@@ -118,11 +118,12 @@ UNBATCHED_TRACKS = {
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
-#: Controls for the cells' shape: label -> (bins per side, jitter [cell widths]). The grid's
-#: K and density, its centres moved by up to jitter / 2 cells and states assigned to the
-#: nearest (`GridQuantizer`); each training seed draws its own centres (``jitter_seed`` =
-#: the seed). Not a "grid" in the comparison tables: no learner is measured against it.
-JITTER_GRIDS = {"jitter_grid_K121": (11, 0.5)}
+#: Controls for the cells' shape: label -> (the grid of `GRID_BINS` it perturbs, jitter
+#: [cell widths]). That grid's K and density, its centres moved by up to jitter / 2 cells
+#: and states assigned to the nearest (`GridQuantizer`); each training seed draws its own
+#: centres (``jitter_seed`` = the seed). Not a "grid" in the comparison tables: no learner
+#: is measured against it.
+JITTER_GRIDS = {"jitter_grid_K121": ("grid_K121", 0.5)}
 #: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
@@ -134,12 +135,17 @@ DEFAULT_OUT = "camp_results/benchmark"
 
 
 # ---------------------------------------------------------------------------- specs
+def _is_grid(learner: str) -> bool:
+    """A learner trained with the grid config (the grids and their jittered controls)."""
+    return learner.startswith("grid") or learner in JITTER_GRIDS
+
+
 def bounds_overrides(method: str, scenario: str) -> list[str]:
     """Grid-like quantizers (grid, SVQ, SOM) span the hall of the scenario."""
     from camp_mujoco.scenario import load_scenario
 
     layout = load_scenario(scenario).layout
-    if method.startswith("grid") or method in JITTER_GRIDS or method in ("svq", "som"):
+    if _is_grid(method) or method in ("svq", "som"):
         return ["quantizer.params.low=[0.0, 0.0]",
                 f"quantizer.params.high=[{layout.width}, {layout.depth}]"]
     return []
@@ -203,14 +209,14 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 continue
             prefix = next((p for p, _ in PREFIXED_TRACKS if method.startswith(p)), "")
             learner = method.removeprefix(prefix)
-            config = "grid" if learner.startswith("grid") or learner in JITTER_GRIDS else learner
+            config = "grid" if _is_grid(learner) else learner
             extra = bounds_overrides(learner, scenario)
-            if learner in GRID_BINS:
-                b = GRID_BINS[learner]
+            grid, jitter = JITTER_GRIDS.get(learner, (learner, 0.0))
+            if grid in GRID_BINS:
+                b = GRID_BINS[grid]
                 extra.append(f"quantizer.params.bins=[{b}, {b}]")
-            if learner in JITTER_GRIDS:
-                b, jitter = JITTER_GRIDS[learner]
-                extra += [f"quantizer.params.bins=[{b}, {b}]", f"quantizer.params.jitter={jitter}"]
+            if jitter:
+                extra.append(f"quantizer.params.jitter={jitter}")
             if learner in MATCHED_BUDGETS:
                 config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import AgentConfigError
+from ..errors import AgentConfigError, check_int, check_nonnegative
 from .base import Event, Quantizer
 
 __all__ = ["GridQuantizer", "grid_points"]
@@ -71,17 +71,16 @@ class GridQuantizer(Quantizer):
         dim = max(np.size(low), np.size(high), np.size(bins))  # scalars broadcast
         super().__init__(dim, seed)
         self.low, self.high, self.bins = _validate_box(low, high, bins, self.dim)
-        if isinstance(jitter, bool) or not isinstance(jitter, (int, float)) or not 0 <= jitter < 1:
-            raise AgentConfigError(f"jitter must be a number in [0, 1) [cell widths], got {jitter!r}")
-        if isinstance(jitter_seed, bool) or not isinstance(jitter_seed, (int, np.integer)) or jitter_seed < 0:
-            raise AgentConfigError(f"jitter_seed must be an integer >= 0, got {jitter_seed!r}")
-        self.jitter, self.jitter_seed = float(jitter), int(jitter_seed)
-        width = (self.high - self.low) / self.bins
+        self.jitter = check_nonnegative("jitter", jitter)
+        if self.jitter >= 1.0:
+            raise AgentConfigError(f"jitter must lie in [0, 1) [cell widths], got {jitter!r}")
+        self.jitter_seed = check_int("jitter_seed", jitter_seed, minimum=0)
         self.mu = grid_points(self.low, self.high, self.bins)
         if self.jitter:
             u = np.random.default_rng(self.jitter_seed).random(self.mu.shape)
-            self.mu = self.mu + (u - 0.5) * self.jitter * width
-        self._inv_width = 1.0 / width
+            width = (self.high - self.low) / self.bins
+            self.mu += (u - 0.5) * self.jitter * width
+        self._inv_width = self.bins / (self.high - self.low)
         self._strides = np.array([int(np.prod(self.bins[i + 1:])) for i in range(self.dim)])
 
     def _cells(self, x):
