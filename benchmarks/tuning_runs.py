@@ -63,6 +63,7 @@ CANDIDATES = {
     "k121tr": (*_K121, "quantizer.params.track_step=0.001"),
     "k121trc": (*_K121, "quantizer.params.track_step=0.001",
                 "quantizer.params.track_temperature=0.5"),
+    "k121rx": (*_K121, "quantizer.params.relax_every=1000"),
 }
 
 

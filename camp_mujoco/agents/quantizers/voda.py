@@ -54,6 +54,20 @@ perpendicular to u_j (window ``stats_window`` samples of that cell).
    codevectors short of K_max (its "auto" radius covers the box with K_max - loop_reserve
    codevectors), so that the cycles found late in training still have room.
 
+5. **Explored-space relaxation** (``relax_every``). Every ``relax_every`` reported
+   transitions after annealing, one damped Lloyd step moves each codevector towards the
+   centroid of the *explored ground* of its cell: the states seen so far are binned on a
+   grid of ``relax_bin`` (state units) over the agent's state box, every visited bin
+   counts once, at the mean of the states seen in it, however often it was visited, and
+   mu_k += ``relax_step`` (c_k - mu_k), c_k the mean of the bin points nearest to mu_k
+   (cells without one stay). K does not change and no event is emitted; Q rows stay with
+   their codevectors. Novelty growth leaves each codevector at the first state of a region
+   explored, so its cells differ in size by a factor of about four; ODA's own tracking
+   (``track_step``) follows the visit density and rebuilds plain ODA's allocation
+   (``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, candidates 27-28). The
+   relaxation instead tends to a centroidal Voronoi tessellation of the ground the robot
+   has reached: cells of equal area there, none spent inside a shelf or beyond a wall.
+
 Statistics follow the structural events: a split resets the parent's and gives the child
 empty ones, a merge adds them, a prune drops them. Units: TD errors in reward units; the
 state space is the quantizer's (the agent's features).
@@ -64,7 +78,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import (AgentConfigError, check_bool, check_in_unit_interval, check_int,
-                      check_nonnegative)
+                      check_nonnegative, check_positive)
 from .base import Event, Grow, Merge, Prune, Split
 from .oda import ODAQuantizer
 
@@ -106,7 +120,14 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     loop_reserve : int >= 0     codevectors novelty growth leaves for loop splits (default 0)
     loop_min_sep : float        least distance of a loop-split codevector to every other
                                 one [state units] (default 0.5)
+    relax_every : int >= 0      explored-space relaxation every n reported transitions after
+                                annealing (0: never; mechanism 5)
+    relax_bin : float > 0       bin width of the explored-ground grid [state units] (default 0.5)
+    relax_step : float in (0, 1]  fraction of the way to the centroid per relaxation (default 1)
     """
+
+    #: most bins the explored-ground grid may have (8 MB of float64 sums at d = 2)
+    MAX_RELAX_BINS = 1 << 19
 
     name = "voda"
 
@@ -117,7 +138,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                  track_step=0.0, track_temperature=None, split_test=True, split_min_samples=20, split_min_f=8.0,
                  split_min_diff=2.0, split_min_size=0.5, stats_window=2000, pace=True, pace_block=500, pace_tol=0.05,
                  min_level_steps=500, refine_every=0, novelty_radius=0.0, anneal_K_max=None,
-                 loop_reserve=0, loop_min_sep=0.5, seed=0):
+                 loop_reserve=0, loop_min_sep=0.5, relax_every=0, relax_bin=0.5, relax_step=1.0,
+                 seed=0):
         super().__init__(dim, K_max=K_max, T_max=T_max, T_min=T_min, gamma=gamma,
                          gamma_schedule=gamma_schedule, divergence=divergence,
                          divergence_params=divergence_params, perturb=perturb,
@@ -159,6 +181,17 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if self.track_step > 0 and self.refine_every:
             raise AgentConfigError("track_step > 0 and refine_every > 0 exclude each other "
                                    "(refinement splits a frozen codebook)")
+        self.relax_every = check_int("relax_every", relax_every, minimum=0)
+        self.relax_bin = check_positive("relax_bin", relax_bin)
+        self.relax_step = check_in_unit_interval("relax_step", relax_step)
+        if self.relax_every and (self.track_step > 0 or self.refine_every):
+            raise AgentConfigError("relax_every > 0 excludes track_step > 0 and refine_every > 0 "
+                                   "(each moves or splits the codebook after annealing its own way)")
+        self._since_relax, self.n_relax = 0, 0
+        self._relax_low = np.zeros(self.dim)
+        self._relax_shape: tuple[int, ...] = ()
+        self._ground_n = np.zeros(0)               # states seen per bin (n_bins,)
+        self._ground_s = np.zeros((0, self.dim))  # their sum per bin (n_bins, d)
         self.directions = split_directions(self.dim)
         self._decay = 1.0 - 1.0 / self.stats_window
         self.n_actions = 0
@@ -180,18 +213,24 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         (sqrt(d) / 2) (V / K_g)^(1/d) otherwise (cubic cells), V the box volume, K_g =
         K_max - loop_reserve the growth budget."""
         if self.novelty_radius == "auto":
-            lo = None if low is None else np.asarray(low, dtype=float)
-            hi = None if high is None else np.asarray(high, dtype=float)
-            if lo is None or hi is None or lo.shape != (self.dim,) or hi.shape != (self.dim,) \
-                    or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-                raise AgentConfigError("novelty_radius='auto' needs a finite state box with high > low "
-                                       f"(a bounded observation space, not normalised); got low={low!r}, high={high!r}")
+            lo, hi = self._state_box("novelty_radius='auto'", low, high)
             volume = float(np.prod(hi - lo))
             budget = self._growth_budget()
             if self.dim == 2:
                 self._radius = float(np.sqrt(2.0 * volume / (3.0 * np.sqrt(3.0) * budget)))
             else:
                 self._radius = float(np.sqrt(self.dim) / 2.0 * (volume / budget) ** (1.0 / self.dim))
+        if self.relax_every:
+            lo, hi = self._state_box("relax_every > 0", low, high)
+            shape = tuple(int(n) for n in np.maximum(np.ceil((hi - lo) / self.relax_bin), 1))
+            n_bins = int(np.prod(shape, dtype=float))
+            if n_bins > self.MAX_RELAX_BINS:
+                raise AgentConfigError(f"relax_bin={self.relax_bin!r} makes {n_bins} bins over the state box "
+                                       f"(at most {self.MAX_RELAX_BINS}); use a wider relax_bin")
+            if shape != self._relax_shape or not np.array_equal(lo, self._relax_low):
+                self._relax_low, self._relax_shape = lo, shape
+                self._ground_n = np.zeros(n_bins)
+                self._ground_s = np.zeros((n_bins, self.dim))
         n_actions = check_int("n_actions", n_actions, minimum=1)
         if n_actions != self.n_actions:
             self.n_actions = n_actions
@@ -201,12 +240,57 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             self._ss = np.zeros((self.K, n_actions))
             self._p = np.zeros((self.K, J, 3))
 
+    def _state_box(self, what: str, low, high) -> tuple[np.ndarray, np.ndarray]:
+        """The agent's state box as float arrays (d,), or AgentConfigError naming ``what``."""
+        lo = None if low is None else np.asarray(low, dtype=float)
+        hi = None if high is None else np.asarray(high, dtype=float)
+        if lo is None or hi is None or lo.shape != (self.dim,) or hi.shape != (self.dim,) \
+                or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+            raise AgentConfigError(f"{what} needs a finite state box with high > low "
+                                   f"(a bounded observation space, not normalised); got low={low!r}, high={high!r}")
+        return lo, hi
+
+    def _see_ground(self, X: np.ndarray) -> None:
+        """Add states X (m, d) to the explored-ground grid (mechanism 5)."""
+        cell = np.floor((X - self._relax_low) / self.relax_bin).astype(np.intp)
+        cell = np.clip(cell, 0, np.array(self._relax_shape) - 1)
+        flat = np.ravel_multi_index(tuple(cell.T), self._relax_shape)
+        np.add.at(self._ground_n, flat, 1.0)
+        np.add.at(self._ground_s, flat, X)
+
+    def ground_points(self) -> np.ndarray:
+        """The explored ground (M, d): one point per visited bin, the mean of its states."""
+        seen = self._ground_n > 0
+        return self._ground_s[seen] / self._ground_n[seen][:, None]
+
+    def _relax(self) -> None:
+        """One damped Lloyd step over the explored ground (mechanism 5)."""
+        pts = self.ground_points()
+        if not len(pts):
+            return
+        owner = self.divergence.pairwise(pts, self.mu).argmin(axis=1)
+        count = np.bincount(owner, minlength=self.K).astype(float)
+        has = count > 0
+        centre = np.stack([np.bincount(owner, weights=pts[:, j], minlength=self.K)
+                           for j in range(self.dim)], axis=1)[has] / count[has][:, None]
+        self.mu[has] += self.relax_step * (centre - self.mu[has])
+        self.sigma = self.mu * self.rho[:, None]
+        self.n_relax += 1
+
+    def _relax_due(self) -> None:
+        if self.relax_every and self.done and self._since_relax >= self.relax_every:
+            self._since_relax = 0
+            self._relax()
+
     def observe_td(self, x: np.ndarray, k: int, a: int, td: float) -> None:
         """Record the TD error ``td`` of action ``a`` from state ``x`` (d,) in cell ``k``."""
         if self.n_actions == 0:
             raise AgentConfigError("voda: bind(n_actions, ...) must be called before observe_td")
         self.n_td += 1
         self._since_refine += 1
+        if self.relax_every:
+            self._since_relax += 1
+            self._see_ground(np.asarray(x, dtype=float)[None, :])
         if self._radius and self._novel is None:
             d2 = float(((x - self.mu[k]) ** 2).sum())
             if d2 > self._radius ** 2:
@@ -259,6 +343,9 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             return
         self.n_td += B
         self._since_refine += B
+        if self.relax_every:
+            self._since_relax += B
+            self._see_ground(X)
         diff = X - self.mu[k]                                                  # (B, d)
         if self._radius:
             far = (diff * diff).sum(axis=1) > self._radius ** 2
@@ -400,6 +487,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if self.done and self.refine_every and self._since_refine >= self.refine_every:
             self._since_refine = 0
             events.extend(self._refine())
+        self._relax_due()
         return events
 
     def update_batch(self, X, step_size=None) -> list[Event]:
@@ -408,12 +496,13 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         candidate (from ``observe_td_batch``, and the one of ``observe_td`` if any), in
         order, gets its own codevector if it is still farther than the novelty radius from
         every codevector (those grown before it in this call included), until K_max; then
-        the refinement test as in ``update``. Returns the events in order."""
+        the refinement test and the relaxation as in ``update``. Returns the events in order."""
         events = super().update_batch(X, step_size)
         events.extend(self._grow_pending())
         if self.done and self.refine_every and self._since_refine >= self.refine_every:
             self._since_refine = 0
             events.extend(self._refine())
+        self._relax_due()
         return events
 
     def _grow_pending(self) -> list[Event]:
@@ -441,9 +530,9 @@ class ValueAwareODAQuantizer(ODAQuantizer):
 
     @property
     def frozen(self) -> bool:
-        """Whether the codevectors have stopped moving (annealing done, no tracking): the
-        only codebook ``split_at`` splits."""
-        return bool(self.done) and self.track_step <= 0.0
+        """Whether the codevectors have stopped moving (annealing done, no tracking, no
+        relaxation): the only codebook ``split_at`` splits."""
+        return bool(self.done) and self.track_step <= 0.0 and not self.relax_every
 
     def split_at(self, X: np.ndarray) -> list[Event]:
         """Loop splits (mechanism 4): each state of X (m, d), in order, that lies farther
@@ -520,18 +609,21 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                       pace_tol=self.pace_tol, min_level_steps=self.min_level_steps,
                       refine_every=self.refine_every, novelty_radius=self.novelty_radius,
                       anneal_K_max=self.anneal_K_max, loop_reserve=self.loop_reserve,
-                      loop_min_sep=self.loop_min_sep)
+                      loop_min_sep=self.loop_min_sep, relax_every=self.relax_every,
+                      relax_bin=self.relax_bin, relax_step=self.relax_step)
         return params
 
     _VODA_SCALARS = ("_blk_sum", "_blk_n", "_prev_blk", "_settled", "_since_refine", "n_td", "n_actions",
-                     "n_loop_splits")
+                     "n_loop_splits", "_since_relax", "n_relax")
+    _SCALARS_ADDED_LATER = ("n_loop_splits", "_since_relax", "n_relax")  # 0 in older checkpoints
 
     def get_state(self):
         state = super().get_state()
         state.update({"td_n": self._n.copy(), "td_s": self._s.copy(), "td_ss": self._ss.copy(),
                       "td_p": self._p.copy(),
                       "novel": np.zeros((0, self.dim)) if self._novel is None else self._novel[None, :],
-                      "novel_batch": self._novel_batch.copy()})
+                      "novel_batch": self._novel_batch.copy(),
+                      "ground_n": self._ground_n.copy(), "ground_s": self._ground_s.copy()})
         for name in self._VODA_SCALARS:
             state[name.lstrip("_")] = np.array(getattr(self, name))
         return state
@@ -539,8 +631,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     def set_state(self, state):
         super().set_state(state)
         for name in self._VODA_SCALARS:
-            if name == "n_loop_splits" and name not in state:  # saved before loop splits existed
-                self.n_loop_splits = 0
+            if name in self._SCALARS_ADDED_LATER and name.lstrip("_") not in state:
+                setattr(self, name, 0)
                 continue
             cur = getattr(self, name)
             setattr(self, name, type(cur)(np.asarray(state[name.lstrip("_")]).item()))
@@ -558,3 +650,11 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if pending.ndim != 2 or pending.shape[1] != self.dim:
             raise AgentConfigError(f"voda state: novel_batch has shape {pending.shape}, expected (m, {self.dim})")
         self._novel_batch = pending.copy()
+        ground_n = np.asarray(state.get("ground_n", np.zeros(0)), dtype=float)
+        ground_s = np.asarray(state.get("ground_s", np.zeros((0, self.dim))), dtype=float)
+        if ground_n.shape != self._ground_n.shape or ground_s.shape != self._ground_s.shape \
+                or not (np.isfinite(ground_n).all() and np.isfinite(ground_s).all()) or (ground_n < 0).any():
+            raise AgentConfigError(f"voda state: ground_n / ground_s have shapes {ground_n.shape} / "
+                                   f"{ground_s.shape}, expected {self._ground_n.shape} / {self._ground_s.shape} "
+                                   "with finite values and counts >= 0")
+        self._ground_n, self._ground_s = ground_n.copy(), ground_s.copy()
