@@ -64,6 +64,9 @@ CANDIDATES = {
     "k121trc": (*_K121, "quantizer.params.track_step=0.001",
                 "quantizer.params.track_temperature=0.5"),
     "k121rx": (*_K121, "quantizer.params.relax_every=1000"),
+    "k121rxu": (*_K121, "quantizer.params.relax_every=1000", "quantizer.params.relax_until=30000"),
+    "k121rxuf": (*_K121, "quantizer.params.relax_every=1000", "quantizer.params.relax_until=30000",
+                 "quantizer.params.relax_fill=true"),
 }
 
 

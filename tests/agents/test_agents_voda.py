@@ -240,3 +240,126 @@ def test_a_pending_novel_state_survives_a_checkpoint():
     np.testing.assert_array_equal(copy.mu, q.mu)
     assert q.K == 2 or q.K == 3  # the grown codevector is there in both
     assert any(np.allclose(m, [5.0, 5.0]) for m in q.mu)
+
+
+def _relaxing(**params):
+    """A voda quantizer past annealing, with explored-space relaxation on a 10 m x 10 m box."""
+    params = {"relax_every": 1, "K_max": 1, **params}
+    q = ValueAwareODAQuantizer(2, T_max=1.0, T_min=0.5, split_test=False, pace=False,
+                               init_codevector=[5.0, 5.0], **params)
+    q.bind(2, [0.0, 0.0], [10.0, 10.0])
+    q.update(np.array([5.0, 5.0]))  # initialise (K_max = 2: and duplicate)
+    q.done = True
+    return q
+
+
+def test_relaxation_moves_a_codevector_to_the_centroid_of_the_explored_ground_not_of_the_visits():
+    q = _relaxing()
+    for _ in range(500):  # the robot spends its time at (1, 1) ...
+        q.observe_td(np.array([1.1, 1.1]), 0, 0, 0.0)
+    for x in ([9.1, 1.1], [1.1, 9.1], [9.1, 9.1]):  # ... and passed once each through three corners
+        q.observe_td(np.array(x), 0, 0, 0.0)
+    assert q.n_relax == 0
+    q.update(np.array([5.0, 5.0]))
+    # every visited bin counts once: the centroid of the four corner points, not (1.1, 1.1)-ish
+    np.testing.assert_allclose(q.mu[0], [5.1, 5.1])
+    assert q.n_relax == 1 and q.K == 1
+    np.testing.assert_allclose(q.sigma, q.mu * q.rho[:, None])
+
+
+def test_relaxation_is_damped_by_relax_step_and_leaves_cells_without_ground_where_they_are():
+    q = _relaxing(relax_step=0.5, K_max=2)
+    assert q.K == 2
+    q.mu = np.array([[2.0, 5.0], [8.0, 5.0]])
+    q.rho = np.array([0.5, 0.5])
+    q.sigma = q.mu * q.rho[:, None]
+    q.observe_td(np.array([1.0, 5.2]), 0, 0, 0.0)  # ground only in the left cell
+    q.update(np.array([1.0, 5.2]))
+    np.testing.assert_allclose(q.mu, [[1.5, 5.1], [8.0, 5.0]])
+    assert not q.frozen  # loop splits do not split a codebook that keeps moving
+
+
+def test_relaxation_waits_for_relax_every_transitions_and_for_the_end_of_annealing():
+    q = _relaxing(relax_every=3)
+    q.done = False
+    for _ in range(3):
+        q.observe_td(np.array([1.0, 1.0]), 0, 0, 0.0)
+    q.update(np.array([5.0, 5.0]))
+    assert q.n_relax == 0  # annealing not over
+    q.done = True
+    q.update(np.array([5.0, 5.0]))
+    assert q.n_relax == 1 and q._since_relax == 0
+
+
+def test_batched_ground_equals_one_state_at_a_time():
+    X = np.random.default_rng(2).uniform(-1.0, 11.0, size=(300, 2))  # some outside the box: edge bins
+    one, many = _relaxing(), _relaxing()
+    for x in X:
+        one.observe_td(x, 0, 0, 0.0)
+    many.observe_td_batch(X, np.zeros(300, np.intp), np.zeros(300, np.intp), np.zeros(300))
+    np.testing.assert_array_equal(one._ground_n, many._ground_n)
+    np.testing.assert_allclose(one._ground_s, many._ground_s, rtol=1e-12)
+    assert one._since_relax == many._since_relax == 300
+    assert one._ground_n.sum() == 300 and len(one.ground_points()) == (one._ground_n > 0).sum()
+
+
+def test_explored_ground_survives_a_checkpoint_and_a_mismatched_one_is_refused():
+    q = _relaxing(relax_every=1000)
+    q.observe_td(np.array([3.3, 4.4]), 0, 0, 0.0)
+    copy = _relaxing(relax_every=1000)
+    copy.set_state(q.get_state())
+    np.testing.assert_array_equal(copy._ground_n, q._ground_n)
+    np.testing.assert_array_equal(copy.ground_points(), [[3.3, 4.4]])
+    assert copy._since_relax == 1 and copy.get_params()["relax_every"] == 1000
+    coarse = _relaxing(relax_bin=2.0)
+    with pytest.raises(AgentConfigError, match="ground_n"):
+        coarse.set_state(q.get_state())
+
+
+@pytest.mark.parametrize("params, field", [
+    (dict(relax_every=-1), "relax_every"), (dict(relax_bin=0.0), "relax_bin"),
+    (dict(relax_step=1.5), "relax_step"), (dict(relax_every=10, track_step=0.1), "relax_every"),
+    (dict(relax_every=10, refine_every=10), "relax_every"),
+])
+def test_bad_relaxation_settings_name_the_field(params, field):
+    with pytest.raises(AgentConfigError, match=field):
+        make_quantizer("voda", dim=2, **params)
+
+
+def test_relaxation_needs_a_bounded_box_of_few_enough_bins():
+    with pytest.raises(AgentConfigError, match="relax_every"):
+        ValueAwareODAQuantizer(2, relax_every=10).bind(2, None, None)
+    with pytest.raises(AgentConfigError, match="relax_bin"):
+        ValueAwareODAQuantizer(2, relax_every=10, relax_bin=0.001).bind(2, [0.0, 0.0], [10.0, 10.0])
+
+
+def test_relax_fill_splits_the_worst_covered_ground_point_off_its_nearest_cell():
+    q = _relaxing(K_max=3, relax_fill=True, novelty_radius=6.0)  # no novelty growth below 6 m
+    q.mu, q.rho = q.mu[:1], np.ones(1)  # one codevector at (5, 5); the budget leaves room for two
+    q.sigma = q.mu * q.rho[:, None]
+    for x in ([5.2, 5.2], [6.2, 5.2], [9.7, 5.2]):  # (9.7, 5.2) is 4.7 m away: > radius / 2 = 3 m
+        q.observe_td(np.array(x), 0, 0, 0.0)
+    events = q.update(np.array([5.0, 5.0]))
+    assert events == [Split(0, 1)] and q.K == 2
+    # the child starts at the ground point, then the Lloyd step moves both to their cells' centroids
+    np.testing.assert_allclose(q.mu, [[5.7, 5.2], [9.7, 5.2]])
+    q.observe_td(np.array([5.7, 5.2]), 0, 0, 0.0)
+    assert q.update(np.array([5.0, 5.0])) == []  # every ground point within radius / 2 now
+    with pytest.raises(AgentConfigError, match="relax_fill"):
+        make_quantizer("voda", dim=2, relax_fill=True)
+
+
+def test_relax_until_ends_the_relaxations_for_good_and_freezes_the_codebook():
+    q = _relaxing(relax_every=2, relax_until=4)
+    for _ in range(2):
+        q.observe_td(np.array([1.0, 1.0]), 0, 0, 0.0)
+    q.update(np.array([5.0, 5.0]))
+    assert q.n_relax == 1 and q.relaxing and not q.frozen
+    for _ in range(2):
+        q.observe_td(np.array([9.0, 9.0]), 0, 0, 0.0)
+    before = q.mu.copy()
+    q.update(np.array([5.0, 5.0]))  # 4 transitions reported: over
+    assert q.n_relax == 1 and not q.relaxing and q.frozen
+    np.testing.assert_array_equal(q.mu, before)
+    with pytest.raises(AgentConfigError, match="relax_until"):
+        make_quantizer("voda", dim=2, relax_until=5)

@@ -67,6 +67,15 @@ perpendicular to u_j (window ``stats_window`` samples of that cell).
    (``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, candidates 27-28). The
    relaxation instead tends to a centroidal Voronoi tessellation of the ground the robot
    has reached: cells of equal area there, none spent inside a shelf or beyond a wall.
+   With ``relax_until`` = n > 0 the relaxations stop for good once the quantizer has had n
+   reported transitions (the codebook is then frozen as after plain annealing): cells
+   that keep moving under a greedy policy late in training can open cycles in it
+   (candidate 29 in ``tuning.md``). With ``relax_fill``, a relaxation first spends one codevector of the growth budget, if
+   any is left, on the worst-covered point of the explored ground, when it lies farther
+   than half the novelty radius from every codevector: a ``Split`` child of its nearest
+   one (it copies that Q row: the ground is explored, unlike novelty growth's). Novelty
+   growth alone stops where K_max cells would cover the whole box, so on a hall whose
+   reachable ground is a fraction f of the box it ends near f K_max codevectors.
 
 Statistics follow the structural events: a split resets the parent's and gives the child
 empty ones, a merge adds them, a prune drops them. Units: TD errors in reward units; the
@@ -124,6 +133,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                                 annealing (0: never; mechanism 5)
     relax_bin : float > 0       bin width of the explored-ground grid [state units] (default 0.5)
     relax_step : float in (0, 1]  fraction of the way to the centroid per relaxation (default 1)
+    relax_fill : bool           each relaxation may add one codevector (mechanism 5; default False)
+    relax_until : int >= 0      no relaxation after this many reported transitions (0: no end)
     """
 
     #: most bins the explored-ground grid may have (8 MB of float64 sums at d = 2)
@@ -139,6 +150,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                  split_min_diff=2.0, split_min_size=0.5, stats_window=2000, pace=True, pace_block=500, pace_tol=0.05,
                  min_level_steps=500, refine_every=0, novelty_radius=0.0, anneal_K_max=None,
                  loop_reserve=0, loop_min_sep=0.5, relax_every=0, relax_bin=0.5, relax_step=1.0,
+                 relax_fill=False, relax_until=0,
                  seed=0):
         super().__init__(dim, K_max=K_max, T_max=T_max, T_min=T_min, gamma=gamma,
                          gamma_schedule=gamma_schedule, divergence=divergence,
@@ -184,6 +196,10 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         self.relax_every = check_int("relax_every", relax_every, minimum=0)
         self.relax_bin = check_positive("relax_bin", relax_bin)
         self.relax_step = check_in_unit_interval("relax_step", relax_step)
+        self.relax_fill = check_bool("relax_fill", relax_fill)
+        self.relax_until = check_int("relax_until", relax_until, minimum=0)
+        if (self.relax_fill or self.relax_until) and not self.relax_every:
+            raise AgentConfigError("relax_fill / relax_until need relax_every > 0 (they belong to the relaxation)")
         if self.relax_every and (self.track_step > 0 or self.refine_every):
             raise AgentConfigError("relax_every > 0 excludes track_step > 0 and refine_every > 0 "
                                    "(each moves or splits the codebook after annealing its own way)")
@@ -263,12 +279,19 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         seen = self._ground_n > 0
         return self._ground_s[seen] / self._ground_n[seen][:, None]
 
-    def _relax(self) -> None:
-        """One damped Lloyd step over the explored ground (mechanism 5)."""
+    def _relax(self) -> list[Event]:
+        """One damped Lloyd step over the explored ground, after the fill (mechanism 5)."""
         pts = self.ground_points()
         if not len(pts):
-            return
-        owner = self.divergence.pairwise(pts, self.mu).argmin(axis=1)
+            return []
+        events: list[Event] = []
+        d = self.divergence.pairwise(pts, self.mu)                              # (M, K)
+        if self.relax_fill and self.K < self._growth_budget() and self._radius:
+            worst = int(d.min(axis=1).argmax())
+            if float(d[worst].min()) > 0.25 * self._radius ** 2:
+                events.append(self._add_codevector(pts[worst], int(d[worst].argmin()), Split))
+                d = self.divergence.pairwise(pts, self.mu)
+        owner = d.argmin(axis=1)
         count = np.bincount(owner, minlength=self.K).astype(float)
         has = count > 0
         centre = np.stack([np.bincount(owner, weights=pts[:, j], minlength=self.K)
@@ -276,11 +299,18 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         self.mu[has] += self.relax_step * (centre - self.mu[has])
         self.sigma = self.mu * self.rho[:, None]
         self.n_relax += 1
+        return events
 
-    def _relax_due(self) -> None:
-        if self.relax_every and self.done and self._since_relax >= self.relax_every:
+    @property
+    def relaxing(self) -> bool:
+        """Whether explored-space relaxations may still move the codebook (mechanism 5)."""
+        return bool(self.relax_every) and not (self.relax_until and self.n_td >= self.relax_until)
+
+    def _relax_due(self) -> list[Event]:
+        if self.relaxing and self.done and self._since_relax >= self.relax_every:
             self._since_relax = 0
-            self._relax()
+            return self._relax()
+        return []
 
     def observe_td(self, x: np.ndarray, k: int, a: int, td: float) -> None:
         """Record the TD error ``td`` of action ``a`` from state ``x`` (d,) in cell ``k``."""
@@ -487,7 +517,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if self.done and self.refine_every and self._since_refine >= self.refine_every:
             self._since_refine = 0
             events.extend(self._refine())
-        self._relax_due()
+        events.extend(self._relax_due())
         return events
 
     def update_batch(self, X, step_size=None) -> list[Event]:
@@ -502,7 +532,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if self.done and self.refine_every and self._since_refine >= self.refine_every:
             self._since_refine = 0
             events.extend(self._refine())
-        self._relax_due()
+        events.extend(self._relax_due())
         return events
 
     def _grow_pending(self) -> list[Event]:
@@ -532,7 +562,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     def frozen(self) -> bool:
         """Whether the codevectors have stopped moving (annealing done, no tracking, no
         relaxation): the only codebook ``split_at`` splits."""
-        return bool(self.done) and self.track_step <= 0.0 and not self.relax_every
+        return bool(self.done) and self.track_step <= 0.0 and not self.relaxing
 
     def split_at(self, X: np.ndarray) -> list[Event]:
         """Loop splits (mechanism 4): each state of X (m, d), in order, that lies farther
@@ -610,7 +640,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                       refine_every=self.refine_every, novelty_radius=self.novelty_radius,
                       anneal_K_max=self.anneal_K_max, loop_reserve=self.loop_reserve,
                       loop_min_sep=self.loop_min_sep, relax_every=self.relax_every,
-                      relax_bin=self.relax_bin, relax_step=self.relax_step)
+                      relax_bin=self.relax_bin, relax_step=self.relax_step,
+                      relax_fill=self.relax_fill, relax_until=self.relax_until)
         return params
 
     _VODA_SCALARS = ("_blk_sum", "_blk_n", "_prev_blk", "_settled", "_since_refine", "n_td", "n_actions",
