@@ -1,12 +1,12 @@
-"""Ablation of value-aware Q-ODA (voda): each mechanism switched on or off alone.
+"""Ablation of value-aware Q-ODA (voda, voda_relax): each mechanism switched on or off alone.
 
-    python benchmarks/voda_ablation.py [--scenarios thesis,dense_aisles] [--seeds 10]
-        [--episodes 500] [--variants no_growth,...] [--workers 2] [--report-only]
-        [--out benchmarks/results/voda_ablation]
+    python benchmarks/voda_ablation.py [--method voda] [--scenarios thesis,dense_aisles]
+        [--seeds 10] [--episodes 500] [--variants no_growth,...] [--workers 2]
+        [--report-only] [--out benchmarks/results/voda_ablation]
 
-Every variant is ``camp benchmark --methods voda --set ...`` into ``<out>/<variant>/``
+Every variant is ``camp benchmark --methods <method> --set ...`` into ``<out>/<variant>/``
 (resumable, one result file per run, the same 10 fixed evaluation starts and the full
-reward as every benchmark run); the shipped ``voda`` config itself is the row ``shipped``,
+reward as every benchmark run); the shipped config itself is the row ``shipped``,
 read from ``--reference`` (the main benchmark's output, where the same runs are stored) when
 it is there. The table (``<out>/results.md``) gives, per scenario and variant, the IQM over
 seeds of each seed's mean full return with its 95 % bootstrap CI, the IQM difference to the
@@ -42,6 +42,18 @@ VARIANTS = {
     "paced_annealing": ("+ paced annealing (pace, max_level_steps = 20000)",
                         ["quantizer.params.pace=true", "quantizer.params.max_level_steps=20000"]),
 }
+#: the same for voda_relax (``configs/voda_relax.toml``): its three relaxation settings
+#: A variant with a third element is that benchmark method's stored runs in --reference
+#: (the same settings under their own name), read, never run.
+RELAX_VARIANTS = {
+    "no_relaxation": ("relaxation off (relax_every = 0): the stored voda_K121 runs", [], "voda_K121"),
+    "no_fill": ("- fill (relax_fill = false: K from novelty growth alone)",
+                ["quantizer.params.relax_fill=false"]),
+    "no_end": ("- end of the relaxations (relax_until = 0: they go on all training)",
+               ["quantizer.params.relax_until=0"]),
+}
+METHOD_VARIANTS = {"voda": VARIANTS, "voda_relax": RELAX_VARIANTS}
+TITLES = {"voda": "Value-aware Q-ODA", "voda_relax": "Value-aware Q-ODA relaxed over the explored ground (voda_relax)"}
 
 
 def _per_seed(records, scenario):
@@ -49,11 +61,14 @@ def _per_seed(records, scenario):
            [r for r in records if Path(r["scenario"]).stem == scenario]
 
 
-def table(scenarios, variants, seeds, episodes, out: Path, reference: Path, command: str) -> str:
+def table(scenarios, variants, seeds, episodes, out: Path, reference: Path, command: str,
+          method: str = "voda") -> str:
     """The ablation table from the stored runs (nothing is computed)."""
-    rows = [("shipped", "the shipped voda config", reference, [])]
-    rows += [(name, VARIANTS[name][0], out / name, VARIANTS[name][1]) for name in variants]
-    lines = ["# Value-aware Q-ODA: ablation (each mechanism on or off alone)", "",
+    known = METHOD_VARIANTS[method]
+    rows = [("shipped", f"the shipped {method} config", reference, [], method)]
+    rows += [(name, known[name][0], reference if len(known[name]) > 2 else out / name,
+              known[name][1], known[name][2] if len(known[name]) > 2 else method) for name in variants]
+    lines = [f"# {TITLES[method]}: ablation (each mechanism on or off alone)", "",
              f"Command: `{command}`", "", f"Machine: {machine_line()}.", "",
              f"{episodes} training episodes, seeds 0-{seeds - 1}, the benchmark's 10 fixed "
              "evaluation starts, full reward. IQM over seeds of each seed's mean full return, 95 % "
@@ -64,8 +79,8 @@ def table(scenarios, variants, seeds, episodes, out: Path, reference: Path, comm
              "|---|---|---|---|---|---|---|---|"]
     for scenario in scenarios:
         base = None
-        for name, what, where, overrides in rows:
-            specs = build_specs([scenario], ["voda"], seeds, episodes, 10, False, overrides)
+        for name, what, where, overrides, stored in rows:
+            specs = build_specs([scenario], [stored], seeds, episodes, 10, False, overrides)
             records = load_results(where, specs) if where.is_dir() else []
             if not records:
                 lines.append(f"| {scenario} | {name} | {what} | 0 | - | not run | - | - |")
@@ -89,8 +104,11 @@ def table(scenarios, variants, seeds, episodes, out: Path, reference: Path, comm
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python benchmarks/voda_ablation.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--method", choices=sorted(METHOD_VARIANTS), default="voda")
     p.add_argument("--scenarios", default="thesis,dense_aisles")
-    p.add_argument("--variants", default=",".join(VARIANTS), help=f"from {','.join(VARIANTS)}")
+    p.add_argument("--variants", default=None,
+                   help="comma-separated (default: all of the method's): "
+                        + "; ".join(f"{m}: {','.join(v)}" for m, v in METHOD_VARIANTS.items()))
     p.add_argument("--seeds", type=int_at_least(1), default=10)
     p.add_argument("--episodes", type=int_at_least(1), default=500)
     p.add_argument("--workers", type=int_at_least(1), default=2)
@@ -100,17 +118,20 @@ def main(argv=None) -> int:
     p.add_argument("--report-only", action="store_true", help="tabulate stored runs only")
     args = p.parse_args(argv)
     scenarios = [s for s in args.scenarios.split(",") if s]
-    variants = [v for v in args.variants.split(",") if v]
-    unknown = [v for v in variants if v not in VARIANTS]
+    known = METHOD_VARIANTS[args.method]
+    variants = [v for v in (args.variants or ",".join(known)).split(",") if v]
+    unknown = [v for v in variants if v not in known]
     if unknown:
-        p.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
+        p.error(f"unknown variants {unknown} of {args.method}; known: {', '.join(known)}")
     if not args.report_only:
-        for name in variants:
-            run_benchmark(scenarios, ["voda"], seeds=args.seeds, episodes=args.episodes,
-                          overrides=VARIANTS[name][1], workers=args.workers,
+        for name in (v for v in variants if len(known[v]) == 2):
+            run_benchmark(scenarios, [args.method], seeds=args.seeds, episodes=args.episodes,
+                          overrides=known[name][1], workers=args.workers,
                           out=args.out / name, figures=False, command="voda_ablation")
     command = "python benchmarks/voda_ablation.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    text = table(scenarios, variants, args.seeds, args.episodes, args.out, args.reference, command.strip())
+    text = table(scenarios, variants, args.seeds, args.episodes, args.out, args.reference, command.strip(),
+                 args.method)
+    args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / "results.md", text)
     print(text)
     return 0

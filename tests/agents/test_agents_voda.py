@@ -363,3 +363,21 @@ def test_relax_until_ends_the_relaxations_for_good_and_freezes_the_codebook():
     np.testing.assert_array_equal(q.mu, before)
     with pytest.raises(AgentConfigError, match="relax_until"):
         make_quantizer("voda", dim=2, relax_until=5)
+
+
+def test_the_shipped_voda_relax_config_is_the_tuned_variant():
+    """`voda_relax.toml` holds candidate 31 of benchmarks/results/grid_vs_oda_2000ep/tuning.md
+    (``k121rxuf`` in benchmarks/tuning_runs.py): voda with these overrides, at 2000 episodes."""
+    from camp_mujoco.experiments.config import load_config
+
+    shipped = load_config("voda_relax")
+    tuned = load_config("voda", ["quantizer.params.K_max=121", "quantizer.params.relax_every=1000",
+                                 "quantizer.params.relax_until=30000", "quantizer.params.relax_fill=true",
+                                 "training.episodes=2000",
+                                 # the defaults the candidate ran with, listed in the config
+                                 "quantizer.params.relax_bin=0.5", "quantizer.params.relax_step=1.0"])
+    assert shipped.quantizer == tuned.quantizer and shipped.agent == tuned.agent
+    assert shipped.env == tuned.env and shipped.training == tuned.training
+    agent = shipped.make_agent(spaces.Box(0.0, 40.0, shape=(2,)), spaces.Discrete(8))
+    q = agent.quantizer
+    assert q.relaxing and q.relax_fill and q.relax_until == 30000 and q.K_max == 121
