@@ -17,11 +17,14 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 HELDOUT = sorted((BENCHMARKS / "heldout").glob("*.toml"))
 #: The second held-out set (benchmarks/heldout_2/README.md), written after the first was seen
 HELDOUT_2 = sorted((BENCHMARKS / "heldout_2").glob("*.toml"))
+#: The third held-out set (benchmarks/heldout_3/README.md), written after the second was seen
+HELDOUT_3 = sorted((BENCHMARKS / "heldout_3").glob("*.toml"))
 #: Layouts for tuning exploration on detours (benchmarks/tuning_layouts/README.md)
 TUNING_LAYOUTS = sorted((BENCHMARKS / "tuning_layouts").glob("*.toml"))
 
 
-@pytest.mark.parametrize("name", list_scenarios() + [str(p) for p in HELDOUT + HELDOUT_2 + TUNING_LAYOUTS])
+@pytest.mark.parametrize("name", list_scenarios() + [str(p) for p in HELDOUT + HELDOUT_2 + HELDOUT_3
+                                                       + TUNING_LAYOUTS])
 def test_committed_radio_map_regenerates_bit_for_bit(name):
     scenario = load_scenario(name)
     stored = load_radio_map(scenario.radio_map_path)
@@ -86,8 +89,9 @@ def test_model_label_document_matches_the_scenario_files():
 def test_heldout_and_tuning_layouts_are_valid_and_not_shipped():
     assert [p.stem for p in HELDOUT] == ["cross_dock", "pillar_yard", "s_route"]
     assert [p.stem for p in HELDOUT_2] == ["comb_aisles", "ring_block", "slalom_pallets"]
+    assert [p.stem for p in HELDOUT_3] == ["herringbone", "l_corner", "two_doors"]
     assert [p.stem for p in TUNING_LAYOUTS] == ["back_door", "detour_u"]
-    for path in HELDOUT + HELDOUT_2 + TUNING_LAYOUTS:
+    for path in HELDOUT + HELDOUT_2 + HELDOUT_3 + TUNING_LAYOUTS:
         scenario = load_scenario(path)
         assert scenario.name == path.stem and scenario.name not in list_scenarios()
         assert scenario.radio_map.metadata["scenario_hash"] == scenario.hash
