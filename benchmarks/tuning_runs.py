@@ -3,7 +3,8 @@
 
 Every candidate is ``camp train --config voda`` at the thesis's budget (2000 episodes, per
 sample) on a tuning seed with the tuning evaluation starts (``training.eval_seed = 777``),
-plus the candidate's ``--set`` overrides (``CANDIDATES``; `k121` is the bar). Nothing
+plus the candidate's ``--set`` overrides (``CANDIDATES``; `k121` is the bar; a candidate of
+``CANDIDATE_CONFIGS`` trains with that config instead of voda's). Nothing
 here touches the reported seeds (0-29: the benchmark's seeds 0-9, voda_K121's fresh-seed
 check 10-19, the confirmation seeds 20-29) or the benchmark's starts (12345).
 
@@ -14,7 +15,10 @@ check 10-19, the confirmation seeds 20-29) or the benchmark's starts (12345).
 A run whose ``final_eval.json`` exists is not run again. Each run is its own ``camp train``
 process (``python -m camp_mujoco``), so ``PYTHONPATH=SNAPSHOT`` runs the code of a snapshot.
 ``report`` prints, per scenario, the mean over the seeds of each run's mean full return on
-the tuning starts, and the mean over the scenarios (the rule of tuning.md).
+the tuning starts, and the mean over the scenarios (the rule of tuning.md); then, for
+every candidate after the first (the bar), the paired mean difference to the bar over the
+(scenario, seed) runs both have, with its 95 % bootstrap CI (pairs resampled together):
+a lead inside that CI is one lost start, not a better method (session 16, tuning.md).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from camp_mujoco.cli.types import int_at_least  # noqa: E402
+from camp_mujoco.experiments.metrics import paired_mean_difference_ci  # noqa: E402
 
 SCENARIOS = ("thesis", "dense_aisles", "long_hall", "open_hall", "dead_zone", "three_cell")
 TUNING_EVAL_SEED = 777
@@ -67,7 +72,10 @@ CANDIDATES = {
     "k121rxu": (*_K121, "quantizer.params.relax_every=1000", "quantizer.params.relax_until=30000"),
     "k121rxuf": (*_K121, "quantizer.params.relax_every=1000", "quantizer.params.relax_until=30000",
                  "quantizer.params.relax_fill=true"),
+    "kd121": (),  # configs/kdtree.toml as shipped (CANDIDATE_CONFIGS)
 }
+#: Candidates trained with another config than voda's.
+CANDIDATE_CONFIGS = {"kd121": "kdtree"}
 
 
 def seed_range(text: str) -> list[int]:
@@ -78,7 +86,8 @@ def seed_range(text: str) -> list[int]:
 
 def command(candidate: str, scenario: str, seed: int, episodes: int, out: Path) -> list[str]:
     """The ``camp train`` command line of one tuning run."""
-    cmd = [sys.executable, "-m", "camp_mujoco", "train", "--config", "voda", "--out", str(out),
+    config = CANDIDATE_CONFIGS.get(candidate, "voda")
+    cmd = [sys.executable, "-m", "camp_mujoco", "train", "--config", config, "--out", str(out),
            "--no-resume", "--set", f'env.scenario="{scenario}"',
            "--set", f"training.episodes={episodes}", "--set", f"training.seed={seed}",
            "--set", f"training.eval_seed={TUNING_EVAL_SEED}", "--set", "training.checkpoint_every=0"]
@@ -120,6 +129,16 @@ def report(root: Path, candidates: list[str], scenarios: list[str], seeds: list[
             print(f"{candidate:15s} {scenario:13s} n={len(runs)} mean {mean:7.1f}  {per_seed}")
         if means:
             print(f"{candidate:15s} mean over {len(means)} scenarios: {sum(means) / len(means):.1f}")
+    bar = candidates[0]
+    for candidate in candidates[1:]:
+        pairs = [(final_eval(root, candidate, sc, s), final_eval(root, bar, sc, s))
+                 for sc in scenarios for s in seeds]
+        pairs = [(c["summary"]["mean_full_return"], b["summary"]["mean_full_return"])
+                 for c, b in pairs if c and b]
+        if len(pairs) >= 2:
+            diff, low, high = paired_mean_difference_ci(*zip(*pairs))
+            print(f"{candidate} - {bar}: paired mean difference over {len(pairs)} (scenario, seed) "
+                  f"runs {diff:+.1f} [{low:+.1f}, {high:+.1f}] (95 % bootstrap CI)")
 
 
 def write_csv(root: Path, candidates: list[str], scenarios: list[str], seeds: list[int]) -> None:

@@ -10,6 +10,7 @@ from .hybrid_q import HybridQAgent
 from .normalization import OnlineCovariance, WelfordNormalizer
 from .quantizers import (
     GridQuantizer,
+    KDTreeQuantizer,
     Merge,
     ODAQuantizer,
     ValueAwareODAQuantizer,
@@ -25,7 +26,7 @@ from .replay import ReplayBuffer
 
 __all__ = [
     "HybridQAgent", "make_quantizer", "Quantizer", "GridQuantizer", "SVQQuantizer",
-    "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer", "Split", "Merge", "Prune", "apply_events",
+    "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer", "KDTreeQuantizer", "Split", "Merge", "Prune", "apply_events",
     "SquaredEuclidean", "GeneralizedI", "Mahalanobis", "make_divergence", "WelfordNormalizer",
     "OnlineCovariance", "ReplayBuffer", "AgentConfigError", "CheckpointError", "ObservationError",
 ]

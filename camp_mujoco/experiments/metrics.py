@@ -256,3 +256,21 @@ def iqm_difference_ci(a: np.ndarray, b: np.ndarray, confidence: float = 0.95,
                           method="percentile", paired=False,
                           random_state=np.random.default_rng(seed))
     return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def paired_mean_difference_ci(a: np.ndarray, b: np.ndarray, confidence: float = 0.95,
+                              n_resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """mean(a - b) over paired scores (n,) (e.g. two candidates on the same (scenario, seed)
+    runs) and its percentile-bootstrap CI, the pairs resampled together. Returns
+    ``(difference, low, high)``; with fewer than 2 pairs, or no spread in the differences,
+    the interval is the point itself. Raises ValueError when a and b differ in length."""
+    x, y = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    if x.shape != y.shape:
+        raise ValueError(f"paired scores need equal lengths, got {len(x)} and {len(y)}")
+    d = x - y
+    point = float(d.mean()) if len(d) else float("nan")
+    if len(d) < 2 or np.all(d == d[0]):
+        return point, point, point
+    res = stats.bootstrap((d,), np.mean, confidence_level=confidence, n_resamples=n_resamples,
+                          method="percentile", random_state=np.random.default_rng(seed))
+    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)

@@ -297,10 +297,10 @@ def test_batched_ground_equals_one_state_at_a_time():
     for x in X:
         one.observe_td(x, 0, 0, 0.0)
     many.observe_td_batch(X, np.zeros(300, np.intp), np.zeros(300, np.intp), np.zeros(300))
-    np.testing.assert_array_equal(one._ground_n, many._ground_n)
-    np.testing.assert_allclose(one._ground_s, many._ground_s, rtol=1e-12)
+    np.testing.assert_array_equal(one._ground.count, many._ground.count)
+    np.testing.assert_allclose(one._ground.total, many._ground.total, rtol=1e-12)
     assert one._since_relax == many._since_relax == 300
-    assert one._ground_n.sum() == 300 and len(one.ground_points()) == (one._ground_n > 0).sum()
+    assert one._ground.count.sum() == 300 and len(one.ground_points()) == (one._ground.count > 0).sum()
 
 
 def test_explored_ground_survives_a_checkpoint_and_a_mismatched_one_is_refused():
@@ -308,7 +308,7 @@ def test_explored_ground_survives_a_checkpoint_and_a_mismatched_one_is_refused()
     q.observe_td(np.array([3.3, 4.4]), 0, 0, 0.0)
     copy = _relaxing(relax_every=1000)
     copy.set_state(q.get_state())
-    np.testing.assert_array_equal(copy._ground_n, q._ground_n)
+    np.testing.assert_array_equal(copy._ground.count, q._ground.count)
     np.testing.assert_array_equal(copy.ground_points(), [[3.3, 4.4]])
     assert copy._since_relax == 1 and copy.get_params()["relax_every"] == 1000
     coarse = _relaxing(relax_bin=2.0)

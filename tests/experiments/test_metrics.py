@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from camp_mujoco.experiments.metrics import (episode_metrics, fraction_of_oracle, full_return,
-                                             iqm, iqm_ci, iqm_difference_ci)
+                                             iqm, iqm_ci, iqm_difference_ci,
+                                             paired_mean_difference_ci)
 
 
 def _info(delay, signal, handover, n_ho, dist, t, rsrp, dt, success=False, collided=False):
@@ -71,6 +72,19 @@ def test_iqm_difference_ci_by_hand():
     assert iqm_difference_ci([2.0, 2.0], [1.0, 1.0]) == (1.0, 1.0, 1.0)
     assert iqm_difference_ci([5.0], b) == (5.0 - 4.5, 0.5, 0.5)
     assert iqm_difference_ci(a, b, seed=3) == iqm_difference_ci(a, b, seed=3)
+
+
+def test_paired_mean_difference_ci_resamples_pairs_together():
+    base = np.array([100.0, -120.0, 110.0, 105.0, -115.0, 108.0, 112.0, 109.0])  # lost starts spread wide
+    ahead = base + np.array([1.0, 2.0, 1.5, 0.5, 1.0, 2.0, 1.0, 1.0])
+    diff, low, high = paired_mean_difference_ci(ahead, base, seed=1)
+    assert diff == pytest.approx(1.25)
+    assert 0.0 < low <= diff <= high <= 2.0  # paired: the spread of the runs cancels
+    _, ulow, _ = iqm_difference_ci(ahead, base, seed=1)
+    assert ulow < 0.0  # unpaired, the same lead is lost in the spread
+    assert paired_mean_difference_ci([3.0, 4.0], [1.0, 2.0]) == (2.0, 2.0, 2.0)
+    with pytest.raises(ValueError, match="equal lengths"):
+        paired_mean_difference_ci([1.0, 2.0], [1.0])
 
 
 # ------------------------------------------------------------------ link metrics

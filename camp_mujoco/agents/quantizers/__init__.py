@@ -8,12 +8,14 @@ from ..errors import AgentConfigError
 from .base import Event, Grow, Merge, Prune, Quantizer, Split, apply_events
 from .context import ContextQuantizer, expand_events
 from .grid import GridQuantizer, grid_points
+from .kdtree import KDTreeQuantizer
 from .oda import ODAQuantizer
 from .svq import SOMQuantizer, SVQQuantizer
 from .voda import ValueAwareODAQuantizer
 
 __all__ = [
     "Quantizer", "ContextQuantizer", "GridQuantizer", "SVQQuantizer", "SOMQuantizer", "ODAQuantizer", "ValueAwareODAQuantizer",
+    "KDTreeQuantizer",
     "Split", "Merge", "Prune", "Grow", "Event", "apply_events", "expand_events", "grid_points", "make_quantizer",
     "QUANTIZERS",
 ]
@@ -24,12 +26,13 @@ QUANTIZERS: dict[str, type[Quantizer]] = {
     "som": SOMQuantizer,
     "oda": ODAQuantizer,
     "voda": ValueAwareODAQuantizer,
+    "kdtree": KDTreeQuantizer,
     "context": ContextQuantizer,
 }
 
 
 def make_quantizer(name: str, **params) -> Quantizer:
-    """Build a quantizer by name ("grid", "svq", "som", "oda", "voda", "context") from keyword
+    """Build a quantizer by name ("grid", "svq", "som", "oda", "voda", "kdtree", "context") from keyword
     parameters.
 
     Unknown names and unknown parameter names raise ``AgentConfigError`` listing the valid

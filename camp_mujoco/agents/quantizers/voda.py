@@ -89,6 +89,7 @@ import numpy as np
 from ..errors import (AgentConfigError, check_bool, check_in_unit_interval, check_int,
                       check_nonnegative, check_positive)
 from .base import Event, Grow, Merge, Prune, Split
+from .ground import ExploredGround, state_box
 from .oda import ODAQuantizer
 
 __all__ = ["ValueAwareODAQuantizer", "split_directions"]
@@ -137,8 +138,6 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     relax_until : int >= 0      no relaxation after this many reported transitions (0: no end)
     """
 
-    #: most bins the explored-ground grid may have (8 MB of float64 sums at d = 2)
-    MAX_RELAX_BINS = 1 << 19
 
     name = "voda"
 
@@ -204,10 +203,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             raise AgentConfigError("relax_every > 0 excludes track_step > 0 and refine_every > 0 "
                                    "(each moves or splits the codebook after annealing its own way)")
         self._since_relax, self.n_relax = 0, 0
-        self._relax_low = np.zeros(self.dim)
-        self._relax_shape: tuple[int, ...] = ()
-        self._ground_n = np.zeros(0)               # states seen per bin (n_bins,)
-        self._ground_s = np.zeros((0, self.dim))  # their sum per bin (n_bins, d)
+        self._ground: ExploredGround | None = None  # built by bind() when relaxing
         self.directions = split_directions(self.dim)
         self._decay = 1.0 - 1.0 / self.stats_window
         self.n_actions = 0
@@ -229,7 +225,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         (sqrt(d) / 2) (V / K_g)^(1/d) otherwise (cubic cells), V the box volume, K_g =
         K_max - loop_reserve the growth budget."""
         if self.novelty_radius == "auto":
-            lo, hi = self._state_box("novelty_radius='auto'", low, high)
+            lo, hi = state_box("novelty_radius='auto'", self.dim, low, high)
             volume = float(np.prod(hi - lo))
             budget = self._growth_budget()
             if self.dim == 2:
@@ -237,16 +233,11 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             else:
                 self._radius = float(np.sqrt(self.dim) / 2.0 * (volume / budget) ** (1.0 / self.dim))
         if self.relax_every:
-            lo, hi = self._state_box("relax_every > 0", low, high)
-            shape = tuple(int(n) for n in np.maximum(np.ceil((hi - lo) / self.relax_bin), 1))
-            n_bins = int(np.prod(shape, dtype=float))
-            if n_bins > self.MAX_RELAX_BINS:
-                raise AgentConfigError(f"relax_bin={self.relax_bin!r} makes {n_bins} bins over the state box "
-                                       f"(at most {self.MAX_RELAX_BINS}); use a wider relax_bin")
-            if shape != self._relax_shape or not np.array_equal(lo, self._relax_low):
-                self._relax_low, self._relax_shape = lo, shape
-                self._ground_n = np.zeros(n_bins)
-                self._ground_s = np.zeros((n_bins, self.dim))
+            lo, hi = state_box("relax_every > 0", self.dim, low, high)
+            ground = ExploredGround(lo, hi, self.relax_bin, "relax_bin")
+            if self._ground is None or ground.shape != self._ground.shape \
+                    or not np.array_equal(ground.low, self._ground.low):
+                self._ground = ground
         n_actions = check_int("n_actions", n_actions, minimum=1)
         if n_actions != self.n_actions:
             self.n_actions = n_actions
@@ -256,28 +247,10 @@ class ValueAwareODAQuantizer(ODAQuantizer):
             self._ss = np.zeros((self.K, n_actions))
             self._p = np.zeros((self.K, J, 3))
 
-    def _state_box(self, what: str, low, high) -> tuple[np.ndarray, np.ndarray]:
-        """The agent's state box as float arrays (d,), or AgentConfigError naming ``what``."""
-        lo = None if low is None else np.asarray(low, dtype=float)
-        hi = None if high is None else np.asarray(high, dtype=float)
-        if lo is None or hi is None or lo.shape != (self.dim,) or hi.shape != (self.dim,) \
-                or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-            raise AgentConfigError(f"{what} needs a finite state box with high > low "
-                                   f"(a bounded observation space, not normalised); got low={low!r}, high={high!r}")
-        return lo, hi
-
-    def _see_ground(self, X: np.ndarray) -> None:
-        """Add states X (m, d) to the explored-ground grid (mechanism 5)."""
-        cell = np.floor((X - self._relax_low) / self.relax_bin).astype(np.intp)
-        cell = np.clip(cell, 0, np.array(self._relax_shape) - 1)
-        flat = np.ravel_multi_index(tuple(cell.T), self._relax_shape)
-        np.add.at(self._ground_n, flat, 1.0)
-        np.add.at(self._ground_s, flat, X)
-
     def ground_points(self) -> np.ndarray:
-        """The explored ground (M, d): one point per visited bin, the mean of its states."""
-        seen = self._ground_n > 0
-        return self._ground_s[seen] / self._ground_n[seen][:, None]
+        """The explored ground (M, d): one point per visited bin, the mean of its states
+        (`ExploredGround`; empty without relaxation)."""
+        return np.zeros((0, self.dim)) if self._ground is None else self._ground.points()
 
     def _relax(self) -> list[Event]:
         """One damped Lloyd step over the explored ground, after the fill (mechanism 5)."""
@@ -320,7 +293,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         self._since_refine += 1
         if self.relax_every:
             self._since_relax += 1
-            self._see_ground(np.asarray(x, dtype=float)[None, :])
+            self._ground.add(np.asarray(x, dtype=float)[None, :])
         if self._radius and self._novel is None:
             d2 = float(((x - self.mu[k]) ** 2).sum())
             if d2 > self._radius ** 2:
@@ -375,7 +348,7 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         self._since_refine += B
         if self.relax_every:
             self._since_relax += B
-            self._see_ground(X)
+            self._ground.add(X)
         diff = X - self.mu[k]                                                  # (B, d)
         if self._radius:
             far = (diff * diff).sum(axis=1) > self._radius ** 2
@@ -653,8 +626,9 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         state.update({"td_n": self._n.copy(), "td_s": self._s.copy(), "td_ss": self._ss.copy(),
                       "td_p": self._p.copy(),
                       "novel": np.zeros((0, self.dim)) if self._novel is None else self._novel[None, :],
-                      "novel_batch": self._novel_batch.copy(),
-                      "ground_n": self._ground_n.copy(), "ground_s": self._ground_s.copy()})
+                      "novel_batch": self._novel_batch.copy()})
+        if self._ground is not None:
+            state.update(self._ground.get_state())
         for name in self._VODA_SCALARS:
             state[name.lstrip("_")] = np.array(getattr(self, name))
         return state
@@ -681,11 +655,5 @@ class ValueAwareODAQuantizer(ODAQuantizer):
         if pending.ndim != 2 or pending.shape[1] != self.dim:
             raise AgentConfigError(f"voda state: novel_batch has shape {pending.shape}, expected (m, {self.dim})")
         self._novel_batch = pending.copy()
-        ground_n = np.asarray(state.get("ground_n", np.zeros(0)), dtype=float)
-        ground_s = np.asarray(state.get("ground_s", np.zeros((0, self.dim))), dtype=float)
-        if ground_n.shape != self._ground_n.shape or ground_s.shape != self._ground_s.shape \
-                or not (np.isfinite(ground_n).all() and np.isfinite(ground_s).all()) or (ground_n < 0).any():
-            raise AgentConfigError(f"voda state: ground_n / ground_s have shapes {ground_n.shape} / "
-                                   f"{ground_s.shape}, expected {self._ground_n.shape} / {self._ground_s.shape} "
-                                   "with finite values and counts >= 0")
-        self._ground_n, self._ground_s = ground_n.copy(), ground_s.copy()
+        if self._ground is not None:
+            self._ground.set_state(state, "voda")
