@@ -73,9 +73,10 @@ CANDIDATES = {
     "k121rxuf": (*_K121, "quantizer.params.relax_every=1000", "quantizer.params.relax_until=30000",
                  "quantizer.params.relax_fill=true"),
     "kd121": (),  # configs/kdtree.toml as shipped (CANDIDATE_CONFIGS)
+    "kd121f": ("quantizer.params.fresh_share=0.25",),
 }
 #: Candidates trained with another config than voda's.
-CANDIDATE_CONFIGS = {"kd121": "kdtree"}
+CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree"}
 
 
 def seed_range(text: str) -> list[int]:

@@ -11,6 +11,14 @@ is below ``2 min_side`` are not cut. Nothing ever moves or merges: the codebook 
 box centres, and a state belongs to the box that contains it (states outside the root box
 to the nearest edge box).
 
+With ``fresh_share`` = f > 0 the new box is the half with less ground, and when it holds
+less than f of its parent's ground it gets a fresh Q row (a ``Grow`` event, the agent's
+``q_init``) instead of a copy: its parent's row was learnt almost entirely on the other
+half, so it knows nothing of this one, as novelty growth's rows know nothing of a region
+first reached. Without it the boxes at the edge of the explored ground inherit values
+that exploration has already made pessimistic, and the unexplored part of the hall stays
+one or two coarse boxes that the greedy policy never enters (candidate 32, ``tuning.md``).
+
 Why boxes: on the reported seeds the 11 x 11 grid loses 3 of 600 evaluation starts and the
 same grid with its centres jittered into irregular Voronoi cells (same K, same density)
 loses 12, as voda's Voronoi cells lose 11-19 (``benchmarks/results/grid_vs_oda/
@@ -31,8 +39,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import AgentConfigError, check_int, check_positive
-from .base import Event, Quantizer, Split
+from ..errors import AgentConfigError, check_int, check_nonnegative, check_positive
+from .base import Event, Grow, Quantizer, Split
 from .ground import ExploredGround, state_box
 
 __all__ = ["KDTreeQuantizer"]
@@ -49,12 +57,14 @@ class KDTreeQuantizer(Quantizer):
     ground_bin : float > 0       bin width of the explored ground [state units] (default 0.5)
     min_side : float > 0         boxes whose longest side is below 2 min_side are not cut
                                  [state units] (default 1.0)
+    fresh_share : float in [0, 1)  a new half with less than this share of its parent's
+                                 ground gets a fresh Q row (default 0: always a copy)
     """
 
     name = "kdtree"
 
     def __init__(self, dim, K_max=121, split_area="auto", split_every=200, ground_bin=0.5,
-                 min_side=1.0, seed=0):
+                 min_side=1.0, fresh_share=0.0, seed=0):
         super().__init__(dim, seed)
         self.K_max = check_int("K_max", K_max, minimum=1)
         if split_area == "auto":
@@ -64,6 +74,9 @@ class KDTreeQuantizer(Quantizer):
         self.split_every = check_int("split_every", split_every, minimum=1)
         self.ground_bin = check_positive("ground_bin", ground_bin)
         self.min_side = check_positive("min_side", min_side)
+        self.fresh_share = check_nonnegative("fresh_share", fresh_share)
+        if self.fresh_share >= 1.0:
+            raise AgentConfigError(f"fresh_share must lie in [0, 1), got {fresh_share!r}")
         self.lo = np.zeros((0, self.dim))  # lower corners of the boxes (K, d)
         self.hi = np.zeros((0, self.dim))  # upper corners (K, d)
         self._root = (np.zeros(self.dim), np.ones(self.dim))
@@ -151,28 +164,44 @@ class KDTreeQuantizer(Quantizer):
         side = (self.hi - self.lo).max(axis=1)
         due = np.flatnonzero((area > self._area) & (side >= 2.0 * self.min_side))
         events: list[Event] = []
+        pts = self._ground.points() if self.fresh_share > 0 else None
         for parent in due[np.argsort(-area[due], kind="stable")]:
             if self.K >= self.K_max:
                 break
-            events.append(self._cut(int(parent)))
+            events.append(self._cut(int(parent), pts))
         return events
 
-    def _cut(self, parent: int) -> Split:
-        """Halve box ``parent`` across its longest side; the upper half is appended."""
+    def _cut(self, parent: int, pts: np.ndarray | None = None) -> Split | Grow:
+        """Halve box ``parent`` across its longest side and append one half: the upper one,
+        or with ``fresh_share`` (``pts``: the ground points) the one with less ground, which
+        gets a fresh row when its share of the parent's ground is below ``fresh_share``."""
         axis = int(np.argmax(self.hi[parent] - self.lo[parent]))
         middle = 0.5 * (self.lo[parent, axis] + self.hi[parent, axis])
+        new_is_upper, share = True, 1.0
+        if pts is not None:
+            mine = ((pts >= self.lo[parent]) & (pts < self.hi[parent])).all(axis=1)
+            upper = float((pts[mine, axis] >= middle).sum())
+            total = float(mine.sum())
+            new_is_upper = upper <= total - upper
+            share = (upper if new_is_upper else total - upper) / max(total, 1.0)
         lo, hi = self.lo[parent].copy(), self.hi[parent].copy()
-        lo[axis] = middle
-        self.hi[parent, axis] = middle
+        if new_is_upper:
+            lo[axis] = middle
+            self.hi[parent, axis] = middle
+        else:
+            hi[axis] = middle
+            self.lo[parent, axis] = middle
         self.lo = np.vstack([self.lo, lo[None, :]])
         self.hi = np.vstack([self.hi, hi[None, :]])
         self.mu = 0.5 * (self.lo + self.hi)
-        return Split(parent, self.K - 1)
+        event = Grow if share < self.fresh_share else Split
+        return event(parent, self.K - 1)
 
     # ------------------------------------------------------------------ persistence
     def get_params(self) -> dict:
         return {"dim": self.dim, "K_max": self.K_max, "split_area": self.split_area,
-                "split_every": self.split_every, "ground_bin": self.ground_bin, "min_side": self.min_side}
+                "split_every": self.split_every, "ground_bin": self.ground_bin, "min_side": self.min_side,
+                "fresh_share": self.fresh_share}
 
     def get_state(self) -> dict[str, np.ndarray]:
         state = {"mu": self.mu.copy(), "lo": self.lo.copy(), "hi": self.hi.copy(),
