@@ -74,9 +74,10 @@ CANDIDATES = {
                  "quantizer.params.relax_fill=true"),
     "kd121": (),  # configs/kdtree.toml as shipped (CANDIDATE_CONFIGS)
     "kd121f": ("quantizer.params.fresh_share=0.25",),
+    "kd121fm": ("quantizer.params.fresh_share=0.25", "quantizer.params.max_area=50.0"),
 }
 #: Candidates trained with another config than voda's.
-CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree"}
+CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree"}
 
 
 def seed_range(text: str) -> list[int]:

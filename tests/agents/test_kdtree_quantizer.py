@@ -145,3 +145,15 @@ def test_fresh_share_gives_the_half_without_ground_a_fresh_row():
     assert _check(even) == [Split(0, 1)]
     with pytest.raises(AgentConfigError, match="fresh_share"):
         make_quantizer("kdtree", dim=2, fresh_share=1.0)
+
+
+def test_max_area_cuts_a_big_box_the_robot_entered_however_little_ground_it_has():
+    q = _tree(split_area=50.0, max_area=20.0)
+    _see(q, [[1.0, 1.0]])  # 0.25 m^2 of ground in a 64 m^2 box
+    _check(q)
+    _check(q)
+    assert q.K == 3  # 64 -> 32 (cut) -> the 32 m^2 box with the ground -> 16 m^2: stop
+    np.testing.assert_allclose((q.hi - q.lo).prod(axis=1), [16.0, 32.0, 16.0])
+    assert _check(q) == []  # the empty 32 m^2 half is never cut
+    with pytest.raises(AgentConfigError, match="max_area"):
+        make_quantizer("kdtree", dim=2, max_area=0.0)

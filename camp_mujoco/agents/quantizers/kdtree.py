@@ -9,7 +9,9 @@ half is the new cell and copies its parent's Q row, so a split never changes the
 policy when it happens, only what the two halves learn afterwards. Boxes whose longest side
 is below ``2 min_side`` are not cut. Nothing ever moves or merges: the codebook is the set of
 box centres, and a state belongs to the box that contains it (states outside the root box
-to the nearest edge box).
+to the nearest edge box). With ``max_area``, a box the robot has entered at all is also cut
+while its volume exceeds it, so no explored box stays coarser than that however rarely it
+is visited (the frontier of the explored ground is where the rack gaps are crossed).
 
 With ``fresh_share`` = f > 0 the new box is the half with less ground, and when it holds
 less than f of its parent's ground it gets a fresh Q row (a ``Grow`` event, the agent's
@@ -59,12 +61,14 @@ class KDTreeQuantizer(Quantizer):
                                  [state units] (default 1.0)
     fresh_share : float in [0, 1)  a new half with less than this share of its parent's
                                  ground gets a fresh Q row (default 0: always a copy)
+    max_area : float | None      a box with any ground and a volume above this is cut
+                                 however little ground it has [state units^d] (None: never)
     """
 
     name = "kdtree"
 
     def __init__(self, dim, K_max=121, split_area="auto", split_every=200, ground_bin=0.5,
-                 min_side=1.0, fresh_share=0.0, seed=0):
+                 min_side=1.0, fresh_share=0.0, max_area=None, seed=0):
         super().__init__(dim, seed)
         self.K_max = check_int("K_max", K_max, minimum=1)
         if split_area == "auto":
@@ -77,6 +81,7 @@ class KDTreeQuantizer(Quantizer):
         self.fresh_share = check_nonnegative("fresh_share", fresh_share)
         if self.fresh_share >= 1.0:
             raise AgentConfigError(f"fresh_share must lie in [0, 1), got {fresh_share!r}")
+        self.max_area = None if max_area is None else check_positive("max_area", max_area)
         self.lo = np.zeros((0, self.dim))  # lower corners of the boxes (K, d)
         self.hi = np.zeros((0, self.dim))  # upper corners (K, d)
         self._root = (np.zeros(self.dim), np.ones(self.dim))
@@ -162,7 +167,9 @@ class KDTreeQuantizer(Quantizer):
             return []
         area = self.ground_per_box()
         side = (self.hi - self.lo).max(axis=1)
-        due = np.flatnonzero((area > self._area) & (side >= 2.0 * self.min_side))
+        big = np.zeros(self.K, dtype=bool) if self.max_area is None else \
+            (area > 0) & ((self.hi - self.lo).prod(axis=1) > self.max_area)
+        due = np.flatnonzero(((area > self._area) | big) & (side >= 2.0 * self.min_side))
         events: list[Event] = []
         pts = self._ground.points() if self.fresh_share > 0 else None
         for parent in due[np.argsort(-area[due], kind="stable")]:
@@ -201,7 +208,7 @@ class KDTreeQuantizer(Quantizer):
     def get_params(self) -> dict:
         return {"dim": self.dim, "K_max": self.K_max, "split_area": self.split_area,
                 "split_every": self.split_every, "ground_bin": self.ground_bin, "min_side": self.min_side,
-                "fresh_share": self.fresh_share}
+                "fresh_share": self.fresh_share, "max_area": self.max_area}
 
     def get_state(self) -> dict[str, np.ndarray]:
         state = {"mu": self.mu.copy(), "lo": self.lo.copy(), "hi": self.hi.copy(),
