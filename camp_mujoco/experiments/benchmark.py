@@ -86,7 +86,7 @@ REPLAY_PREFIX = "replay_"
 #: with the best agent (`camp_mujoco.experiments.selection`). Evaluation starts are unchanged.
 SELECT_LEARNERS = REPLAY_LEARNERS
 SELECT_PREFIX = "select_"
-METHODS = ("grid_K49", "grid_K121", "grid_K400", "jitter_grid_K121", "svq", "som", "oda", "voda",
+METHODS = ("grid_K49", "grid_K121", "grid_K400", "jitter_grid_K121", "jitter_linf_grid_K121", "svq", "som", "oda", "voda",
            "voda_loop", "voda_cell", "voda_conflict", "voda_relax", "kdtree",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
@@ -124,6 +124,11 @@ GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
 #: centres (``jitter_seed`` = the seed). Not a "grid" in the comparison tables: no learner
 #: is measured against it.
 JITTER_GRIDS = {"jitter_grid_K121": ("grid_K121", 0.5)}
+#: Jittered grids whose centres are assigned in the max norm (`GridQuantizer(jitter_metric=
+#: "chebyshev")`): cell sides along the axes and diagonals, the eight headings. A control
+#: for the orientation of the boundaries (session 16).
+CHEBYSHEV_JITTER_GRIDS = {"jitter_linf_grid_K121": ("grid_K121", 0.5)}
+JITTER_GRIDS.update(CHEBYSHEV_JITTER_GRIDS)
 #: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
@@ -217,6 +222,8 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
                 extra.append(f"quantizer.params.bins=[{b}, {b}]")
             if jitter:
                 extra.append(f"quantizer.params.jitter={jitter}")
+            if learner in CHEBYSHEV_JITTER_GRIDS:
+                extra.append('quantizer.params.jitter_metric="chebyshev"')
             if learner in MATCHED_BUDGETS:
                 config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")

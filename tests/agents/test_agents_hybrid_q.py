@@ -52,9 +52,24 @@ def test_jittered_grid_is_a_seeded_voronoi_partition_of_moved_centres(tmp_path):
     loaded = HybridQAgent.load(agent.save(tmp_path / "jitter.npz"))
     assert loaded.quantizer.get_params() == q.get_params()
     np.testing.assert_array_equal(loaded.quantizer.assign(x), q.assign(x))
-    for bad in ({"jitter": 1.0}, {"jitter": -0.1}, {"jitter": True}, {"jitter_seed": -1}):
+    for bad in ({"jitter": 1.0}, {"jitter": -0.1}, {"jitter": True}, {"jitter_seed": -1},
+                {"jitter_metric": "manhattan"}):
         with pytest.raises(AgentConfigError, match=next(iter(bad))):
             GridQuantizer([0, 0], [1, 1], [2, 2], **bad)
+
+
+def test_the_chebyshev_jittered_grid_assigns_to_the_nearest_centre_in_the_max_norm(tmp_path):
+    x = np.random.default_rng(2).uniform([-5, -5], [45, 25], size=(2000, 2))
+    q = GridQuantizer([0, 0], [40, 20], [4, 2], jitter=0.5, jitter_seed=7, jitter_metric="chebyshev")
+    euclid = GridQuantizer([0, 0], [40, 20], [4, 2], jitter=0.5, jitter_seed=7)
+    np.testing.assert_array_equal(q.codevectors, euclid.codevectors)  # the same centres
+    nearest = np.abs(x[:, None, :] - q.codevectors[None]).max(axis=2).argmin(axis=1)
+    np.testing.assert_array_equal(q.assign(x), nearest)
+    assert [q.assign(row) for row in x[:50]] == list(nearest[:50])
+    assert (q.assign(x) != euclid.assign(x)).any()
+    agent = HybridQAgent(spaces.Box(-50.0, 50.0, shape=(2,)), spaces.Discrete(2), q, vq_every=0)
+    loaded = HybridQAgent.load(agent.save(tmp_path / "cheb.npz"))
+    assert loaded.quantizer.jitter_metric == "chebyshev"
 
 
 def test_one_q_update_by_hand():

@@ -7,7 +7,9 @@ nor aligned with the axes. It is a control, not a method: against the plain grid
 measures what the cells' shape alone is worth, apart from where an adaptive quantizer puts
 its codevectors. Measured at K = 121 on the six shipped halls (2000 episodes, 10 seeds,
 ``benchmarks/results/grid_vs_oda_2000ep/README.md``, session 15): level with the square grid
-on every one (jitter 0.5).
+on every one (jitter 0.5). ``jitter_metric = "chebyshev"`` assigns to the nearest moved
+centre in the max norm instead: cells whose sides run along the axes and the diagonals,
+the robot's eight headings (a second control, for the orientation of the boundaries).
 """
 
 from __future__ import annotations
@@ -62,12 +64,15 @@ class GridQuantizer(Quantizer):
     ``jitter`` in [0, 1): centre i moves by ``(u_i - 0.5) * jitter`` cell widths per
     dimension, u_i ~ U[0, 1) from ``numpy.random.default_rng(jitter_seed)`` (independent of
     ``seed``, which the agent reseeds), and ``assign`` is then nearest-centre (Voronoi)
-    assignment; 0 keeps the exact bins (module docstring).
+    assignment; 0 keeps the exact bins (module docstring). ``jitter_metric``: the distance of
+    that assignment, "euclidean" (default) or "chebyshev" (max norm).
     """
+
+    JITTER_METRICS = ("euclidean", "chebyshev")
 
     name = "grid"
 
-    def __init__(self, low, high, bins, jitter=0.0, jitter_seed=0, seed=0):
+    def __init__(self, low, high, bins, jitter=0.0, jitter_seed=0, jitter_metric="euclidean", seed=0):
         dim = max(np.size(low), np.size(high), np.size(bins))  # scalars broadcast
         super().__init__(dim, seed)
         self.low, self.high, self.bins = _validate_box(low, high, bins, self.dim)
@@ -75,6 +80,9 @@ class GridQuantizer(Quantizer):
         if self.jitter >= 1.0:
             raise AgentConfigError(f"jitter must lie in [0, 1) [cell widths], got {jitter!r}")
         self.jitter_seed = check_int("jitter_seed", jitter_seed, minimum=0)
+        if jitter_metric not in self.JITTER_METRICS:
+            raise AgentConfigError(f"jitter_metric must be one of {self.JITTER_METRICS}, got {jitter_metric!r}")
+        self.jitter_metric = jitter_metric
         self.mu = grid_points(self.low, self.high, self.bins)
         if self.jitter:
             u = np.random.default_rng(self.jitter_seed).random(self.mu.shape)
@@ -88,10 +96,18 @@ class GridQuantizer(Quantizer):
         return np.clip(cell, 0, self.bins - 1) @ self._strides
 
     def _assign_one(self, x):
-        return super()._assign_one(x) if self.jitter else int(self._cells(x))
+        if not self.jitter:
+            return int(self._cells(x))
+        if self.jitter_metric == "chebyshev":
+            return int(np.abs(x - self.mu).max(axis=1).argmin())
+        return super()._assign_one(x)
 
     def _assign_many(self, x):
-        return super()._assign_many(x) if self.jitter else self._cells(x)
+        if not self.jitter:
+            return self._cells(x)
+        if self.jitter_metric == "chebyshev":
+            return np.abs(x[:, None, :] - self.mu).max(axis=2).argmin(axis=1)
+        return super()._assign_many(x)
 
     def update(self, x, step_size=None) -> list[Event]:
         self._check_x(x)
@@ -99,4 +115,4 @@ class GridQuantizer(Quantizer):
 
     def get_params(self) -> dict:
         return {"low": self.low.tolist(), "high": self.high.tolist(), "bins": self.bins.tolist(),
-                "jitter": self.jitter, "jitter_seed": self.jitter_seed}
+                "jitter": self.jitter, "jitter_seed": self.jitter_seed, "jitter_metric": self.jitter_metric}
