@@ -119,16 +119,14 @@ UNBATCHED_TRACKS = {
 DEFAULT_DEEP_RL_STEPS = 300_000
 GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
 #: Controls for the cells' shape: label -> (the grid of `GRID_BINS` it perturbs, jitter
-#: [cell widths]). That grid's K and density, its centres moved by up to jitter / 2 cells
-#: and states assigned to the nearest (`GridQuantizer`); each training seed draws its own
-#: centres (``jitter_seed`` = the seed). Not a "grid" in the comparison tables: no learner
-#: is measured against it.
-JITTER_GRIDS = {"jitter_grid_K121": ("grid_K121", 0.5)}
-#: Jittered grids whose centres are assigned in the max norm (`GridQuantizer(jitter_metric=
-#: "chebyshev")`): cell sides along the axes and diagonals, the eight headings. A control
-#: for the orientation of the boundaries (session 16).
-CHEBYSHEV_JITTER_GRIDS = {"jitter_linf_grid_K121": ("grid_K121", 0.5)}
-JITTER_GRIDS.update(CHEBYSHEV_JITTER_GRIDS)
+#: [cell widths], metric). That grid's K and density, its centres moved by up to jitter / 2
+#: cells and states assigned to the nearest (`GridQuantizer`) in the metric: "euclidean"
+#: (Voronoi cells), or "chebyshev" (the max norm: cell sides along the axes and diagonals,
+#: the eight headings; a control for the boundaries' orientation, session 16). Each training
+#: seed draws its own centres (``jitter_seed`` = the seed). Not a "grid" in the comparison
+#: tables: no learner is measured against it.
+JITTER_GRIDS = {"jitter_grid_K121": ("grid_K121", 0.5, "euclidean"),
+                "jitter_linf_grid_K121": ("grid_K121", 0.5, "chebyshev")}
 #: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
@@ -216,14 +214,14 @@ def build_specs(scenarios, methods, seeds: int, episodes: int, eval_starts: int,
             learner = method.removeprefix(prefix)
             config = "grid" if _is_grid(learner) else learner
             extra = bounds_overrides(learner, scenario)
-            grid, jitter = JITTER_GRIDS.get(learner, (learner, 0.0))
+            grid, jitter, metric = JITTER_GRIDS.get(learner, (learner, 0.0, "euclidean"))
             if grid in GRID_BINS:
                 b = GRID_BINS[grid]
                 extra.append(f"quantizer.params.bins=[{b}, {b}]")
             if jitter:
                 extra.append(f"quantizer.params.jitter={jitter}")
-            if learner in CHEBYSHEV_JITTER_GRIDS:
-                extra.append('quantizer.params.jitter_metric="chebyshev"')
+            if metric != "euclidean":  # the default: the Euclidean control's keys stay as stored
+                extra.append(f'quantizer.params.jitter_metric="{metric}"')
             if learner in MATCHED_BUDGETS:
                 config, k_max = MATCHED_BUDGETS[learner]
                 extra.append(f"quantizer.params.K_max={k_max}")

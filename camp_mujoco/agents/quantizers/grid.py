@@ -99,7 +99,7 @@ class GridQuantizer(Quantizer):
         if not self.jitter:
             return int(self._cells(x))
         if self.jitter_metric == "chebyshev":
-            return int(np.abs(x - self.mu).max(axis=1).argmin())
+            return int(self._assign_many(x[None, :])[0])
         return super()._assign_one(x)
 
     def _assign_many(self, x):

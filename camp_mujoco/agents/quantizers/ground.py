@@ -39,14 +39,19 @@ class ExploredGround:
 
     def __init__(self, low: np.ndarray, high: np.ndarray, bin_width: float, what: str = "bin width"):
         self.low = np.asarray(low, dtype=float)
+        self.high = np.asarray(high, dtype=float)
         self.bin_width = float(bin_width)
-        self.shape = tuple(int(n) for n in np.maximum(np.ceil((np.asarray(high) - self.low) / bin_width), 1))
+        self.shape = tuple(int(n) for n in np.maximum(np.ceil((self.high - self.low) / bin_width), 1))
         n_bins = int(np.prod(self.shape, dtype=float))
         if n_bins > MAX_BINS:
             raise AgentConfigError(f"{what}={bin_width!r} makes {n_bins} bins over the state box "
                                    f"(at most {MAX_BINS}); use a wider {what}")
         self.count = np.zeros(n_bins)                 # states seen per bin (n_bins,)
         self.total = np.zeros((n_bins, self.low.size))  # their sum per bin (n_bins, d)
+
+    def covers(self, low, high) -> bool:
+        """Whether this grid was built over the box [low, high] (a re-bind keeps it then)."""
+        return np.array_equal(self.low, low) and np.array_equal(self.high, high)
 
     def add(self, X: np.ndarray) -> None:
         """Record states X (m, d)."""

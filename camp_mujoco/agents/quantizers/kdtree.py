@@ -98,7 +98,7 @@ class KDTreeQuantizer(Quantizer):
         self._root = (lo, hi)
         volume = float(np.prod(hi - lo))
         self._area = volume / self.K_max if self.split_area == "auto" else self.split_area
-        if self._ground is None or not np.array_equal(self._ground.low, lo):
+        if self._ground is None or not self._ground.covers(lo, hi):
             self._ground = ExploredGround(lo, hi, self.ground_bin, "ground_bin")
         if self.K == 0:
             self.lo, self.hi = lo[None, :].copy(), hi[None, :].copy()

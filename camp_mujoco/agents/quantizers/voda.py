@@ -70,12 +70,13 @@ perpendicular to u_j (window ``stats_window`` samples of that cell).
    With ``relax_until`` = n > 0 the relaxations stop for good once the quantizer has had n
    reported transitions (the codebook is then frozen as after plain annealing): cells
    that keep moving under a greedy policy late in training can open cycles in it
-   (candidate 29 in ``tuning.md``). With ``relax_fill``, a relaxation first spends one codevector of the growth budget, if
-   any is left, on the worst-covered point of the explored ground, when it lies farther
-   than half the novelty radius from every codevector: a ``Split`` child of its nearest
-   one (it copies that Q row: the ground is explored, unlike novelty growth's). Novelty
-   growth alone stops where K_max cells would cover the whole box, so on a hall whose
-   reachable ground is a fraction f of the box it ends near f K_max codevectors.
+   (candidate 29 in ``tuning.md``). With ``relax_fill``, a relaxation first spends one
+   codevector of the growth budget, if any is left, on the worst-covered point of the
+   explored ground, when it lies farther than half the novelty radius from every
+   codevector: a ``Split`` child of its nearest one (it copies that Q row: the ground is
+   explored, unlike novelty growth's). Novelty growth alone stops where K_max cells would
+   cover the whole box, so on a hall whose reachable ground is a fraction f of the box it
+   ends near f K_max codevectors.
 
 Statistics follow the structural events: a split resets the parent's and gives the child
 empty ones, a merge adds them, a prune drops them. Units: TD errors in reward units; the
@@ -137,7 +138,6 @@ class ValueAwareODAQuantizer(ODAQuantizer):
     relax_fill : bool           each relaxation may add one codevector (mechanism 5; default False)
     relax_until : int >= 0      no relaxation after this many reported transitions (0: no end)
     """
-
 
     name = "voda"
 
@@ -234,10 +234,8 @@ class ValueAwareODAQuantizer(ODAQuantizer):
                 self._radius = float(np.sqrt(self.dim) / 2.0 * (volume / budget) ** (1.0 / self.dim))
         if self.relax_every:
             lo, hi = state_box("relax_every > 0", self.dim, low, high)
-            ground = ExploredGround(lo, hi, self.relax_bin, "relax_bin")
-            if self._ground is None or ground.shape != self._ground.shape \
-                    or not np.array_equal(ground.low, self._ground.low):
-                self._ground = ground
+            if self._ground is None or not self._ground.covers(lo, hi):
+                self._ground = ExploredGround(lo, hi, self.relax_bin, "relax_bin")
         n_actions = check_int("n_actions", n_actions, minimum=1)
         if n_actions != self.n_actions:
             self.n_actions = n_actions
