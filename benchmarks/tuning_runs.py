@@ -75,9 +75,10 @@ CANDIDATES = {
     "kd121": (),  # configs/kdtree.toml as shipped (CANDIDATE_CONFIGS)
     "kd121f": ("quantizer.params.fresh_share=0.25",),
     "kd121fm": ("quantizer.params.fresh_share=0.25", "quantizer.params.max_area=50.0"),
+    "k121geo": (),  # configs/voda_geo.toml as shipped: k121 with geodesic cells
 }
 #: Candidates trained with another config than voda's.
-CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree"}
+CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo"}
 
 
 def seed_range(text: str) -> list[int]:

@@ -87,7 +87,7 @@ REPLAY_PREFIX = "replay_"
 SELECT_LEARNERS = REPLAY_LEARNERS
 SELECT_PREFIX = "select_"
 METHODS = ("grid_K49", "grid_K121", "grid_K400", "jitter_grid_K121", "jitter_linf_grid_K121", "svq", "som", "oda", "voda",
-           "voda_loop", "voda_cell", "voda_conflict", "voda_relax", "kdtree",
+           "voda_loop", "voda_cell", "voda_conflict", "voda_relax", "voda_geo", "kdtree",
            "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
            *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS),
@@ -131,7 +131,7 @@ JITTER_GRIDS = {"jitter_grid_K121": ("grid_K121", 0.5, "euclidean"),
 MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
 #: Learners whose codebook is drawn (codevector-count curves, Voronoi figures).
-CODEBOOK_LEARNERS = ("oda", "voda", "voda_loop", "voda_conflict", "voda_relax", "kdtree")
+CODEBOOK_LEARNERS = ("oda", "voda", "voda_loop", "voda_conflict", "voda_relax", "voda_geo", "kdtree")
 VQ_LEARNERS = (*CODEBOOK_LEARNERS, *MATCHED_BUDGETS)
 REWARD_VARIANTS = {"oda_motion": [1.0, 0.0, 0.0], "oda_motion_signal": [1.0, 1.0, 0.0]}
 DEFAULT_OUT = "camp_results/benchmark"

@@ -343,7 +343,7 @@ def _observation_dim(kwargs: dict) -> int:
 def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ...] = ()) -> RunConfig:
     """Validate a raw (TOML-shaped) configuration; raises ConfigError naming the field."""
     from camp_mujoco.agents import AgentConfigError, HybridQAgent, make_quantizer
-    from camp_mujoco.agents.quantizers import QUANTIZERS
+    from camp_mujoco.agents.quantizers import QUANTIZERS, quantizer_parameters
     from camp_mujoco.envs import ENV_IDS
 
     check_tables(raw, source)
@@ -393,7 +393,7 @@ def config_from_dict(raw: dict, source: str = "<dict>", overrides: tuple[str, ..
     params = quant["params"]
     if not isinstance(params, dict):
         raise ConfigError(s("quantizer.params"), "quantizer.params", params, "must be a table")
-    valid_q = [p for p in inspect.signature(QUANTIZERS[name].__init__).parameters if p not in ("self", "seed")]
+    valid_q = [p for p in quantizer_parameters(QUANTIZERS[name]) if p != "seed"]
     for key, value in params.items():
         if key not in valid_q:
             raise ConfigError(s(f"quantizer.params.{key}"), f"quantizer.params.{key}", value,

@@ -37,7 +37,8 @@ class ExploredGround:
 
     ``what`` names the setting in errors (e.g. ``"relax_bin"``)."""
 
-    def __init__(self, low: np.ndarray, high: np.ndarray, bin_width: float, what: str = "bin width"):
+    def __init__(self, low: np.ndarray, high: np.ndarray, bin_width: float, what: str = "bin width",
+                 key: str = "ground"):
         self.low = np.asarray(low, dtype=float)
         self.high = np.asarray(high, dtype=float)
         self.bin_width = float(bin_width)
@@ -48,16 +49,21 @@ class ExploredGround:
                                    f"(at most {MAX_BINS}); use a wider {what}")
         self.count = np.zeros(n_bins)                 # states seen per bin (n_bins,)
         self.total = np.zeros((n_bins, self.low.size))  # their sum per bin (n_bins, d)
+        self.key = key  # prefix of the state arrays (``get_state``)
 
     def covers(self, low, high) -> bool:
         """Whether this grid was built over the box [low, high] (a re-bind keeps it then)."""
         return np.array_equal(self.low, low) and np.array_equal(self.high, high)
 
-    def add(self, X: np.ndarray) -> None:
-        """Record states X (m, d)."""
+    def bins(self, X: np.ndarray) -> np.ndarray:
+        """Flat bin index (m,) of each state of X (m, d)."""
         cell = np.floor((X - self.low) / self.bin_width).astype(np.intp)
         cell = np.clip(cell, 0, np.array(self.shape) - 1)
-        flat = np.ravel_multi_index(tuple(cell.T), self.shape)
+        return np.ravel_multi_index(tuple(cell.T), self.shape)
+
+    def add(self, X: np.ndarray) -> None:
+        """Record states X (m, d)."""
+        flat = self.bins(X)
         np.add.at(self.count, flat, 1.0)
         np.add.at(self.total, flat, X)
 
@@ -72,16 +78,17 @@ class ExploredGround:
         return self.bin_width ** self.low.size
 
     def get_state(self) -> dict[str, np.ndarray]:
-        return {"ground_n": self.count.copy(), "ground_s": self.total.copy()}
+        return {f"{self.key}_n": self.count.copy(), f"{self.key}_s": self.total.copy()}
 
     def set_state(self, state: dict, who: str) -> None:
         """Restore ``get_state``'s arrays (absent: nothing explored); AgentConfigError naming
         ``who`` when they do not match this grid."""
-        count = np.asarray(state.get("ground_n", np.zeros(self.count.shape)), dtype=float)
-        total = np.asarray(state.get("ground_s", np.zeros(self.total.shape)), dtype=float)
+        n_key, s_key = f"{self.key}_n", f"{self.key}_s"
+        count = np.asarray(state.get(n_key, np.zeros(self.count.shape)), dtype=float)
+        total = np.asarray(state.get(s_key, np.zeros(self.total.shape)), dtype=float)
         if count.shape != self.count.shape or total.shape != self.total.shape \
                 or not (np.isfinite(count).all() and np.isfinite(total).all()) or (count < 0).any():
-            raise AgentConfigError(f"{who} state: ground_n / ground_s have shapes {count.shape} / "
+            raise AgentConfigError(f"{who} state: {n_key} / {s_key} have shapes {count.shape} / "
                                    f"{total.shape}, expected {self.count.shape} / {self.total.shape} "
                                    "with finite values and counts >= 0")
         self.count, self.total = count.copy(), total.copy()
