@@ -75,10 +75,12 @@ CANDIDATES = {
     "kd121": (),  # configs/kdtree.toml as shipped (CANDIDATE_CONFIGS)
     "kd121f": ("quantizer.params.fresh_share=0.25",),
     "kd121fm": ("quantizer.params.fresh_share=0.25", "quantizer.params.max_area=50.0"),
-    "k121geo": (),  # configs/voda_geo.toml as shipped: k121 with geodesic cells
+    "k121geo": (),  # configs/voda_geo.toml: k121 with geodesic cells (commit 62d6f5a's code)
+    "k121geo2": (),  # the same config, voda's novelty test fixed (candidate 36)
 }
 #: Candidates trained with another config than voda's.
-CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo"}
+CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo",
+                     "k121geo2": "voda_geo"}
 
 
 def seed_range(text: str) -> list[int]:

@@ -58,7 +58,8 @@ def test_codevectors_starting_in_one_bin_share_its_ground_by_euclidean_distance(
 
 
 def _annealed_geo(**params) -> GeodesicVODAQuantizer:
-    q = GeodesicVODAQuantizer(2, K_max=2, T_max=1.0, T_min=0.5, split_test=False, pace=False,
+    params = {"K_max": 2, **params}
+    q = GeodesicVODAQuantizer(2, T_max=1.0, T_min=0.5, split_test=False, pace=False,
                               init_codevector=[3.5, 1.5], **params)
     q.bind(2, *BOX)
     q.update(np.array([3.5, 1.5]))
@@ -182,3 +183,22 @@ def test_the_shipped_voda_geo_config_is_voda_K121_with_geodesic_cells(tmp_path):
     assert isinstance(agent.quantizer, GeodesicVODAQuantizer)
     path = agent.save(tmp_path / "agent.npz")
     assert isinstance(HybridQAgent.load(path).quantizer, GeodesicVODAQuantizer)
+
+
+def test_novelty_growth_stays_euclidean_whatever_cell_the_agent_used():
+    """A state 3 m from a codevector across a wall and 5 m from its geodesic cell's one is
+    not novel at radius 3.5 m (voda would not grow there either)."""
+    q = _annealed_geo(K_max=5, novelty_radius=3.5)
+    q.mu = np.array([[3.5, 1.5], [9.5, 5.5]])
+    q.rho = np.full(2, 0.5)
+    for x in _walled_ground().points():
+        q.observe_td(x, 0, 0, 0.0)
+    q._novel = None  # the ground's far corners were novel; not this test's states
+    q.done = True
+    east = np.array([6.5, 1.5])
+    k = q.assign(east)
+    assert k == 1
+    q.observe_td(east, k, 0, 0.0)
+    assert q.update(east) == [] and q.K == 2
+    q.observe_td(np.array([9.5, 0.5]), 1, 0, 0.0)  # 5 m from both: novel
+    assert q.K == 2 and len(q.update(np.array([9.5, 0.5]))) == 1 and q.K == 3

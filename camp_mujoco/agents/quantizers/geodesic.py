@@ -6,10 +6,11 @@ one side drives into the rack or away from the route on the other (`voda`'s cell
 dense_aisles, ``benchmarks/results/grid_vs_oda_2000ep/voda_voronoi_dense_aisles.png``).
 Here the distance is measured along the ground the robot has reached (`ExploredGround`):
 its visited bins, joined to their 8 (in d dimensions 3^d - 1) neighbours, edges as long as
-the step between the bin centres. Each codevector starts at the visited bin nearest to it
-(Euclidean); a multi-source Dijkstra search (``scipy.sparse.csgraph.dijkstra``) gives each
-visited bin the start nearest along the graph; when several codevectors start in one bin,
-the bins reached from it go to the Euclidean-nearest of them. A bin no start reaches, and
+the step between the bin centres. Each codevector starts at its own bin when that is
+visited, otherwise at the visited bin whose mean state is nearest to it (Euclidean); a
+multi-source Dijkstra search (``scipy.sparse.csgraph.dijkstra``) gives each visited bin the
+start nearest along the graph; when several codevectors start in one bin, the bins reached
+from it go to the Euclidean-nearest of them. A bin no start reaches, and
 every unvisited bin, keeps the Euclidean nearest codevector. Every state of a bin has the
 bin's cell, so cell boundaries follow the bin grid (steps of one bin width).
 
@@ -63,20 +64,23 @@ class GeodesicCells:
         points = ground.total[visited] / ground.count[visited][:, None]       # (M, d)
         d2 = ((points[:, None, :] - mu[None, :, :]) ** 2).sum(axis=2)         # (M, K)
         start = d2.argmin(axis=0)                                            # (K,) node of each codevector
+        node = np.full(self.labels.shape, -1, dtype=np.intp)
+        node[visited] = np.arange(len(visited))
+        own_bin = node[ground.bins(mu)]
+        start = np.where(own_bin >= 0, own_bin, start)  # its own bin when visited
         sources = np.unique(start)
-        reached = self._nearest_source(visited, sources)                     # (M,) node, -9999 if none
+        reached = self._nearest_source(visited, node, sources)               # (M,) node, -9999 if none
         own = start[None, :] == reached[:, None]                             # (M, K)
         label = np.where(own, d2, np.inf).argmin(axis=1)
         unreached = ~own.any(axis=1)
         label[unreached] = d2[unreached].argmin(axis=1)
         self.labels[visited] = label
 
-    def _nearest_source(self, visited: np.ndarray, sources: np.ndarray) -> np.ndarray:
-        """For each visited bin (flat indices, M), the graph node of the nearest source
-        (indices into ``visited``); -9999 where none is connected."""
+    def _nearest_source(self, visited: np.ndarray, node: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """For each visited bin (flat indices, M; ``node``: each bin's index into them, -1
+        when unvisited), the node of the nearest of ``sources`` along the graph; -9999
+        where none is connected."""
         shape = np.array(self.ground.shape)
-        node = np.full(self.labels.shape, -1, dtype=np.intp)
-        node[visited] = np.arange(len(visited))
         coords = np.stack(np.unravel_index(visited, self.ground.shape), axis=1)  # (M, d)
         rows, cols, lengths = [], [], []
         for offset in _neighbour_offsets(coords.shape[1]):

@@ -2,8 +2,10 @@
 cross shelves.
 
 The codebook is learnt exactly as ``voda``'s (`ValueAwareODAQuantizer`: ODA's annealing,
-then novelty growth; the growth test stays Euclidean). Only the assignment changes, and
-only once annealing is done: a state's cell is the codevector nearest to it along the
+then novelty growth), from the same reports: voda's ``observe_td`` is told each state's
+Euclidean cell, whatever cell the agent used, so novelty growth still places a codevector
+only at a state farther than the radius from every codevector. Only the agent's
+assignment changes, and only once annealing is done: a state's cell is the codevector nearest to it along the
 explored ground (`GeodesicCells`), so the states on the two sides of a rack get different
 cells, Q rows and greedy headings. During annealing, and in bins the robot has not visited,
 the assignment is voda's (the Euclidean nearest).
@@ -93,12 +95,17 @@ class GeodesicVODAQuantizer(ValueAwareODAQuantizer):
         ground.add(X)
 
     def observe_td(self, x: np.ndarray, k: int, a: int, td: float) -> None:
-        super().observe_td(x, k, a, td)
-        self._record(np.asarray(x, dtype=float)[None, :])
+        """voda's ``observe_td`` with the Euclidean cell of x in place of the agent's ``k``
+        (voda's novelty test and statistics are Euclidean), and the explored ground."""
+        x = np.asarray(x, dtype=float)
+        super().observe_td(x, super()._assign_one(x), a, td)
+        self._record(x[None, :])
 
     def observe_td_batch(self, X: np.ndarray, k: np.ndarray, a: np.ndarray, td: np.ndarray) -> None:
-        super().observe_td_batch(X, k, a, td)
-        self._record(np.asarray(X, dtype=float).reshape(-1, self.dim))
+        """``observe_td`` for B transitions (states X (B, d))."""
+        X = np.asarray(X, dtype=float).reshape(-1, self.dim)
+        super().observe_td_batch(X, super()._assign_many(X), a, td)
+        self._record(X)
 
     # ------------------------------------------------------------------ persistence
     def get_params(self) -> dict:
