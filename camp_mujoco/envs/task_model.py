@@ -52,7 +52,6 @@ collision, the goal within reach) run the N-robot code with N = 1.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import NamedTuple, Sequence
 
@@ -85,14 +84,12 @@ GOAL_MARGIN_M = 1e-9
 
 
 
-def _libm(fn, x: np.ndarray, base: float | None = None) -> np.ndarray:
-    """``fn(x)`` element by element (``fn(base, x)`` with a ``base``) over a float array,
-    ``fn`` a `math` function: the C library's, as Python's float code calls it (numpy's
-    SIMD ``power`` / ``log10`` / ``log2`` round differently). ``map`` over a list is the
-    cheapest way to call it."""
+def _libm(fn, x: np.ndarray) -> np.ndarray:
+    """``fn(x)`` element by element over a float array, ``fn`` a `math` function: the C
+    library's, as Python's float code calls it (numpy's SIMD ``log10`` / ``log2`` round
+    differently). ``map`` over a list is the cheapest way to call it."""
     values = x.ravel().tolist()
-    it = map(fn, values) if base is None else map(fn, itertools.repeat(base), values)
-    return np.fromiter(it, dtype=float, count=len(values)).reshape(x.shape)
+    return np.fromiter(map(fn, values), dtype=float, count=len(values)).reshape(x.shape)
 
 
 class TaskState(NamedTuple):
@@ -440,25 +437,25 @@ class TaskModel:
         np.subtract(st[:, 1:], st[:, :-1], out=dt[:, 1:])
         np.subtract(st[:, 0], state.time_s, out=dt[:, 0])
         radio_map = self.radio_map
-        patch, t = radio_map.bilinear_patches(
-            sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None)
-        patch, t = patch.reshape(-1), t.reshape(2, -1)
         serving = state.serving
+        # (N, S) flat (serving cell, patch) index of every sample and (2, N, S) fractions:
+        # the serving cell's RSRP and the A3 quiet test read the same index
+        cell_patch, t = radio_map.bilinear_patches(
+            sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None,
+            cells=serving[:, None])
+        path_rsrp = radio_map.cell_rsrp_in_patches(cell_patch, t)
         rows = np.arange(n)
-        # (N, S) flat (serving cell, patch) index of every sample: the serving cell's RSRP
-        # and the A3 quiet test read the same index
-        cell_patch = patch.reshape(n, s_max) + (serving * self._n_patches)[:, None]
-        path_rsrp = radio_map.cell_rsrp_in_patches(cell_patch.reshape(-1), t).reshape(n, s_max)
         end = n_samples - 1
-        last = rows * s_max + end
-        rsrp_end = radio_map.rsrp_in_patches(patch[last], t[:, last])  # (C, N)
+        offset = serving * self._n_patches
+        rsrp_end = radio_map.rsrp_in_patches(cell_patch[rows, end] - offset,
+                                             t[:, rows, end])  # (C, N)
         new_serving = serving.copy()
         timers = np.full(state.timers.shape, NOT_HELD)
         handovers = np.zeros(n, dtype=int)
         loud = self._a3_loud_flat.take(cell_patch).any(axis=1).nonzero()[0]
         if loud.size:  # every cell's RSRP along the paths where the A3 rule must run
-            cols = (loud[:, None] * s_max + np.arange(s_max)).reshape(-1)
-            rsrp = radio_map.rsrp_in_patches(patch[cols], t[:, cols]).reshape(
+            patch = (cell_patch[loud] - offset[loud, None]).reshape(-1)
+            rsrp = radio_map.rsrp_in_patches(patch, t[:, loud].reshape(2, -1)).reshape(
                 self.n_cells, loud.size, s_max)
             ho, after, new_serving[loud], timers[loud] = self._tracker.update_paths(
                 rsrp, dt[loud], n_samples[loud], serving[loud], state.timers[loud])
@@ -543,14 +540,16 @@ class TaskModel:
         """SINR [dB] and throughput [Mbit/s] (N,) of the serving cells (N,) given every
         cell's RSRP (N, C) [dBm]: `radio.link.serving_link_at_point` for N robots, with
         the same C library calls (``pow``, ``log10``, ``log2``) and the same order of
-        operations, so bit-identical to it (numpy's SIMD ``power`` / ``log10`` differ from
-        libm in the last bit; tested in tests/envs/test_task_model.py)."""
+        operations, so bit-identical to it (numpy's SIMD ``power`` / ``log10`` / ``log2``
+        differ from libm in the last bit; tested in tests/envs/test_task_model.py)."""
         r = np.asarray(rsrp_dbm, dtype=float)
         serving = np.asarray(serving)
         if len(r) == 1:  # the radio's own scalar function (the same numbers)
             sinr_db, rate = self.link_at(r[0], int(serving[0]))
             return np.array([sinr_db]), np.array([rate])
-        lin = _libm(math.pow, r / 10.0, base=10.0)  # (N, C)
+        # float_power's float64 loop is the C library's pow, which Python's ``**`` calls
+        # (numpy's SIMD ``power`` rounds differently)
+        lin = np.float_power(10.0, r / 10.0)  # (N, C)
         rows = np.arange(len(r))
         signal = lin[rows, serving]
         total = lin[:, 0].copy()

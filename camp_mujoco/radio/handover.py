@@ -238,33 +238,36 @@ class A3HandoverTracker:
             raise ValueError(f"update_paths: expected rsrp (C={self.n_cells}, M, S), dt_s "
                              f"(M, S), n_samples (M,), serving (M,), timers_s (M, C); got "
                              f"{r.shape}, {dt.shape}, {k.shape}, {p.shape}, {t0.shape}")
-        if m and (k.min() < 1 or k.max() > s_len or p.min() < 0 or p.max() >= n_cells):
+        k_list, p_list = k.tolist(), p.tolist()  # Python ints: cheap checks and loop
+        if m and (min(k_list) < 1 or max(k_list) > s_len or min(p_list) < 0
+                  or max(p_list) >= n_cells):
             raise ValueError(f"update_paths: n_samples must be in 1..{s_len} and serving in "
                              f"0..{n_cells - 1}, got {k!r} and {p!r}")
         if m and (not np.isfinite(r.sum()) or dt.min() < 0):
             raise ValueError("update_paths: rsrp must be finite and dt_s >= 0")
-        rows = np.arange(m)
-        valid = np.arange(s_len)[None, :] < k[:, None]  # (M, S)
         # (C, M, S): with cell c serving, does some neighbour meet the entering condition at
-        # the sample (the tracker's own expression, evaluated for every possible c)
+        # the sample (the tracker's own expression, evaluated for every possible c; the
+        # padding beyond a path's samples is never read)
+        lhs = r - self.hysteresis_db
         any_entering = np.empty((n_cells, m, s_len), dtype=bool)
         for c in range(n_cells):
-            entering = r - self.hysteresis_db > r[c] + self.offset_db
+            entering = lhs > r[c] + self.offset_db
             entering[c] = False
-            np.logical_and(entering.any(axis=0), valid, out=any_entering[c])
+            np.logical_or.reduce(entering, axis=0, out=any_entering[c])
         handovers = np.zeros(m, dtype=int)
-        after = np.repeat(p[:, None], s_len, axis=1)
+        after = np.empty((m, s_len), dtype=int)
+        after[:] = p[:, None]
         end_serving = p.copy()
         timers = np.full((m, n_cells), NOT_HELD)
-        active = any_entering[p, rows].any(axis=1).nonzero()[0]
-        for j in active.tolist():  # the others: every update stops the timers
-            kj = int(k[j])
-            self.serving = int(p[j])
+        for j, (kj, pj) in enumerate(zip(k_list, p_list)):
+            if not any_entering[pj, j, :kj].any():  # every update stops the timers
+                continue
+            entering_rows = [any_entering[c, j, :kj].nonzero()[0].tolist()
+                             for c in range(n_cells)]
+            self.serving = pj
             self.timers_s = t0[j]
             self.n_handovers = 0
-            self._update_sparse(r[:, j, :kj], dt[j, :kj],
-                                [any_entering[c, j, :kj].nonzero()[0].tolist()
-                                 for c in range(n_cells)], after[j])
+            self._update_sparse(r[:, j, :kj], dt[j, :kj], entering_rows, after[j])
             after[j, kj:] = after[j, kj - 1]
             handovers[j], end_serving[j], timers[j] = self.n_handovers, self.serving, \
                 self.timers_s
@@ -283,6 +286,7 @@ class A3HandoverTracker:
         stopped = [NOT_HELD] * n_cells
         timers = self.timers_s.tolist()
         p = self.serving
+        rows, dts = rsrp.T.tolist(), dts.tolist()  # (T, C) and (T,) Python floats
         k, n_rows = 0, len(dts)
         while k < n_rows:
             ahead = entering_rows[p]
@@ -293,8 +297,7 @@ class A3HandoverTracker:
                 serving_out[k:nxt] = p
                 if nxt == n_rows:
                     break
-            best = _a3_sample(rsrp[:, nxt].tolist(), dts.item(nxt), p, timers, hys, off,
-                              ready_s)
+            best = _a3_sample(rows[nxt], dts[nxt], p, timers, hys, off, ready_s)
             if best >= 0:
                 p = best
                 timers = list(stopped)

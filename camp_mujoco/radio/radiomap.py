@@ -336,27 +336,25 @@ class RadioMap:
         patch, t = self._patches(xy_t, clamp)
         return self._interpolate("rsrp", patch, t), patch
 
-    def bilinear_patches(self, xy_t: np.ndarray, within: tuple | None = None
-                         ) -> tuple[np.ndarray, np.ndarray]:
+    def bilinear_patches(self, xy_t: np.ndarray, within: tuple | None = None,
+                         cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The bilinear patch of each point of ``xy_t`` (2, ...) [m] (an x and a y array of
         any equal shape, e.g. (2, N) rows or the (2, N, S) samples of N paths; any
         strides), for `rsrp_in_patches` and `cell_rsrp_in_patches` (the first half of
         `rsrp_along`, the same numbers).
 
-        ``within = (x, y, r)``, each a float or an (M,) array [m], may state that every
-        point lies within ``r[j]`` of ``(x[j], y[j])`` for some j; when all M discs are
-        inside the grid's centres the edge clamp is skipped, as it would change nothing.
+        ``within = (x, y, r)``, each a float or an (M,) array [m], may state that the points
+        ``xy_t[:, j]`` lie within ``r[j]`` of ``(x[j], y[j])`` (M = ``xy_t.shape[1]``; a
+        float: every point); the edge clamp is then applied only to the rows whose disc is
+        not inside the grid's centres, as elsewhere it would change nothing.
+
+        ``cells`` (int, broadcastable to ``xy_t.shape[1:]``) asks for the index
+        ``cells * (ny * nx) + patch`` of `cell_rsrp_in_patches` instead of the patch.
 
         Returns ``(patch (...) intp, t (2, ...) float64)``, both C-contiguous: the flat
         index ``iy * nx + ix`` of each point's lower-left cell centre (the index of
         `camp_mujoco.radio.handover.a3_quiet_patches`) and its fractions ``(tx, ty)`` in
         [0, 1] inside the patch (clamped at the grid edge)."""
-        clamp = True
-        if within is not None:
-            x, y, r = (np.asarray(v, dtype=float) for v in within)
-            lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
-            clamp = not r.size or not ((x - r).min() >= lo_x and (x + r).max() <= hi_x
-                         and (y - r).min() >= lo_y and (y + r).max() <= hi_y)
         lut = self._lut
         xy_t = np.asarray(xy_t, dtype=np.float64)
         if xy_t.ndim < 2 or xy_t.shape[0] != 2:
@@ -365,19 +363,48 @@ class RadioMap:
         column = (2,) + (1,) * (xy_t.ndim - 1)
         f = np.subtract(xy_t, lut["origin"].reshape(column), order="C")
         f *= lut["inv"]
-        if clamp:  # as _patches: plain ufuncs
+        f_max = lut["f_max"].reshape(column)
+        rows = self._clamped_rows(within, xy_t.shape[1])
+        if rows is None:  # as _patches: plain ufuncs
             np.maximum(f, 0.0, out=f)
-            np.minimum(f, lut["f_max"].reshape(column), out=f)
+            np.minimum(f, f_max, out=f)
+        elif rows.size:
+            f[:, rows] = np.minimum(np.maximum(f[:, rows], 0.0), f_max)
         # floor(f) is int(f) for f >= 0 (a double holding an integer): the same patch and
         # fractions as _patches, without its int-float subtraction
         low = np.floor(f)
-        if clamp:
-            np.minimum(low, lut["f_max"].reshape(column) - 1.0, out=low)
+        if rows is None:
+            np.minimum(low, f_max - 1.0, out=low)
+        elif rows.size:
+            low[:, rows] = np.minimum(low[:, rows], f_max - 1.0)
         t = np.subtract(f, low, out=f)
-        i2 = low.astype(np.intp)
-        i = i2[1] * lut["nx"]
-        i += i2[0]
-        return i, t
+        # the flat index in floats (integers far below 2**53: exact), converted once
+        index = low[1]
+        index *= lut["nx"]
+        index += low[0]
+        if cells is not None:
+            index += np.multiply(cells, lut["nx"] * lut["ny"], dtype=np.float64)
+        return index.astype(np.intp), t
+
+    def _clamped_rows(self, within: tuple | None, m: int) -> np.ndarray | None:
+        """The rows of `bilinear_patches` whose points may need the edge clamp: None for
+        all (no ``within``), else the (k,) indices of the discs ``(x, y, r)`` (floats or
+        (m,) arrays [m]) that are not inside the grid's centres."""
+        if within is None:
+            return None
+        x, y, r = within
+        lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
+        if np.ndim(r) == 0:
+            inside = lo_x + r <= x <= hi_x - r and lo_y + r <= y <= hi_y - r
+            return np.arange(0) if inside else None
+        if np.shape(r) != (m,):
+            raise ValueError(f"bilinear_patches: within needs one disc per row ({m}), got "
+                             f"{np.shape(r)}")
+        out = np.subtract(x, r) < lo_x
+        out |= np.add(x, r) > hi_x
+        out |= np.subtract(y, r) < lo_y
+        out |= np.add(y, r) > hi_y
+        return out.nonzero()[0]
 
     def rsrp_in_patches(self, patch: np.ndarray, t: np.ndarray) -> np.ndarray:
         """RSRP of every cell at N points given by their `bilinear_patches` ``patch`` (N,)
@@ -389,29 +416,30 @@ class RadioMap:
         """RSRP of one cell per point, without interpolating the other cells.
 
         Args:
-            index: (N,) int ``c * (ny * nx) + patch``: the cell ``c`` wanted at each point
+            index: (...) int ``c * (ny * nx) + patch``: the cell ``c`` wanted at each point
                 and the point's `bilinear_patches` patch (the flat index of
-                ``a3_quiet_patches(...).reshape(-1)``).
-            t: (2, N) the points' fractions from `bilinear_patches`.
+                ``a3_quiet_patches(...).reshape(-1)``; `bilinear_patches` with ``cells``).
+            t: (2, ...) the points' fractions from `bilinear_patches`.
 
         Returns:
-            (N,) float64 [dBm]: point ``i``'s value is bit-identical to
+            (...) float64 [dBm]: point ``i``'s value is bit-identical to
             ``rsrp_along(xy_t)[0][c_i, i]`` (the same operations on the same corner
-            values, from a (C * ny * nx, 4) table: one contiguous row gathered per point)."""
-        table = self._lut.get("corners_cells_rsrp")
-        if table is None:
+            values, gathered from four (C * ny * nx,) tables a, c, b - a, d - c: contiguous
+            operands for every operation)."""
+        tables = self._lut.get("corners_cells_rsrp")
+        if tables is None:
             corners = self._corners("rsrp")  # (4C, P): rows a, c, b - a, d - c, C each
-            n_cells = corners.shape[0] // 4
-            table = np.ascontiguousarray(
-                corners.reshape(4, n_cells, -1).transpose(1, 2, 0).reshape(-1, 4))
-            table.setflags(write=False)
-            self._lut["corners_cells_rsrp"] = table
-        g = table.take(index, axis=0)  # (N, 4): a, c, b - a, d - c
+            tables = tuple(np.ascontiguousarray(rows.reshape(-1))
+                           for rows in corners.reshape(4, self.n_cells, -1))
+            for table in tables:
+                table.setflags(write=False)
+            self._lut["corners_cells_rsrp"] = tables
+        a, c, low, high = (table.take(index) for table in tables)
         tx, ty = t[0], t[1]
-        low = np.multiply(g[:, 2], tx)
-        low += g[:, 0]
-        high = np.multiply(g[:, 3], tx)
-        high += g[:, 1]
+        low *= tx
+        low += a
+        high *= tx
+        high += c
         low *= 1.0 - ty
         high *= ty
         low += high

@@ -11,6 +11,7 @@ Grids are indexed ``[iy, ix]`` (row = y); cell ``(iy, ix)`` has its centre at
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -110,12 +111,14 @@ class Layout:
     robot_radius: float
     wall_height: float = 4.0
     _boxes: np.ndarray = field(init=False, repr=False, compare=False)
+    _free_cells: list = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         boxes = np.array(
             [[b.xmin, b.ymin, b.xmax, b.ymax, b.height] for b in self.obstacles], dtype=float
         ).reshape(-1, 5)
         object.__setattr__(self, "_boxes", boxes)
+        object.__setattr__(self, "_free_cells", [])  # filled by `certainly_free`
 
     # ------------------------------------------------------------------ grid
     @property
@@ -215,6 +218,27 @@ class Layout:
         r = self.robot_radius if radius is None else radius
         return self.clearance(xy) < r
 
+    def certainly_free(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) bool for points ``xy`` (N, 2) [m]: True only where `in_collision` (default
+        radius) is certainly False, from a grid lookup instead of the exact test (False
+        means "not known"). A cell is certainly free when the clearance at its centre,
+        less half its diagonal (clearance is 1-Lipschitz) and a rounding margin of 1 um,
+        still exceeds the robot radius; the hall's border cells never are, so points
+        outside the hall clipped onto them are never claimed free."""
+        if not self._free_cells:
+            ny, nx = self.shape
+            centres = self.cell_centers().reshape(-1, 2)
+            chunk = max(64, 2**20 // max(len(self._boxes), 1))  # bounds the (n, M) temporaries
+            clear = np.concatenate([self.clearance(centres[i:i + chunk])
+                                    for i in range(0, len(centres), chunk)])
+            slack = 0.5 * math.sqrt(2.0) * self.resolution + 1e-6
+            self._free_cells.append((clear - slack > self.robot_radius).reshape(ny, nx))
+        free = self._free_cells[0]
+        ny, nx = free.shape
+        cells = np.floor(np.asarray(xy, dtype=float) / self.resolution).astype(np.intp)
+        np.clip(cells, 0, (nx - 1, ny - 1), out=cells)
+        return free[cells[:, 1], cells[:, 0]]
+
     def _inside_any(self, xy: np.ndarray, margin: float) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         if len(self._boxes) == 0:
@@ -273,9 +297,14 @@ class Layout:
         cand = np.stack([rng.random((FREE_CANDIDATES, 2)) for rng in rngs])  # (R, 16, 2)
         cand *= span
         cand += low
-        free = ~self.in_collision(cand.reshape(-1, 2)).reshape(n, -1)
-        xy = cand[np.arange(n), free.argmax(axis=1)]  # (R, 2)
-        for j in (~free.any(axis=1)).nonzero()[0].tolist():
+        xy = cand[:, 0].copy()  # (R, 2)
+        # the exact test only for the robots whose first candidate may collide
+        unsure = (~self.certainly_free(xy)).nonzero()[0]
+        if not unsure.size:
+            return xy
+        free = ~self.in_collision(cand[unsure].reshape(-1, 2)).reshape(len(unsure), -1)
+        xy[unsure] = cand[unsure, free.argmax(axis=1)]
+        for j in unsure[~free.any(axis=1)].tolist():
             rng = rngs[j]
             for _ in range(FREE_TRIES - 1):
                 c = rng.random((FREE_CANDIDATES, 2)) * span + low

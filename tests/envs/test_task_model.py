@@ -56,6 +56,14 @@ def test_link_equals_the_radio_scalar_function(three_cell):
         assert (sinr[i], rate[i]) == (s, r)
 
 
+def test_float_power_is_the_pow_of_python_floats():
+    """`TaskModel.link` takes 10 ** (RSRP / 10) from ``np.float_power`` (the C library's
+    pow, as Python's ``**``), not from numpy's SIMD ``power``: equal over the RSRP range."""
+    x = np.random.default_rng(1).uniform(-30.0, 0.0, 200_000)  # RSRP / 10 [dBm / 10]
+    got = np.float_power(10.0, x)
+    assert got.tolist() == [10.0 ** v for v in x.tolist()]
+
+
 def test_motion_equals_the_kinematic_backend_bit_for_bit(thesis):
     """Positions, yaw and path length of the batched table equal KinematicBackend's
     (collisions included): the single env's numbers did not move."""

@@ -63,6 +63,24 @@ def test_sample_free_raises_when_region_is_blocked(layout):
                            max_tries=5)
 
 
+@pytest.mark.parametrize("name", ["thesis", "dense_aisles", "three_cell"])
+def test_certainly_free_points_are_free(layout, name):
+    """`certainly_free` claims only points the exact test finds free, most of the free
+    ones, and none outside the hall."""
+    from camp_mujoco.scenario import load_scenario
+
+    for hall in (layout, load_scenario(name).layout):
+        rng = np.random.default_rng(5)
+        xy = rng.uniform(-1.0, 1.0, (40_000, 2)) + rng.uniform(
+            0.0, 1.0, (40_000, 2)) * (hall.width, hall.depth)
+        sure = hall.certainly_free(xy)
+        free = ~hall.in_collision(xy)
+        assert not (sure & ~free).any()
+        assert sure.sum() > 0.5 * free.sum()
+        outside = (xy < 0).any(axis=1) | (xy[:, 0] > hall.width) | (xy[:, 1] > hall.depth)
+        assert not sure[outside].any()
+
+
 def test_ray_crossings_respect_box_height(layout):
     src = [1.0, 4.0, 2.0]
     targets = [[9.0, 4.0, 1.0],    # through the 3 m rack
