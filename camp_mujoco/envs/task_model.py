@@ -78,6 +78,9 @@ _new = tuple.__new__
 #: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
 RADIO_STRIDE = 2
 
+#: Up to this many robots `TaskModel.reset` looks the radio up on Python floats.
+_FEW = 8
+
 #: Rounding allowance [m] of the goal pre-check (a path no longer than the distance to the
 #: goal minus the tolerance minus this is not checked tick by tick).
 GOAL_MARGIN_M = 1e-9
@@ -211,8 +214,15 @@ class TaskModel:
         """Robots at rest at validated poses (N,) each: the state (time 0, timers stopped, the
         strongest cell serving) and the RSRP of every cell there (N, C) [dBm]."""
         x, y, yaw = (np.asarray(v, dtype=float).reshape(-1) for v in (x, y, yaw))
-        rsrp = self._rsrp(x, y).T  # (N, C)
-        serving = np.argmax(rsrp, axis=1)
+        if len(x) <= _FEW:  # a few robots (a reset): the same numbers on Python floats
+            rows = self.radio_map.rsrp_points(x.tolist(), y.tolist())
+            rsrp = np.array(rows).reshape(len(x), self.n_cells)
+            # max's first of equal maxima, as argmax
+            serving = np.array([max(range(len(r)), key=r.__getitem__) for r in rows],
+                               dtype=np.intp)
+        else:
+            rsrp = self._rsrp(x, y).T  # (N, C)
+            serving = np.argmax(rsrp, axis=1)
         return TaskState(x.copy(), y.copy(), yaw.copy(), np.zeros(len(x)), serving,
                          np.full((len(x), self.n_cells), NOT_HELD)), rsrp
 

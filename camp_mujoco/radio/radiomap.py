@@ -336,6 +336,28 @@ class RadioMap:
         patch, t = self._patches(xy_t, clamp)
         return self._interpolate("rsrp", patch, t), patch
 
+    def rsrp_points(self, xs: Sequence[float], ys: Sequence[float]) -> list[list[float]]:
+        """RSRP of every cell at a few points ``(xs[i], ys[i])`` [m], given and returned as
+        Python floats: one list of C values [dBm] per point, bit-identical to
+        ``rsrp_along(np.array([xs, ys]))[0].T`` (`_patches` and `_interpolate` operation by
+        operation, without numpy's per-call cost)."""
+        lut = self._lut
+        corners = self._corners("rsrp")  # (4C, P): rows a, c, b - a, d - c
+        x0, y0, inv, nx, ny = lut["x0"], lut["y0"], lut["inv"], lut["nx"], lut["ny"]
+        n_cells = corners.shape[0] // 4
+        out = []
+        for px, py in zip(xs, ys):
+            fx = min(max((px - x0) * inv, 0.0), nx - 1.0)
+            fy = min(max((py - y0) * inv, 0.0), ny - 1.0)
+            ix, iy = min(int(fx), nx - 2), min(int(fy), ny - 2)
+            tx, ty = fx - ix, fy - iy
+            g = corners[:, iy * nx + ix].tolist()
+            a, c, ba, dc = (g[j * n_cells:(j + 1) * n_cells] for j in range(4))
+            wy = 1.0 - ty
+            out.append([(ba[k] * tx + a[k]) * wy + (dc[k] * tx + c[k]) * ty
+                        for k in range(n_cells)])
+        return out
+
     def bilinear_patches(self, xy_t: np.ndarray, within: tuple | None = None,
                          cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The bilinear patch of each point of ``xy_t`` (2, ...) [m] (an x and a y array of

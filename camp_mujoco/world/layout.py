@@ -221,10 +221,19 @@ class Layout:
     def certainly_free(self, xy: np.ndarray) -> np.ndarray:
         """(N,) bool for points ``xy`` (N, 2) [m]: True only where `in_collision` (default
         radius) is certainly False, from a grid lookup instead of the exact test (False
-        means "not known"). A cell is certainly free when the clearance at its centre,
-        less half its diagonal (clearance is 1-Lipschitz) and a rounding margin of 1 um,
-        still exceeds the robot radius; the hall's border cells never are, so points
-        outside the hall clipped onto them are never claimed free."""
+        means "not known"; see `_free_cell_grid`)."""
+        free = self._free_cell_grid()
+        ny, nx = free.shape
+        cells = np.floor(np.asarray(xy, dtype=float) / self.resolution).astype(np.intp)
+        np.clip(cells, 0, (nx - 1, ny - 1), out=cells)
+        return free[cells[:, 1], cells[:, 0]]
+
+    def _free_cell_grid(self) -> np.ndarray:
+        """(ny, nx) bool, built on first use: cells where a robot centred anywhere in the
+        cell cannot collide. The clearance at the cell centre, less half the cell diagonal
+        (clearance is 1-Lipschitz) and a rounding margin of 1 um, exceeds the robot radius.
+        The hall's border cells never qualify, so a point outside the hall whose cell index
+        is clipped onto them is never claimed free."""
         if not self._free_cells:
             ny, nx = self.shape
             centres = self.cell_centers().reshape(-1, 2)
@@ -233,11 +242,7 @@ class Layout:
                                     for i in range(0, len(centres), chunk)])
             slack = 0.5 * math.sqrt(2.0) * self.resolution + 1e-6
             self._free_cells.append((clear - slack > self.robot_radius).reshape(ny, nx))
-        free = self._free_cells[0]
-        ny, nx = free.shape
-        cells = np.floor(np.asarray(xy, dtype=float) / self.resolution).astype(np.intp)
-        np.clip(cells, 0, (nx - 1, ny - 1), out=cells)
-        return free[cells[:, 1], cells[:, 0]]
+        return self._free_cells[0]
 
     def _inside_any(self, xy: np.ndarray, margin: float) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
@@ -282,8 +287,9 @@ class Layout:
     def sample_free_each(self, rngs) -> np.ndarray:
         """One collision-free start-region position per generator in ``rngs`` (R of them),
         each exactly ``sample_free(rng, 1)`` (bit for bit, and the generators end in the
-        same state), with the first try of all R in one `in_collision` call. Returns (R, 2)
-        [m]; raises ValueError as ``sample_free``.
+        same state): a robot whose first candidate lies in a cell of `_free_cell_grid` takes
+        it, the others' first tries go through one `in_collision` call. Returns (R, 2) [m];
+        raises ValueError as ``sample_free``.
 
         A try of ``sample_free`` for one position is ``rng.uniform(low, high, (16, 2))``
         keeping the first free candidate; here it is ``low + (high - low) *
@@ -291,19 +297,32 @@ class Layout:
         region = self.start_region
         low = np.array([region.xmin, region.ymin], dtype=float)
         span = np.array([region.xmax, region.ymax], dtype=float) - low
-        n = len(rngs)
-        if not n:
-            return np.empty((0, 2))
-        cand = np.stack([rng.random((FREE_CANDIDATES, 2)) for rng in rngs])  # (R, 16, 2)
+        lx, ly = low.tolist()
+        sx, sy = span.tolist()
+        grid, res = self._free_cell_grid(), self.resolution
+        ny, nx = grid.shape
+        xy = np.empty((len(rngs), 2))
+        unsure, tries = [], []
+        # robot by robot on Python floats (the same IEEE operations as the arrays: for the
+        # few robots of a reset, cheaper than numpy calls); the exact test only where the
+        # first candidate may collide
+        for j, rng in enumerate(rngs):
+            u = rng.random((FREE_CANDIDATES, 2))
+            x, y = u.item(0) * sx + lx, u.item(1) * sy + ly
+            ix = min(max(math.floor(x / res), 0), nx - 1)
+            iy = min(max(math.floor(y / res), 0), ny - 1)
+            xy[j] = x, y
+            if not grid.item(iy, ix):
+                unsure.append(j)
+                tries.append(u)
+        if not unsure:
+            return xy
+        unsure = np.array(unsure)
+        cand = np.stack(tries)  # (k, 16, 2)
         cand *= span
         cand += low
-        xy = cand[:, 0].copy()  # (R, 2)
-        # the exact test only for the robots whose first candidate may collide
-        unsure = (~self.certainly_free(xy)).nonzero()[0]
-        if not unsure.size:
-            return xy
-        free = ~self.in_collision(cand[unsure].reshape(-1, 2)).reshape(len(unsure), -1)
-        xy[unsure] = cand[unsure, free.argmax(axis=1)]
+        free = ~self.in_collision(cand.reshape(-1, 2)).reshape(len(unsure), -1)
+        xy[unsure] = cand[np.arange(len(unsure)), free.argmax(axis=1)]
         for j in unsure[~free.any(axis=1)].tolist():
             rng = rngs[j]
             for _ in range(FREE_TRIES - 1):

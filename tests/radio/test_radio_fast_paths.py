@@ -58,6 +58,15 @@ def test_rsrp_at_and_rsrp_along_match_the_reference_bitwise(radio_map):
     assert inside.mean() > 0.9  # all but the clamped points outside the centres
 
 
+def test_rsrp_points_equal_rsrp_along_bitwise(radio_map):
+    """The Python-float lookup of a few points against the array one, edges included."""
+    xy = points(radio_map, 3000, seed=8)
+    want = radio_map.rsrp_along(np.ascontiguousarray(xy.T))[0].T
+    got = radio_map.rsrp_points(xy[:, 0].tolist(), xy[:, 1].tolist())
+    assert len(got) == len(xy) and all(type(v) is float for v in got[0])
+    np.testing.assert_array_equal(np.array(got), want)
+
+
 def test_rsrp_along_takes_strided_rows(radio_map):
     rows = np.ascontiguousarray(points(radio_map, 300, seed=1).T)
     view = rows[:, 1::2]  # what the env passes: every other tick of a path
