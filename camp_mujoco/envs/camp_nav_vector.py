@@ -252,8 +252,7 @@ class CampNavVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
         a = np.asarray(actions)
-        if a.shape != (n,) or a.dtype.kind not in "iu" or not (
-                (a >= 0).all() and (a < 8).all()):
+        if a.shape != (n,) or a.dtype.kind not in "iu" or not (0 <= a.min() and a.max() < 8):
             raise ValueError(f"actions must be {n} ints in [0, 7] (shape ({n},)), got "
                              f"{actions!r}")
         resetting = self._autoreset

@@ -91,8 +91,9 @@ def _libm(fn, x: np.ndarray) -> np.ndarray:
     """``fn(x)`` element by element over a float array, ``fn`` a `math` function: the C
     library's, as Python's float code calls it (numpy's SIMD ``log10`` / ``log2`` round
     differently). ``map`` over a list is the cheapest way to call it."""
-    values = x.ravel().tolist()
-    return np.fromiter(map(fn, values), dtype=float, count=len(values)).reshape(x.shape)
+    values = x.tolist() if x.ndim == 1 else x.ravel().tolist()
+    out = np.fromiter(map(fn, values), dtype=float, count=len(values))
+    return out if x.ndim == 1 else out.reshape(x.shape)
 
 
 class TaskState(NamedTuple):
@@ -562,8 +563,8 @@ class TaskModel:
         lin = np.float_power(10.0, r / 10.0)  # (N, C)
         rows = np.arange(len(r))
         signal = lin[rows, serving]
-        total = lin[:, 0].copy()
-        for c in range(1, lin.shape[1]):  # left to right, as Python's sum
+        total = lin[:, 0] + lin[:, 1] if lin.shape[1] > 1 else lin[:, 0].copy()
+        for c in range(2, lin.shape[1]):  # left to right, as Python's sum
             total += lin[:, c]
         interference = np.maximum(total - signal, 0.0)
         sinr = signal / (interference + self._noise_lin[serving])

@@ -446,17 +446,23 @@ class RadioMap:
         Returns:
             (...) float64 [dBm]: point ``i``'s value is bit-identical to
             ``rsrp_along(xy_t)[0][c_i, i]`` (the same operations on the same corner
-            values, gathered from four (C * ny * nx,) tables a, c, b - a, d - c: contiguous
-            operands for every operation)."""
-        tables = self._lut.get("corners_cells_rsrp")
-        if tables is None:
-            corners = self._corners("rsrp")  # (4C, P): rows a, c, b - a, d - c, C each
-            tables = tuple(np.ascontiguousarray(rows.reshape(-1))
-                           for rows in corners.reshape(4, self.n_cells, -1))
-            for table in tables:
-                table.setflags(write=False)
-            self._lut["corners_cells_rsrp"] = tables
-        a, c, low, high = (table.take(index) for table in tables)
+            values, gathered from the (C * ny * nx,) map: contiguous operands for every
+            operation, and a table a quarter of `_corners`'s)."""
+        flat = self._lut.get("corners_cells_rsrp")
+        if flat is None:
+            flat = np.ascontiguousarray(self.rsrp_dbm, dtype=np.float64).reshape(-1)
+            flat.setflags(write=False)
+            self._lut["corners_cells_rsrp"] = flat  # derived: not pickled
+        nx = self._lut["nx"]
+        # the corners a, b (right), c (upper), d (upper right) of each point's patch: the
+        # flat (C, ny, nx) map read at index, index + 1, index + nx, index + nx + 1 (never
+        # past the cell's own grid: a patch starts at most at row ny - 2, column nx - 2)
+        a = flat.take(index)
+        low = flat[1:].take(index)
+        low -= a  # b - a, as `_corners` forms it
+        c = flat[nx:].take(index)
+        high = flat[nx + 1:].take(index)
+        high -= c  # d - c
         tx, ty = t[0], t[1]
         low *= tx
         low += a
