@@ -225,7 +225,7 @@ class A3HandoverTracker:
             [s]). Paths on which no neighbour meets the entering condition at any valid
             sample (the common case) cost one vectorised comparison for all of them; the
             others run `update_path`'s plain-float loop from their first entering sample.
-            The tracker's own state is used as scratch and left undefined.
+            The tracker's own state is neither used nor changed.
         """
         r = np.asarray(rsrp, dtype=float)
         n_cells, m, s_len = r.shape
@@ -246,66 +246,65 @@ class A3HandoverTracker:
         if m and (not np.isfinite(r.sum()) or dt.min() < 0):
             raise ValueError("update_paths: rsrp must be finite and dt_s >= 0")
         # (C, M, S): with cell c serving, does some neighbour meet the entering condition at
-        # the sample (the tracker's own expression, evaluated for every possible c; the
-        # padding beyond a path's samples is never read)
-        lhs = r - self.hysteresis_db
-        any_entering = np.empty((n_cells, m, s_len), dtype=bool)
-        for c in range(n_cells):
-            entering = lhs > r[c] + self.offset_db
-            entering[c] = False
-            np.logical_or.reduce(entering, axis=0, out=any_entering[c])
-        handovers = np.zeros(m, dtype=int)
+        # the sample (the tracker's own expression, evaluated for every possible c at once:
+        # [serving c, neighbour n]; the padding beyond a path's samples is never read)
+        cells = np.arange(n_cells)
+        entering = (r - self.hysteresis_db)[None] > (r + self.offset_db)[:, None]
+        entering[cells, cells] = False
+        any_entering = entering.any(axis=1)
         after = np.empty((m, s_len), dtype=int)
         after[:] = p[:, None]
-        end_serving = p.copy()
+        handovers, end_serving = [0] * m, list(p_list)
         timers = np.full((m, n_cells), NOT_HELD)
-        for j, (kj, pj) in enumerate(zip(k_list, p_list)):
-            if not any_entering[pj, j, :kj].any():  # every update stops the timers
-                continue
+        # the paths where a neighbour enters at a valid sample with the start's cell serving
+        held = any_entering[p, np.arange(m)]
+        held &= np.arange(s_len) < k[:, None]
+        for j in held.any(axis=1).nonzero()[0].tolist():  # the others: the timers stop
+            kj = k_list[j]
             entering_rows = [any_entering[c, j, :kj].nonzero()[0].tolist()
                              for c in range(n_cells)]
-            self.serving = pj
-            self.timers_s = t0[j]
-            self.n_handovers = 0
-            self._update_sparse(r[:, j, :kj], dt[j, :kj], entering_rows, after[j])
-            after[j, kj:] = after[j, kj - 1]
-            handovers[j], end_serving[j], timers[j] = self.n_handovers, self.serving, \
-                self.timers_s
-        return handovers, after, end_serving, timers
+            path, handovers[j], end_serving[j], timers[j] = self._update_sparse(
+                r[:, j, :kj], dt[j, :kj], entering_rows, p_list[j], t0[j].tolist())
+            after[j, :kj] = path
+            after[j, kj:] = path[-1]
+        return (np.array(handovers), after, np.array(end_serving, dtype=p.dtype), timers)
 
     def _update_sparse(self, rsrp: np.ndarray, dts: np.ndarray,
-                       entering_rows: list[list[int]], serving_out: np.ndarray) -> None:
-        """`_update_rows` over the samples ``rsrp`` (C, T) [dBm] and ``dts`` (T,) [s],
-        visiting only the samples where, with the serving cell of that moment, some
-        neighbour meets the entering condition (``entering_rows[c]``: their indices,
-        ascending, with cell c serving), each as Python floats; every other sample stops
-        all timers and changes nothing else, which is done for a whole run at once."""
+                       entering_rows: list[list[int]], serving: int, timers: list[float]
+                       ) -> tuple[list[int], int, int, list[float]]:
+        """`_update_rows` over the samples ``rsrp`` (C, T) [dBm] and ``dts`` (T,) [s] from
+        the serving cell ``serving`` and the C timers ``timers`` [s], visiting only the
+        samples where, with the serving cell of that moment, some neighbour meets the
+        entering condition (``entering_rows[c]``: their indices, ascending, with cell c
+        serving), each as Python floats; every other sample stops all timers and changes
+        nothing else, which is done for a whole run at once. Returns (serving cell after
+        each sample (T ints), handovers, serving cell and timers at the end); the
+        tracker's own state is not used."""
         hys, off = self.hysteresis_db, self.offset_db
         ready_s = self.time_to_trigger_s - _EPS
         n_cells = len(entering_rows)
         stopped = [NOT_HELD] * n_cells
-        timers = self.timers_s.tolist()
-        p = self.serving
+        p, handovers = serving, 0
         rows, dts = rsrp.T.tolist(), dts.tolist()  # (T, C) and (T,) Python floats
         k, n_rows = 0, len(dts)
+        path = [p] * n_rows
         while k < n_rows:
             ahead = entering_rows[p]
             i = bisect.bisect_left(ahead, k)
             nxt = ahead[i] if i < len(ahead) else n_rows
             if nxt > k:  # rows k .. nxt - 1: nobody enters, every timer stops
                 timers = list(stopped)
-                serving_out[k:nxt] = p
+                path[k:nxt] = [p] * (nxt - k)
                 if nxt == n_rows:
                     break
             best = _a3_sample(rows[nxt], dts[nxt], p, timers, hys, off, ready_s)
             if best >= 0:
                 p = best
                 timers = list(stopped)
-                self.n_handovers += 1
-            serving_out[nxt] = p
+                handovers += 1
+            path[nxt] = p
             k = nxt + 1
-        self.serving = p
-        self.timers_s = np.array(timers)
+        return path, handovers, p, timers
 
     def _update_rows(self, rows: list[list[float]], dts: list[float],
                      serving_out: np.ndarray) -> None:
