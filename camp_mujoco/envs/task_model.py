@@ -304,7 +304,7 @@ class TaskModel:
             sxy = dec.sample_xy()  # (N, 2, S): the full path's radio samples
         sx, sy = sxy[:, 0], sxy[:, 1]
         tick_times = self.table.tick_times
-        st = tick_times[self._sample_ticks] + t0[:, None]
+        st = self._sample_times + t0[:, None]
         x_end, y_end = sx[:, -1].copy(), sy[:, -1].copy()
         n_samples = np.empty(n, dtype=np.intp)
         n_samples.fill(len(self._sample_ticks))
@@ -445,7 +445,10 @@ class TaskModel:
                                     int(n_samples[0]), float(d_before[0]), float(d_after[0]),
                                     bool(reached[0]), bool(collided[0]), distance, paths)
         dt = np.empty(st.shape)
-        np.subtract(st[:, 1:], st[:, :-1], out=dt[:, 1:])
+        # every sample's difference to the one before, in one pass over the flat rows; the
+        # first of each row (the difference to the previous row's last) is then replaced
+        flat_st, flat_dt = st.reshape(-1), dt.reshape(-1)
+        np.subtract(flat_st[1:], flat_st[:-1], out=flat_dt[1:])
         np.subtract(st[:, 0], state.time_s, out=dt[:, 0])
         radio_map = self.radio_map
         serving = state.serving
