@@ -416,16 +416,16 @@ class RadioMap:
             return None
         x, y, r = within
         lo_x, hi_x, lo_y, hi_y = self._lut["inside"]
-        if np.ndim(r) == 0:
+        if np.ndim(x) == np.ndim(y) == np.ndim(r) == 0:
             inside = lo_x + r <= x <= hi_x - r and lo_y + r <= y <= hi_y - r
             return np.arange(0) if inside else None
-        if np.shape(r) != (m,):
-            raise ValueError(f"bilinear_patches: within needs one disc per row ({m}), got "
-                             f"{np.shape(r)}")
         out = np.subtract(x, r) < lo_x
         out |= np.add(x, r) > hi_x
         out |= np.subtract(y, r) < lo_y
         out |= np.add(y, r) > hi_y
+        if out.shape != (m,):
+            raise ValueError(f"bilinear_patches: within needs one disc per row ({m}), got "
+                             f"shape {out.shape}")
         return out.nonzero()[0]
 
     def rsrp_in_patches(self, patch: np.ndarray, t: np.ndarray) -> np.ndarray:

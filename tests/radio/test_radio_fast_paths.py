@@ -229,6 +229,12 @@ def test_patch_lookups_equal_rsrp_along_bitwise(radio_map):
     got = radio_map.cell_rsrp_in_patches(index, t)
     assert got.shape == (len(xy),)
     np.testing.assert_array_equal(got, want[cells, np.arange(len(xy))])
+    with_cells, t_cells = radio_map.bilinear_patches(rows, cells=cells)
+    np.testing.assert_array_equal(with_cells, index)
+    np.testing.assert_array_equal(t_cells, t)
+    # (N, S) indices with (2, N, S) fractions: the same values, shaped as the index
+    got2 = radio_map.cell_rsrp_in_patches(index.reshape(60, 50), t.reshape(2, 60, 50))
+    np.testing.assert_array_equal(got2.reshape(-1), got)
     # (N, 2, S) paths as a decision holds them, passed as a transposed view
     paths = np.ascontiguousarray(xy.reshape(60, 50, 2).transpose(0, 2, 1))
     p3, t3 = radio_map.bilinear_patches(paths.transpose(1, 0, 2))
