@@ -252,14 +252,14 @@ class CampNavVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         n = self.num_envs
         a = np.asarray(actions)
-        if a.shape != (n,) or a.dtype.kind not in "iu" or not (0 <= a.min() and a.max() < 8):
+        if a.shape != (n,) or a.dtype.kind not in "iu":  # the range: checked by the model
             raise ValueError(f"actions must be {n} ints in [0, 7] (shape ({n},)), got "
                              f"{actions!r}")
         resetting = self._autoreset
         # every robot is stepped (robots are independent: a robot's numbers do not depend
         # on the others), then the robots whose episode had ended are reset over their
         # (discarded) decision: cheaper than gathering and scattering the others' rows
-        nxt, out = self.model.step(self._state, a.astype(np.intp))
+        nxt, out = self.model.step(self._state, a.astype(np.intp, copy=False))
         self._state = nxt
         self._rsrp = out.rsrp_dbm
         self._distance += out.distance_m

@@ -310,7 +310,7 @@ class TaskModel:
         n_samples.fill(len(self._sample_ticks))
         reached = np.zeros(n, dtype=bool)
         distance = length.copy()
-        d_after = np.zeros(n)
+        goal_hits = []  # (robot, distance to the goal [m]) of the robots that reached it
         paths = [None] * n if want_paths else None
         # collisions away from the goal: the cut paths' samples, all robots at once
         keep = ~near[hit_rows]
@@ -345,11 +345,14 @@ class TaskModel:
             path, times, reached[i], cut_distance, d_hit = self._cut_at_goal(
                 path, times, x0[i], y0[i], d_before[i], length[i])
             if reached[i]:
-                distance[i], d_after[i] = cut_distance, d_hit
+                distance[i] = cut_distance
+                goal_hits.append((i, d_hit))
             n_samples[i] = self._fill_samples(path, times, sx[i], sy[i], st[i])
             if want_paths:
                 paths[i] = path
-        d_after = np.where(reached, d_after, np.hypot(gx - x_end, gy - y_end))
+        d_after = np.hypot(gx - x_end, gy - y_end)
+        for i, d_hit in goal_hits:  # the distance at the tick that reached the goal
+            d_after[i] = d_hit
         if want_paths:
             for i in range(n):
                 if paths[i] is None:
