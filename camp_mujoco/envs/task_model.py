@@ -477,8 +477,9 @@ class TaskModel:
             ho, after, new_serving[loud], timers[loud] = self._tracker.update_paths(
                 rsrp, dt[loud], n_samples[loud], serving[loud], state.timers[loud])
             handovers[loud] = ho
-            for j in ho.nonzero()[0].tolist():  # the serving cell changed along the path
-                path_rsrp[loud[j]] = rsrp[after[j], j, np.arange(s_max)]
+            moved = ho.nonzero()[0]  # the serving cell changed along these paths
+            if moved.size:
+                path_rsrp[loud[moved]] = rsrp[after[moved], moved[:, None], np.arange(s_max)]
         total = path_rsrp.sum(axis=1)
         cut = (n_samples < s_max).nonzero()[0]
         if cut.size:  # the padding does not count

@@ -261,8 +261,10 @@ class A3HandoverTracker:
         held &= np.arange(s_len) < k[:, None]
         for j in held.any(axis=1).nonzero()[0].tolist():  # the others: the timers stop
             kj = k_list[j]
-            entering_rows = [any_entering[c, j, :kj].nonzero()[0].tolist()
-                             for c in range(n_cells)]
+            # the entering samples of each serving cell: one nonzero, ordered by cell
+            by_cell, samples = (v.tolist() for v in any_entering[:, j, :kj].nonzero())
+            ends = [bisect.bisect_left(by_cell, c) for c in range(n_cells + 1)]
+            entering_rows = [samples[ends[c]:ends[c + 1]] for c in range(n_cells)]
             path, handovers[j], end_serving[j], timers[j] = self._update_sparse(
                 r[:, j, :kj], dt[j, :kj], entering_rows, p_list[j], t0[j].tolist())
             after[j, :kj] = path
