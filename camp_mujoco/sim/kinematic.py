@@ -325,6 +325,7 @@ class DecisionTable:
         self._yaw_lo = np.zeros(bins)
         self._yaw_hi = np.zeros(bins)
         self._filled = np.zeros(bins, dtype=bool)
+        self._complete = False  # every bin filled: `lookup` skips the check
         # one robot (`lookup_one`): the same numbers as Python floats
         self._bin_scalars: dict[int, tuple[float, float, float]] = {}
         self._yaw_len_end: dict[int, np.ndarray] = {}  # (1, 3, 2) views at the last tick
@@ -358,6 +359,7 @@ class DecisionTable:
             self._bin_scalars[i] = (float(self._reach[i]), float(self._yaw_lo[i]),
                                     float(self._yaw_hi[i]))
             self._yaw_len_end[i] = self._yaw_len[i:i + 1, self.n_ticks - 1]
+        self._complete = bool(self._filled.all())
 
     def lookup(self, x0: np.ndarray, y0: np.ndarray, yaw0: np.ndarray,
                heading: np.ndarray) -> "Decisions":
@@ -375,12 +377,12 @@ class DecisionTable:
         k = np.minimum(np.floor(u), TABLE_HALF_BINS - 1)
         f = u - k
         k = k.astype(np.intp) + TABLE_HALF_BINS
-        if not self._filled[k].all():
+        if not self._complete and not self._filled[k].all():
             self._fill(k)
         inv, pad = self._inv, self._pad
-        ci = (x0 * inv).astype(np.intp) + pad
-        cj = (y0 * inv).astype(np.intp) + pad
-        check = self._reach[k] >= self._free_dist[cj, ci]
+        cells = (np.array([y0, x0]) * inv).astype(np.intp)  # (2, N) grid rows, columns
+        cells += pad
+        check = self._reach[k] >= self._free_dist[cells[0], cells[1]]
         wrap = (yaw0 + self._yaw_lo[k] < -math.pi) | (yaw0 + self._yaw_hi[k] >= math.pi)
         c, s = np.cos(yaw0), np.sin(yaw0)
         # the backend's interpolation matrix, x and y rows, over (A_x, A_y, D_x, D_y, 1)
