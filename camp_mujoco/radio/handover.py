@@ -269,7 +269,8 @@ class A3HandoverTracker:
                 r[:, j, :kj], dt[j, :kj], entering_rows, p_list[j], t0[j].tolist())
             after[j, :kj] = path
             after[j, kj:] = path[-1]
-        return (np.array(handovers), after, np.array(end_serving, dtype=p.dtype), timers)
+        return (np.array(handovers, dtype=int), after, np.array(end_serving, dtype=p.dtype),
+                timers)
 
     def _update_sparse(self, rsrp: np.ndarray, dts: np.ndarray,
                        entering_rows: list[list[int]], serving: int, timers: list[float]
