@@ -52,7 +52,6 @@ collision, the goal within reach) run the N-robot code with N = 1.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import NamedTuple, Sequence
 
@@ -79,20 +78,22 @@ _new = tuple.__new__
 #: typical NR L1 measurement period); the A3 time-to-trigger is counted on these samples.
 RADIO_STRIDE = 2
 
+#: Up to this many robots `TaskModel.reset` looks the radio up on Python floats.
+_FEW = 8
+
 #: Rounding allowance [m] of the goal pre-check (a path no longer than the distance to the
 #: goal minus the tolerance minus this is not checked tick by tick).
 GOAL_MARGIN_M = 1e-9
 
 
 
-def _libm(fn, x: np.ndarray, base: float | None = None) -> np.ndarray:
-    """``fn(x)`` element by element (``fn(base, x)`` with a ``base``) over a float array,
-    ``fn`` a `math` function: the C library's, as Python's float code calls it (numpy's
-    SIMD ``power`` / ``log10`` / ``log2`` round differently). ``map`` over a list is the
-    cheapest way to call it."""
-    values = x.ravel().tolist()
-    it = map(fn, values) if base is None else map(fn, itertools.repeat(base), values)
-    return np.fromiter(it, dtype=float, count=len(values)).reshape(x.shape)
+def _libm(fn, x: np.ndarray) -> np.ndarray:
+    """``fn(x)`` element by element over a float array, ``fn`` a `math` function: the C
+    library's, as Python's float code calls it (numpy's SIMD ``log10`` / ``log2`` round
+    differently). ``map`` over a list is the cheapest way to call it."""
+    values = x.tolist() if x.ndim == 1 else x.ravel().tolist()
+    out = np.fromiter(map(fn, values), dtype=float, count=len(values))
+    return out if x.ndim == 1 else out.reshape(x.shape)
 
 
 class TaskState(NamedTuple):
@@ -214,8 +215,15 @@ class TaskModel:
         """Robots at rest at validated poses (N,) each: the state (time 0, timers stopped, the
         strongest cell serving) and the RSRP of every cell there (N, C) [dBm]."""
         x, y, yaw = (np.asarray(v, dtype=float).reshape(-1) for v in (x, y, yaw))
-        rsrp = self._rsrp(x, y).T  # (N, C)
-        serving = np.argmax(rsrp, axis=1)
+        if len(x) <= _FEW:  # a few robots (a reset): the same numbers on Python floats
+            rows = self.radio_map.rsrp_points(x.tolist(), y.tolist())
+            rsrp = np.array(rows).reshape(len(x), self.n_cells)
+            # max's first of equal maxima, as argmax
+            serving = np.array([max(range(len(r)), key=r.__getitem__) for r in rows],
+                               dtype=np.intp)
+        else:
+            rsrp = self._rsrp(x, y).T  # (N, C)
+            serving = np.argmax(rsrp, axis=1)
         return TaskState(x.copy(), y.copy(), yaw.copy(), np.zeros(len(x)), serving,
                          np.full((len(x), self.n_cells), NOT_HELD)), rsrp
 
@@ -296,13 +304,13 @@ class TaskModel:
             sxy = dec.sample_xy()  # (N, 2, S): the full path's radio samples
         sx, sy = sxy[:, 0], sxy[:, 1]
         tick_times = self.table.tick_times
-        st = tick_times[self._sample_ticks] + t0[:, None]
+        st = self._sample_times + t0[:, None]
         x_end, y_end = sx[:, -1].copy(), sy[:, -1].copy()
         n_samples = np.empty(n, dtype=np.intp)
         n_samples.fill(len(self._sample_ticks))
         reached = np.zeros(n, dtype=bool)
         distance = length.copy()
-        d_after = np.zeros(n)
+        goal_hits = []  # (robot, distance to the goal [m]) of the robots that reached it
         paths = [None] * n if want_paths else None
         # collisions away from the goal: the cut paths' samples, all robots at once
         keep = ~near[hit_rows]
@@ -337,11 +345,14 @@ class TaskModel:
             path, times, reached[i], cut_distance, d_hit = self._cut_at_goal(
                 path, times, x0[i], y0[i], d_before[i], length[i])
             if reached[i]:
-                distance[i], d_after[i] = cut_distance, d_hit
+                distance[i] = cut_distance
+                goal_hits.append((i, d_hit))
             n_samples[i] = self._fill_samples(path, times, sx[i], sy[i], st[i])
             if want_paths:
                 paths[i] = path
-        d_after = np.where(reached, d_after, np.hypot(gx - x_end, gy - y_end))
+        d_after = np.hypot(gx - x_end, gy - y_end)
+        for i, d_hit in goal_hits:  # the distance at the tick that reached the goal
+            d_after[i] = d_hit
         if want_paths:
             for i in range(n):
                 if paths[i] is None:
@@ -437,34 +448,38 @@ class TaskModel:
                                     int(n_samples[0]), float(d_before[0]), float(d_after[0]),
                                     bool(reached[0]), bool(collided[0]), distance, paths)
         dt = np.empty(st.shape)
-        np.subtract(st[:, 1:], st[:, :-1], out=dt[:, 1:])
+        # every sample's difference to the one before, in one pass over the flat rows; the
+        # first of each row (the difference to the previous row's last) is then replaced
+        flat_st, flat_dt = st.reshape(-1), dt.reshape(-1)
+        np.subtract(flat_st[1:], flat_st[:-1], out=flat_dt[1:])
         np.subtract(st[:, 0], state.time_s, out=dt[:, 0])
         radio_map = self.radio_map
-        patch, t = radio_map.bilinear_patches(
-            sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None)
-        patch, t = patch.reshape(-1), t.reshape(2, -1)
         serving = state.serving
+        # (N, S) flat (serving cell, patch) index of every sample and (2, N, S) fractions:
+        # the serving cell's RSRP and the A3 quiet test read the same index
+        cell_patch, t = radio_map.bilinear_patches(
+            sxy.transpose(1, 0, 2), (state.x, state.y, distance) if within_length else None,
+            cells=serving[:, None])
+        path_rsrp = radio_map.cell_rsrp_in_patches(cell_patch, t)
         rows = np.arange(n)
-        # (N, S) flat (serving cell, patch) index of every sample: the serving cell's RSRP
-        # and the A3 quiet test read the same index
-        cell_patch = patch.reshape(n, s_max) + (serving * self._n_patches)[:, None]
-        path_rsrp = radio_map.cell_rsrp_in_patches(cell_patch.reshape(-1), t).reshape(n, s_max)
         end = n_samples - 1
-        last = rows * s_max + end
-        rsrp_end = radio_map.rsrp_in_patches(patch[last], t[:, last])  # (C, N)
+        offset = serving * self._n_patches
+        rsrp_end = radio_map.rsrp_in_patches(cell_patch[rows, end] - offset,
+                                             t[:, rows, end])  # (C, N)
         new_serving = serving.copy()
         timers = np.full(state.timers.shape, NOT_HELD)
         handovers = np.zeros(n, dtype=int)
         loud = self._a3_loud_flat.take(cell_patch).any(axis=1).nonzero()[0]
         if loud.size:  # every cell's RSRP along the paths where the A3 rule must run
-            cols = (loud[:, None] * s_max + np.arange(s_max)).reshape(-1)
-            rsrp = radio_map.rsrp_in_patches(patch[cols], t[:, cols]).reshape(
+            patch = (cell_patch[loud] - offset[loud, None]).reshape(-1)
+            rsrp = radio_map.rsrp_in_patches(patch, t[:, loud].reshape(2, -1)).reshape(
                 self.n_cells, loud.size, s_max)
             ho, after, new_serving[loud], timers[loud] = self._tracker.update_paths(
                 rsrp, dt[loud], n_samples[loud], serving[loud], state.timers[loud])
             handovers[loud] = ho
-            for j in ho.nonzero()[0].tolist():  # the serving cell changed along the path
-                path_rsrp[loud[j]] = rsrp[after[j], j, np.arange(s_max)]
+            moved = ho.nonzero()[0]  # the serving cell changed along these paths
+            if moved.size:
+                path_rsrp[loud[moved]] = rsrp[after[moved], moved[:, None], np.arange(s_max)]
         total = path_rsrp.sum(axis=1)
         cut = (n_samples < s_max).nonzero()[0]
         if cut.size:  # the padding does not count
@@ -543,18 +558,20 @@ class TaskModel:
         """SINR [dB] and throughput [Mbit/s] (N,) of the serving cells (N,) given every
         cell's RSRP (N, C) [dBm]: `radio.link.serving_link_at_point` for N robots, with
         the same C library calls (``pow``, ``log10``, ``log2``) and the same order of
-        operations, so bit-identical to it (numpy's SIMD ``power`` / ``log10`` differ from
-        libm in the last bit; tested in tests/envs/test_task_model.py)."""
+        operations, so bit-identical to it (numpy's SIMD ``power`` / ``log10`` / ``log2``
+        differ from libm in the last bit; tested in tests/envs/test_task_model.py)."""
         r = np.asarray(rsrp_dbm, dtype=float)
         serving = np.asarray(serving)
         if len(r) == 1:  # the radio's own scalar function (the same numbers)
             sinr_db, rate = self.link_at(r[0], int(serving[0]))
             return np.array([sinr_db]), np.array([rate])
-        lin = _libm(math.pow, r / 10.0, base=10.0)  # (N, C)
+        # float_power's float64 loop is the C library's pow, which Python's ``**`` calls
+        # (numpy's SIMD ``power`` rounds differently)
+        lin = np.float_power(10.0, r / 10.0)  # (N, C)
         rows = np.arange(len(r))
         signal = lin[rows, serving]
-        total = lin[:, 0].copy()
-        for c in range(1, lin.shape[1]):  # left to right, as Python's sum
+        total = lin[:, 0] + lin[:, 1] if lin.shape[1] > 1 else lin[:, 0].copy()
+        for c in range(2, lin.shape[1]):  # left to right, as Python's sum
             total += lin[:, c]
         interference = np.maximum(total - signal, 0.0)
         sinr = signal / (interference + self._noise_lin[serving])

@@ -225,7 +225,7 @@ class A3HandoverTracker:
             [s]). Paths on which no neighbour meets the entering condition at any valid
             sample (the common case) cost one vectorised comparison for all of them; the
             others run `update_path`'s plain-float loop from their first entering sample.
-            The tracker's own state is used as scratch and left undefined.
+            The tracker's own state is neither used nor changed.
         """
         r = np.asarray(rsrp, dtype=float)
         n_cells, m, s_len = r.shape
@@ -238,71 +238,76 @@ class A3HandoverTracker:
             raise ValueError(f"update_paths: expected rsrp (C={self.n_cells}, M, S), dt_s "
                              f"(M, S), n_samples (M,), serving (M,), timers_s (M, C); got "
                              f"{r.shape}, {dt.shape}, {k.shape}, {p.shape}, {t0.shape}")
-        if m and (k.min() < 1 or k.max() > s_len or p.min() < 0 or p.max() >= n_cells):
+        k_list, p_list = k.tolist(), p.tolist()  # Python ints: cheap checks and loop
+        if m and (min(k_list) < 1 or max(k_list) > s_len or min(p_list) < 0
+                  or max(p_list) >= n_cells):
             raise ValueError(f"update_paths: n_samples must be in 1..{s_len} and serving in "
                              f"0..{n_cells - 1}, got {k!r} and {p!r}")
         if m and (not np.isfinite(r.sum()) or dt.min() < 0):
             raise ValueError("update_paths: rsrp must be finite and dt_s >= 0")
-        rows = np.arange(m)
-        valid = np.arange(s_len)[None, :] < k[:, None]  # (M, S)
         # (C, M, S): with cell c serving, does some neighbour meet the entering condition at
-        # the sample (the tracker's own expression, evaluated for every possible c)
-        any_entering = np.empty((n_cells, m, s_len), dtype=bool)
-        for c in range(n_cells):
-            entering = r - self.hysteresis_db > r[c] + self.offset_db
-            entering[c] = False
-            np.logical_and(entering.any(axis=0), valid, out=any_entering[c])
-        handovers = np.zeros(m, dtype=int)
-        after = np.repeat(p[:, None], s_len, axis=1)
-        end_serving = p.copy()
+        # the sample (the tracker's own expression, evaluated for every possible c at once:
+        # [serving c, neighbour n]; the padding beyond a path's samples is never read)
+        cells = np.arange(n_cells)
+        entering = (r - self.hysteresis_db)[None] > (r + self.offset_db)[:, None]
+        entering[cells, cells] = False
+        any_entering = entering.any(axis=1)
+        after = np.empty((m, s_len), dtype=int)
+        after[:] = p[:, None]
+        handovers, end_serving = [0] * m, list(p_list)
         timers = np.full((m, n_cells), NOT_HELD)
-        active = any_entering[p, rows].any(axis=1).nonzero()[0]
-        for j in active.tolist():  # the others: every update stops the timers
-            kj = int(k[j])
-            self.serving = int(p[j])
-            self.timers_s = t0[j]
-            self.n_handovers = 0
-            self._update_sparse(r[:, j, :kj], dt[j, :kj],
-                                [any_entering[c, j, :kj].nonzero()[0].tolist()
-                                 for c in range(n_cells)], after[j])
-            after[j, kj:] = after[j, kj - 1]
-            handovers[j], end_serving[j], timers[j] = self.n_handovers, self.serving, \
-                self.timers_s
-        return handovers, after, end_serving, timers
+        # the paths where a neighbour enters at a valid sample with the start's cell serving
+        held = any_entering[p, np.arange(m)]
+        held &= np.arange(s_len) < k[:, None]
+        for j in held.any(axis=1).nonzero()[0].tolist():  # the others: the timers stop
+            kj = k_list[j]
+            # the entering samples of each serving cell: one nonzero, ordered by cell
+            by_cell, samples = (v.tolist() for v in any_entering[:, j, :kj].nonzero())
+            ends = [bisect.bisect_left(by_cell, c) for c in range(n_cells + 1)]
+            entering_rows = [samples[ends[c]:ends[c + 1]] for c in range(n_cells)]
+            path, handovers[j], end_serving[j], timers[j] = self._update_sparse(
+                r[:, j, :kj], dt[j, :kj], entering_rows, p_list[j], t0[j].tolist())
+            after[j, :kj] = path
+            after[j, kj:] = path[-1]
+        return (np.array(handovers, dtype=int), after, np.array(end_serving, dtype=p.dtype),
+                timers)
 
     def _update_sparse(self, rsrp: np.ndarray, dts: np.ndarray,
-                       entering_rows: list[list[int]], serving_out: np.ndarray) -> None:
-        """`_update_rows` over the samples ``rsrp`` (C, T) [dBm] and ``dts`` (T,) [s],
-        visiting only the samples where, with the serving cell of that moment, some
-        neighbour meets the entering condition (``entering_rows[c]``: their indices,
-        ascending, with cell c serving), each as Python floats; every other sample stops
-        all timers and changes nothing else, which is done for a whole run at once."""
+                       entering_rows: list[list[int]], serving: int, timers: list[float]
+                       ) -> tuple[list[int], int, int, list[float]]:
+        """`_update_rows` over the samples ``rsrp`` (C, T) [dBm] and ``dts`` (T,) [s] from
+        the serving cell ``serving`` and the C timers ``timers`` [s], visiting only the
+        samples where, with the serving cell of that moment, some neighbour meets the
+        entering condition (``entering_rows[c]``: their indices, ascending, with cell c
+        serving), each as Python floats; every other sample stops all timers and changes
+        nothing else, which is done for a whole run at once. Returns (serving cell after
+        each sample (T ints), handovers, serving cell and timers at the end); the
+        tracker's own state is not used."""
         hys, off = self.hysteresis_db, self.offset_db
         ready_s = self.time_to_trigger_s - _EPS
         n_cells = len(entering_rows)
         stopped = [NOT_HELD] * n_cells
-        timers = self.timers_s.tolist()
-        p = self.serving
+        p, handovers = serving, 0
+        rows, dts = rsrp.T.tolist(), dts.tolist()  # (T, C) and (T,) Python floats
         k, n_rows = 0, len(dts)
+        path = [p] * n_rows
         while k < n_rows:
             ahead = entering_rows[p]
             i = bisect.bisect_left(ahead, k)
             nxt = ahead[i] if i < len(ahead) else n_rows
             if nxt > k:  # rows k .. nxt - 1: nobody enters, every timer stops
                 timers = list(stopped)
-                serving_out[k:nxt] = p
+                path[k:nxt] = [p] * (nxt - k)
                 if nxt == n_rows:
                     break
-            best = _a3_sample(rsrp[:, nxt].tolist(), dts.item(nxt), p, timers, hys, off,
-                              ready_s)
+            best = _a3_sample(rows[nxt], dts[nxt], p, timers, hys, off, ready_s)
             if best >= 0:
                 p = best
                 timers = list(stopped)
-                self.n_handovers += 1
-            serving_out[nxt] = p
+                handovers += 1
+            path[nxt] = p
             k = nxt + 1
-        self.serving = p
-        self.timers_s = np.array(timers)
+        return path, handovers, p, timers
 
     def _update_rows(self, rows: list[list[float]], dts: list[float],
                      serving_out: np.ndarray) -> None:

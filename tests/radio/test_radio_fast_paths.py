@@ -58,6 +58,15 @@ def test_rsrp_at_and_rsrp_along_match_the_reference_bitwise(radio_map):
     assert inside.mean() > 0.9  # all but the clamped points outside the centres
 
 
+def test_rsrp_points_equal_rsrp_along_bitwise(radio_map):
+    """The Python-float lookup of a few points against the array one, edges included."""
+    xy = points(radio_map, 3000, seed=8)
+    want = radio_map.rsrp_along(np.ascontiguousarray(xy.T))[0].T
+    got = radio_map.rsrp_points(xy[:, 0].tolist(), xy[:, 1].tolist())
+    assert len(got) == len(xy) and all(type(v) is float for v in got[0])
+    np.testing.assert_array_equal(np.array(got), want)
+
+
 def test_rsrp_along_takes_strided_rows(radio_map):
     rows = np.ascontiguousarray(points(radio_map, 300, seed=1).T)
     view = rows[:, 1::2]  # what the env passes: every other tick of a path
@@ -220,6 +229,12 @@ def test_patch_lookups_equal_rsrp_along_bitwise(radio_map):
     got = radio_map.cell_rsrp_in_patches(index, t)
     assert got.shape == (len(xy),)
     np.testing.assert_array_equal(got, want[cells, np.arange(len(xy))])
+    with_cells, t_cells = radio_map.bilinear_patches(rows, cells=cells)
+    np.testing.assert_array_equal(with_cells, index)
+    np.testing.assert_array_equal(t_cells, t)
+    # (N, S) indices with (2, N, S) fractions: the same values, shaped as the index
+    got2 = radio_map.cell_rsrp_in_patches(index.reshape(60, 50), t.reshape(2, 60, 50))
+    np.testing.assert_array_equal(got2.reshape(-1), got)
     # (N, 2, S) paths as a decision holds them, passed as a transposed view
     paths = np.ascontiguousarray(xy.reshape(60, 50, 2).transpose(0, 2, 1))
     p3, t3 = radio_map.bilinear_patches(paths.transpose(1, 0, 2))
