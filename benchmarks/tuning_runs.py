@@ -77,6 +77,7 @@ CANDIDATES = {
     "kd121fm": ("quantizer.params.fresh_share=0.25", "quantizer.params.max_area=50.0"),
     "k121geo": (),  # configs/voda_geo.toml: k121 with geodesic cells (commit 62d6f5a's code)
     "k121geo2": (),  # the same config, voda's novelty test fixed (candidate 36)
+    "k121plan": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200"),
 }
 #: Candidates trained with another config than voda's.
 CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo",

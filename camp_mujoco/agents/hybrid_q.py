@@ -93,6 +93,19 @@ quantizer's loop reserve. Unlike loop splits this needs no cycle to have been ru
 conflict is read off the crossings, which exploration does not hide. The counts restart
 whenever the codebook changes. Per sample only.
 
+Planning on the aggregate (``plan_every = E >= 1``; Dyna, Sutton 1990, as certainty-
+equivalent value iteration on the aggregated MDP): at the end of every E-th episode the
+replay buffer's transitions (``replay_capacity`` > 0) are assigned with the current
+codebook, so the model always matches the cells, whatever splits or growth did since.
+For each (cell k, action a) with data: the mean reward rbar[k, a], and the share of its
+transitions that did not terminate and went on to cell k'. Then ``plan_sweeps`` sweeps of
+``Q[k, a] = rbar[k, a] + gamma sum_k' P[k, a, k'] max_a' Q[k', a']`` set Q of every such
+pair. Pairs without data keep their Q and are read as the bootstrap. Q-learning goes on
+online between plans. Why: with alpha at its floor, one-step Q-learning carries the goal's
+value back one cell per visit, so a region that routes rarely cross keeps flat rows, and
+its greedy policy cycles. Value iteration on the stored transitions carries the value along
+every route in the buffer. Per sample only.
+
 Greedy probes (``greedy_every = g >= 2``): every g-th training episode (episode index e with
 e % g == g - 1) runs at epsilon 0: the agent acts greedily from a training start and learns
 as always. A greedy cycle that exploration would break at random (and the loop detector
@@ -202,6 +215,7 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import coo_matrix
 
 from .checkpoint import (check_agent_arrays, json_array, load_npz, read_json, rng_from_json,
                          rng_to_json, save_npz)
@@ -352,6 +366,9 @@ class HybridQAgent:
                                     [episodes] (0: on Q itself; module docstring)
     target_start : "start" | "goal" when the copy starts: at once, or at the end of the
                                     first episode with a positive terminal reward
+    plan_every : int >= 0           value iteration on the aggregate model of the replay
+                                    buffer every n episodes (0: never; module docstring)
+    plan_sweeps : int >= 1          sweeps of each plan
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -365,7 +382,8 @@ class HybridQAgent:
                  n_step=1, n_step_cut=True,
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
-                 q_average=0, target_every=0, target_start="start", seed=0):
+                 q_average=0, target_every=0, target_start="start", plan_every=0,
+                 plan_sweeps=200, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -457,6 +475,11 @@ class HybridQAgent:
                                           or self.explore_bonus > 0):
             raise AgentConfigError("soft_temperature > 0 does not combine with hold_action, "
                                    "n_step > 1, replay_batch > 0 or explore_bonus > 0")
+        self.plan_every = check_int("plan_every", plan_every, minimum=0)
+        self.plan_sweeps = check_int("plan_sweeps", plan_sweeps, minimum=1)
+        if self.plan_every and not replay_capacity:
+            raise AgentConfigError("plan_every > 0 builds its model from the replay buffer; "
+                                   "set replay_capacity > 0")
         self.novelty_bonus = check_nonnegative("novelty_bonus", novelty_bonus)
         if self.novelty_bonus > 0 and (self.hold_action or self.n_step > 1 or self.replay_batch
                                        or self.soft_temperature > 0 or self.explore_bonus > 0):
@@ -914,7 +937,8 @@ class HybridQAgent:
                                              ("soft_temperature > 0", self.soft_temperature > 0),
                                              ("novelty_bonus > 0", self.novelty_bonus > 0),
                                              ("q_average > 0", self.q_average > 0),
-                                             ("target_every > 0", self.target_every > 0)) if on]
+                                             ("target_every > 0", self.target_every > 0),
+                                             ("plan_every > 0", self.plan_every > 0)) if on]
         if unsupported:
             raise AgentConfigError(
                 f"act_batch / learn_batch do not implement {', '.join(unsupported)}; use the "
@@ -1159,9 +1183,38 @@ class HybridQAgent:
         if self.target_every and e % self.target_every == 0:
             self.target_table = self.q_table.copy()
         self._goal_seen = False
+        if self.plan_every and e % self.plan_every == 0:
+            self.plan()
         self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
         self.vq_step = self.vq_step0 * self.vq_step_decay ** e
+
+    def plan(self) -> None:
+        """Value iteration on the aggregate model of the replay buffer (module docstring):
+        Q[k, a] of every (cell, action) the buffer holds becomes the fixed point of
+        ``plan_sweeps`` sweeps of Q[k, a] = rbar[k, a] + gamma sum_k' P[k, a, k'] max_a'
+        Q[k', a'], rbar the mean reward and P the share of (k, a)'s transitions that went
+        on (did not terminate) to k'; the other pairs keep their Q and serve as the
+        bootstrap."""
+        n = len(self.replay)
+        if n == 0:
+            return
+        K, A = self.q_table.shape
+        buf = self.replay
+        k = self._indices(buf.obs[:n])
+        k2 = self._indices(buf.next_obs[:n])
+        pair = k * A + buf.action[:n]
+        count = np.bincount(pair, minlength=K * A).astype(float)
+        seen = count > 0
+        rbar = np.bincount(pair, weights=buf.reward[:n], minlength=K * A)
+        rbar[seen] /= count[seen]
+        go_on = ~buf.terminated[:n]
+        model = coo_matrix((1.0 / count[pair[go_on]], (pair[go_on], k2[go_on])),
+                           shape=(K * A, K)).tocsr()  # duplicates add up to the shares
+        q = self.q_table.reshape(-1).copy()
+        for _ in range(self.plan_sweeps):
+            q[seen] = (rbar + self.gamma * (model @ q.reshape(K, A).max(axis=1)))[seen]
+        self.q_table = q.reshape(K, A)
 
     # ------------------------------------------------------------------ persistence
     def get_params(self) -> dict:
@@ -1184,7 +1237,8 @@ class HybridQAgent:
             "alpha_count": self.alpha_count, "soft_temperature": self.soft_temperature,
             "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
             "q_average": self.q_average, "target_every": self.target_every,
-            "target_start": self.target_start, "seed": self.seed,
+            "target_start": self.target_start, "plan_every": self.plan_every,
+            "plan_sweeps": self.plan_sweeps, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
