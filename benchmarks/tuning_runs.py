@@ -78,6 +78,7 @@ CANDIDATES = {
     "k121geo": (),  # configs/voda_geo.toml: k121 with geodesic cells (commit 62d6f5a's code)
     "k121geo2": (),  # the same config, voda's novelty test fixed (candidate 36)
     "k121plan": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200"),
+    "k121plan01": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200", "agent.plan_step=0.1"),
 }
 #: Candidates trained with another config than voda's.
 CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo",

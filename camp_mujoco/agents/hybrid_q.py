@@ -100,7 +100,8 @@ codebook, so the model always matches the cells, whatever splits or growth did s
 For each (cell k, action a) with data: the mean reward rbar[k, a], and the share of its
 transitions that did not terminate and went on to cell k'. Then ``plan_sweeps`` sweeps of
 ``Q[k, a] = rbar[k, a] + gamma sum_k' P[k, a, k'] max_a' Q[k', a']`` set Q of every such
-pair. Pairs without data keep their Q and are read as the bootstrap. Q-learning goes on
+pair (with ``plan_step`` = s < 1: move it a fraction s of the way there). Pairs without
+data keep their Q and are read as the bootstrap. Q-learning goes on
 online between plans. Why: with alpha at its floor, one-step Q-learning carries the goal's
 value back one cell per visit, so a region that routes rarely cross keeps flat rows, and
 its greedy policy cycles. Value iteration on the stored transitions carries the value along
@@ -369,6 +370,7 @@ class HybridQAgent:
     plan_every : int >= 0           value iteration on the aggregate model of the replay
                                     buffer every n episodes (0: never; module docstring)
     plan_sweeps : int >= 1          sweeps of each plan
+    plan_step : float in (0, 1]     fraction of the way each plan moves Q to its result
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -383,7 +385,7 @@ class HybridQAgent:
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
                  q_average=0, target_every=0, target_start="start", plan_every=0,
-                 plan_sweeps=200, seed=0):
+                 plan_sweeps=200, plan_step=1.0, seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -477,6 +479,7 @@ class HybridQAgent:
                                    "n_step > 1, replay_batch > 0 or explore_bonus > 0")
         self.plan_every = check_int("plan_every", plan_every, minimum=0)
         self.plan_sweeps = check_int("plan_sweeps", plan_sweeps, minimum=1)
+        self.plan_step = check_in_unit_interval("plan_step", plan_step)
         if self.plan_every and not replay_capacity:
             raise AgentConfigError("plan_every > 0 builds its model from the replay buffer; "
                                    "set replay_capacity > 0")
@@ -1191,11 +1194,11 @@ class HybridQAgent:
 
     def plan(self) -> None:
         """Value iteration on the aggregate model of the replay buffer (module docstring):
-        Q[k, a] of every (cell, action) the buffer holds becomes the fixed point of
-        ``plan_sweeps`` sweeps of Q[k, a] = rbar[k, a] + gamma sum_k' P[k, a, k'] max_a'
-        Q[k', a'], rbar the mean reward and P the share of (k, a)'s transitions that went
-        on (did not terminate) to k'; the other pairs keep their Q and serve as the
-        bootstrap."""
+        Q[k, a] of every (cell, action) the buffer holds moves ``plan_step`` of the way to
+        the result of ``plan_sweeps`` sweeps of Q[k, a] = rbar[k, a] + gamma sum_k'
+        P[k, a, k'] max_a' Q[k', a'], rbar the mean reward and P the share of (k, a)'s
+        transitions that went on (did not terminate) to k'; the other pairs keep their Q
+        and serve as the bootstrap."""
         n = len(self.replay)
         if n == 0:
             return
@@ -1214,6 +1217,9 @@ class HybridQAgent:
         q = self.q_table.reshape(-1).copy()
         for _ in range(self.plan_sweeps):
             q[seen] = (rbar + self.gamma * (model @ q.reshape(K, A).max(axis=1)))[seen]
+        if self.plan_step < 1.0:
+            old = self.q_table.reshape(-1)
+            q[seen] = old[seen] + self.plan_step * (q[seen] - old[seen])
         self.q_table = q.reshape(K, A)
 
     # ------------------------------------------------------------------ persistence
@@ -1238,7 +1244,7 @@ class HybridQAgent:
             "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
             "q_average": self.q_average, "target_every": self.target_every,
             "target_start": self.target_start, "plan_every": self.plan_every,
-            "plan_sweeps": self.plan_sweeps, "seed": self.seed,
+            "plan_sweeps": self.plan_sweeps, "plan_step": self.plan_step, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:

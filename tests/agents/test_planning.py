@@ -73,3 +73,18 @@ def test_bad_planning_settings_name_the_field(kw, field):
 def test_planning_is_per_sample_only():
     with pytest.raises(AgentConfigError, match="plan_every"):
         _planner(plan_every=1).check_batchable()
+
+
+def test_a_partial_plan_moves_q_that_fraction_of_the_way_to_the_full_one():
+    full, part = _planner(), _planner(plan_step=0.25)
+    walk = random_walk(_planner(), steps=300)
+    for agent in (full, part):
+        agent.q_table = walk.q_table.copy()
+        agent.replay.set_state(walk.replay.get_state())
+    full.plan()
+    part.plan()
+    np.testing.assert_allclose(part.q_table, walk.q_table + 0.25 * (full.q_table - walk.q_table),
+                               atol=1e-12)
+    assert not np.allclose(full.q_table, walk.q_table)
+    with pytest.raises(AgentConfigError, match="plan_step"):
+        _planner(plan_step=0.0)
