@@ -101,11 +101,14 @@ For each (cell k, action a) with data: the mean reward rbar[k, a], and the share
 transitions that did not terminate and went on to cell k'. Then ``plan_sweeps`` sweeps of
 ``Q[k, a] = rbar[k, a] + gamma sum_k' P[k, a, k'] max_a' Q[k', a']`` set Q of every such
 pair (with ``plan_step`` = s < 1: move it a fraction s of the way there). Pairs without
-data keep their Q and are read as the bootstrap. Q-learning goes on
-online between plans. Why: with alpha at its floor, one-step Q-learning carries the goal's
-value back one cell per visit, so a region that routes rarely cross keeps flat rows, and
-its greedy policy cycles. Value iteration on the stored transitions carries the value along
-every route in the buffer. Per sample only.
+data keep their Q and are read as the bootstrap. Q-learning goes on online between plans.
+Why: with alpha at its floor, one-step Q-learning carries the goal's value back one cell
+per visit, so a region that routes rarely cross keeps flat rows, and its greedy policy
+cycles. Value iteration on the stored transitions carries the value along every route in
+the buffer. Per sample only. Not in any shipped config: on the tuning seeds the greedy
+policy flips between plans, full steps or tenth steps alike, because value iteration on an
+aggregated model uses routes that the mixing of states within a cell allows and no single
+state can follow (``benchmarks/results/grid_vs_oda_2000ep/tuning.md``, candidates 37-38).
 
 Greedy probes (``greedy_every = g >= 2``): every g-th training episode (episode index e with
 e % g == g - 1) runs at epsilon 0: the agent acts greedily from a training start and learns

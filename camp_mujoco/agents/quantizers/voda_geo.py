@@ -5,10 +5,14 @@ The codebook is learnt exactly as ``voda``'s (`ValueAwareODAQuantizer`: ODA's an
 then novelty growth), from the same reports: voda's ``observe_td`` is told each state's
 Euclidean cell, whatever cell the agent used, so novelty growth still places a codevector
 only at a state farther than the radius from every codevector. Only the agent's
-assignment changes, and only once annealing is done: a state's cell is the codevector nearest to it along the
-explored ground (`GeodesicCells`), so the states on the two sides of a rack get different
-cells, Q rows and greedy headings. During annealing, and in bins the robot has not visited,
-the assignment is voda's (the Euclidean nearest).
+assignment changes, and only once annealing is done: a state's cell is the codevector
+nearest to it along the explored ground (`GeodesicCells`), so the states on the two sides
+of a rack get different cells, Q rows and greedy headings. During annealing, and in bins
+the robot has not visited, the assignment is voda's (the Euclidean nearest).
+
+Measured on the tuning seeds (``benchmarks/results/grid_vs_oda_2000ep/tuning.md``,
+candidates 35-36): not adopted. Routes on the aisle halls are longer than voda's, and
+greedy cycles in open ground lose thesis and three_cell starts.
 
 The labels are recomputed whenever the codebook has changed since the last labelling
 (growth, loop splits, relaxation) and, when new ground has been seen, every
