@@ -80,6 +80,8 @@ CANDIDATES = {
     "k121plan": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200"),
     "k121plan01": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200", "agent.plan_step=0.1"),
     "k121plansel": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200", *_SELECT),
+    "k121plangoalsel": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200",
+                        'agent.plan_start="goal"', *_SELECT),
 }
 #: Candidates trained with another config than voda's.
 CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo",

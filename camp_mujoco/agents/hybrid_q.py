@@ -100,7 +100,9 @@ codebook, so the model always matches the cells, whatever splits or growth did s
 For each (cell k, action a) with data: the mean reward rbar[k, a], and the share of its
 transitions that did not terminate and went on to cell k'. Then ``plan_sweeps`` sweeps of
 ``Q[k, a] = rbar[k, a] + gamma sum_k' P[k, a, k'] max_a' Q[k', a']`` set Q of every such
-pair (with ``plan_step`` = s < 1: move it a fraction s of the way there). Pairs without
+pair (with ``plan_step`` = s < 1: move it a fraction s of the way there; with
+``plan_start = "goal"`` plans begin at the end of the first episode that ends with a
+positive terminal reward). Pairs without
 data keep their Q and are read as the bootstrap. Q-learning goes on online between plans.
 Why: with alpha at its floor, one-step Q-learning carries the goal's value back one cell
 per visit, so a region that routes rarely cross keeps flat rows, and its greedy policy
@@ -240,7 +242,7 @@ from .replay import ReplayBuffer
 __all__ = ["HybridQAgent", "gibbs_weights"]
 
 _FORMAT = "camp_mujoco.agents.HybridQAgent/1"
-TARGET_STARTS = ("start", "goal")  # when a frozen target table starts (``target_start``)
+TARGET_STARTS = ("start", "goal")  # when a target table (``target_start``) or planning (``plan_start``) starts
 LOOP_DETECTS = ("return", "dwell")  # what closes a greedy cycle (``loop_detect``)
 
 
@@ -374,6 +376,8 @@ class HybridQAgent:
                                     buffer every n episodes (0: never; module docstring)
     plan_sweeps : int >= 1          sweeps of each plan
     plan_step : float in (0, 1]     fraction of the way each plan moves Q to its result
+    plan_start : "start" | "goal"   plans from the first episode, or from the end of the first
+                                    episode with a positive terminal reward
     seed : int                      one seed for the agent and its quantizer
     """
 
@@ -388,7 +392,7 @@ class HybridQAgent:
                  conflict_split=False, conflict_every=10, conflict_min=20, conflict_start=0,
                  alpha_count=False, soft_temperature=0.0, novelty_bonus=0.0, novelty_gamma=None,
                  q_average=0, target_every=0, target_start="start", plan_every=0,
-                 plan_sweeps=200, plan_step=1.0, seed=0):
+                 plan_sweeps=200, plan_step=1.0, plan_start="start", seed=0):
         from gymnasium import spaces  # here, so that importing the agents needs no gymnasium
 
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
@@ -483,6 +487,10 @@ class HybridQAgent:
         self.plan_every = check_int("plan_every", plan_every, minimum=0)
         self.plan_sweeps = check_int("plan_sweeps", plan_sweeps, minimum=1)
         self.plan_step = check_in_unit_interval("plan_step", plan_step)
+        if plan_start not in TARGET_STARTS:
+            raise AgentConfigError(f"plan_start must be one of {TARGET_STARTS}, got {plan_start!r}")
+        self.plan_start = plan_start
+        self.plan_live = plan_start == "start"  # plans run (with plan_every)
         if self.plan_every and not replay_capacity:
             raise AgentConfigError("plan_every > 0 builds its model from the replay buffer; "
                                    "set replay_capacity > 0")
@@ -1188,8 +1196,10 @@ class HybridQAgent:
             self.target_table = self.q_table.copy()
         if self.target_every and e % self.target_every == 0:
             self.target_table = self.q_table.copy()
+        if self.plan_every and not self.plan_live and self._goal_seen:
+            self.plan_live = True  # plan_start = "goal": the first arrival
         self._goal_seen = False
-        if self.plan_every and e % self.plan_every == 0:
+        if self.plan_every and self.plan_live and e % self.plan_every == 0:
             self.plan()
         self.epsilon = self._epsilon_at(e)
         self.alpha = max(self.alpha_min, self.alpha0 * self.alpha_decay ** e)
@@ -1247,7 +1257,8 @@ class HybridQAgent:
             "novelty_bonus": self.novelty_bonus, "novelty_gamma": self.novelty_gamma,
             "q_average": self.q_average, "target_every": self.target_every,
             "target_start": self.target_start, "plan_every": self.plan_every,
-            "plan_sweeps": self.plan_sweeps, "plan_step": self.plan_step, "seed": self.seed,
+            "plan_sweeps": self.plan_sweeps, "plan_step": self.plan_step,
+            "plan_start": self.plan_start, "seed": self.seed,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -1262,7 +1273,8 @@ class HybridQAgent:
         }
         counters = {"epsilon": self.epsilon, "alpha": self.alpha, "vq_step": self.vq_step,
                     "episodes": self.episodes, "steps": self.steps,
-                    "target_live": self.target_live, "goal_seen": self._goal_seen}
+                    "target_live": self.target_live, "goal_seen": self._goal_seen,
+                    "plan_live": self.plan_live}
         arrays = {
             "config": json_array(config), "counters": json_array(counters),
             "rng": json_array(rng_to_json(self.rng)),
@@ -1324,10 +1336,11 @@ class HybridQAgent:
             # checkpoints older than target_start hold neither flag: they started at once
             live = counters.get("target_live", agent.target_start == "start")
             seen = counters.get("goal_seen", False)
-            for key, value in (("target_live", live), ("goal_seen", seen)):
+            planning = counters.get("plan_live", agent.plan_start == "start")
+            for key, value in (("target_live", live), ("goal_seen", seen), ("plan_live", planning)):
                 if not isinstance(value, bool):
                     raise CheckpointError(f"{path}: counters.{key} = {value!r}: must be true or false")
-            agent.target_live, agent._goal_seen = live, seen
+            agent.target_live, agent._goal_seen, agent.plan_live = live, seen, planning
             def stored(key, on=True, off=None):  # an option's saved array, or its "off" value
                 return np.asarray(arrays[key], dtype=float).copy() if on else off
 

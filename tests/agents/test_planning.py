@@ -88,3 +88,22 @@ def test_a_partial_plan_moves_q_that_fraction_of_the_way_to_the_full_one():
     assert not np.allclose(full.q_table, walk.q_table)
     with pytest.raises(AgentConfigError, match="plan_step"):
         _planner(plan_step=0.0)
+
+
+def test_plan_start_goal_waits_for_the_first_arrival_and_survives_a_checkpoint(tmp_path):
+    from camp_mujoco.agents import HybridQAgent
+
+    agent = _planner(plan_every=1, plan_start="goal")
+    plans, plan = [], agent.plan
+    agent.plan = lambda: (plans.append(agent.episodes), plan())
+    x, x2 = np.array([0.5, 0.5]), np.array([1.5, 0.5])
+    agent.observe(x, 0, -1.0, x2, True)  # a collision: no arrival
+    agent.end_episode()
+    assert plans == [] and not agent.plan_live
+    agent.observe(x, 0, 10.0, x2, True)  # the goal
+    agent.end_episode()
+    assert plans == [2] and agent.plan_live
+    restored = HybridQAgent.load(agent.save(tmp_path / "agent.npz"))
+    assert restored.plan_live and restored.plan_start == "goal"
+    with pytest.raises(AgentConfigError, match="plan_start"):
+        _planner(plan_start="later")
