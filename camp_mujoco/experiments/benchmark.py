@@ -86,9 +86,12 @@ REPLAY_PREFIX = "replay_"
 #: with the best agent (`camp_mujoco.experiments.selection`). Evaluation starts are unchanged.
 SELECT_LEARNERS = REPLAY_LEARNERS
 SELECT_PREFIX = "select_"
-METHODS = ("grid_K49", "grid_K121", "grid_K400", "jitter_grid_K121", "jitter_linf_grid_K121", "svq", "som", "oda", "voda",
+#: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons,
+#: one per budget of `GRID_BINS` up to the issue's 150 codevectors)
+MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 81, 100, 121)}
+METHODS = ("grid_K49", "grid_K81", "grid_K100", "grid_K121", "grid_K400", "jitter_grid_K121", "jitter_linf_grid_K121", "svq", "som", "oda", "voda",
            "voda_loop", "voda_cell", "voda_conflict", "voda_relax", "voda_geo", "kdtree",
-           "astar", "oracle", "oda_K49", "oda_K121", "voda_K49", "voda_K121",
+           "astar", "oracle", *MATCHED_BUDGETS,
            *(MASKED_PREFIX + m for m in MASKED_LEARNERS),
            *(EXPLORE_PREFIX + m for m in EXPLORE_LEARNERS),
            *(REPLAY_PREFIX + m for m in REPLAY_LEARNERS),
@@ -117,7 +120,7 @@ UNBATCHED_TRACKS = {
 }
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
-GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
+GRID_BINS = {"grid_K49": 7, "grid_K81": 9, "grid_K100": 10, "grid_K121": 11, "grid_K400": 20}
 #: Controls for the cells' shape: label -> (the grid of `GRID_BINS` it perturbs, jitter
 #: [cell widths], metric). That grid's K and density, its centres moved by up to jitter / 2
 #: cells and states assigned to the nearest (`GridQuantizer`) in the metric: "euclidean"
@@ -127,8 +130,6 @@ GRID_BINS = {"grid_K49": 7, "grid_K121": 11, "grid_K400": 20}
 #: tables: no learner is measured against it.
 JITTER_GRIDS = {"jitter_grid_K121": ("grid_K121", 0.5, "euclidean"),
                 "jitter_linf_grid_K121": ("grid_K121", 0.5, "chebyshev")}
-#: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons)
-MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 121)}
 #: Online VQ learners compared with the grids (their own rows in the comparison table).
 #: Learners whose codebook is drawn (codevector-count curves, Voronoi figures).
 CODEBOOK_LEARNERS = ("oda", "voda", "voda_loop", "voda_conflict", "voda_relax", "voda_geo", "kdtree")

@@ -236,3 +236,27 @@ def test_batched_benchmark_trains_batched_and_says_so(tmp_path, capsys):
     assert "Learners trained per sample (`camp train`)." in (out / "results.md").read_text()
     assert main(common + ["--batched", "2", "--methods", "masked_grid_K121"]) == 2
     assert "without --batched" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("k, bins", [(49, 7), (81, 9), (100, 10), (121, 11)])
+def test_each_matched_budget_is_voda_at_the_grids_k(k, bins):
+    specs = build_specs(["thesis"], [f"grid_K{k}", f"voda_K{k}", f"oda_K{k}"], seeds=1,
+                        episodes=8, eval_starts=2, reward_variants=False)
+    by_label = {s.label: s for s in specs}
+    assert f"quantizer.params.bins=[{bins}, {bins}]" in by_label[f"grid_K{k}"].overrides
+    assert bins * bins == k
+    for learner in ("voda", "oda"):
+        spec = by_label[f"{learner}_K{k}"]
+        assert spec.method == learner
+        assert f"quantizer.params.K_max={k}" in spec.overrides
+
+
+def test_a_matched_budget_is_compared_with_its_own_grid_not_the_nearest():
+    # voda_K100 ends nearer the 11 x 11 grid's K; its row is against the 10 x 10 grid
+    records = [_record("voda_K100", s, m, k=118) for s, m in enumerate([50.0, 60.0, 70.0, 80.0])]
+    records += [_record("grid_K100", s, m, k=100) for s, m in enumerate([0.0, 10.0, 20.0, 30.0])]
+    records += [_record("grid_K121", s, 200.0, k=121) for s in range(4)]
+    rows = aggregate(records)
+    (row,) = oda_vs_equal_k_grid(records, rows)
+    assert (row["learner"], row["grid"], row["basis"]) == ("voda_K100", "grid_K100", "same K_max")
+    assert row["difference"] == pytest.approx(65.0 - 15.0)
