@@ -31,20 +31,20 @@ def test_a_cell_does_not_cross_a_wall_that_the_euclidean_one_crosses():
     cells.relabel(mu)
     east_of_wall = np.array([[6.5, 1.5]])
     assert ((east_of_wall - mu) ** 2).sum(axis=1).argmin() == 0  # Euclidean: across the wall
-    assert cells.assign(east_of_wall, mu)[0] == 1                 # geodesic: its own side
-    assert cells.assign(np.array([[0.5, 0.5]]), mu)[0] == 0
+    assert cells.labels_of(east_of_wall)[0] == 1                  # geodesic: its own side
+    assert cells.labels_of(np.array([[0.5, 0.5]]))[0] == 0
     assert cells.n_relabels == 1
 
 
-def test_unvisited_bins_and_unreached_ground_keep_the_euclidean_nearest():
+def test_unreached_ground_keeps_the_euclidean_nearest_and_unvisited_bins_have_no_label():
     ground = ExploredGround(np.array(BOX[0]), np.array(BOX[1]), 1.0)
     ground.add(np.array([[0.5, 0.5], [1.5, 0.5], [8.5, 8.5]]))  # two islands of ground
     cells = GeodesicCells(ground)
     mu = np.array([[0.5, 0.5], [1.7, 0.5]])  # both start on the west island
     cells.relabel(mu)
-    assert cells.labels[ground.bins(np.array([[8.5, 8.5]]))[0]] == 1  # unreached: Euclidean
+    assert cells.labels_of(np.array([[8.5, 8.5]]))[0] == 1  # unreached: Euclidean
     wall = np.array([[5.5, 5.5], [0.2, 9.9]])  # never visited
-    np.testing.assert_array_equal(cells.assign(wall, mu), ((wall[:, None] - mu) ** 2).sum(2).argmin(1))
+    np.testing.assert_array_equal(cells.labels_of(wall), [-1, -1])
 
 
 def test_codevectors_starting_in_one_bin_share_its_ground_by_euclidean_distance():
@@ -53,7 +53,7 @@ def test_codevectors_starting_in_one_bin_share_its_ground_by_euclidean_distance(
     cells = GeodesicCells(ground)
     mu = np.array([[4.1, 0.5], [4.7, 0.5]])  # both nearest to the bin centred at 4.5
     cells.relabel(mu)
-    row = cells.assign(np.array([[x + 0.5, 0.5] for x in range(10)]), mu)
+    row = cells.labels_of(np.array([[x + 0.5, 0.5] for x in range(10)]))
     np.testing.assert_array_equal(row, [0, 0, 0, 0, 1, 1, 1, 1, 1, 1])
 
 
@@ -77,6 +77,22 @@ def test_voda_geo_is_voda_until_annealing_ends_and_geodesic_after():
     q.done = True
     assert q.assign(east) == 1 and q.assign(east[None, :])[0] == 1
     assert q._cells.n_relabels == 1
+
+
+def test_states_in_unvisited_bins_get_vodas_euclidean_cell():
+    q = _annealed_geo()
+    q.mu = np.array([[3.5, 1.5], [9.5, 5.5]])
+    for x in _walled_ground().points():
+        q.observe_td(x, 0, 0, 0.0)
+    q.done = True
+    in_wall = np.array([[4.5, 1.5], [5.5, 3.5], [5.9, 7.9], [4.1, 0.2]])  # never visited
+    assigned = q.assign(in_wall)  # labels the ground
+    assert (q._cells.labels_of(in_wall) == -1).all()
+    euclidean = ((in_wall[:, None] - q.mu) ** 2).sum(2).argmin(1)
+    assert set(euclidean.tolist()) == {0, 1}
+    np.testing.assert_array_equal(assigned, euclidean)
+    assert [q.assign(x) for x in in_wall] == euclidean.tolist()
+    assert q._cells.labels_of(np.array([[6.5, 1.5]]))[0] == 1  # a visited bin: geodesic
 
 
 def test_labels_follow_a_changed_codebook_at_once_and_new_ground_every_n_transitions():

@@ -10,9 +10,10 @@ the step between the bin centres. Each codevector starts at its own bin when tha
 visited, otherwise at the visited bin whose mean state is nearest to it (Euclidean); a
 multi-source Dijkstra search (``scipy.sparse.csgraph.dijkstra``) gives each visited bin the
 start nearest along the graph; when several codevectors start in one bin, the bins reached
-from it go to the Euclidean-nearest of them. A bin no start reaches, and
-every unvisited bin, keeps the Euclidean nearest codevector. Every state of a bin has the
-bin's cell, so cell boundaries follow the bin grid (steps of one bin width).
+from it go to the Euclidean-nearest of them. A visited bin no start reaches keeps the
+Euclidean nearest codevector; unvisited bins have no label, and the quantizer assigns their
+states by its own (Euclidean) rule. Every state of a visited bin has the bin's cell, so
+cell boundaries follow the bin grid (steps of one bin width).
 
 The graph knows no map: bins are adjacent when their centres are one bin step apart, so
 with bins at least as wide as one decision's step the states of consecutive decisions lie
@@ -44,8 +45,8 @@ def _neighbour_offsets(dim: int) -> np.ndarray:
 class GeodesicCells:
     """Cell labels of the bins of ``ground`` for a codebook (module docstring).
 
-    ``relabel(mu)`` computes them for codevectors mu (K, d); ``assign(X, mu)`` reads them
-    for states X (m, d), ``mu`` being the codebook of the last relabel (the caller keeps
+    ``relabel(mu)`` computes them for codevectors mu (K, d); ``labels_of(X)`` reads them
+    for states X (m, d), as cells of the codebook of the last relabel (the caller keeps
     them in step)."""
 
     def __init__(self, ground: ExploredGround):
@@ -98,12 +99,7 @@ class GeodesicCells:
                                  return_predecessors=True)
         return nearest
 
-    def assign(self, X: np.ndarray, mu: np.ndarray) -> np.ndarray:
-        """Cell (K-index) of each state of X (m, d): its bin's label, or the Euclidean
-        nearest of mu (K, d) where the bin has none."""
-        label = self.labels[self.ground.bins(X)]
-        missing = label < 0
-        if missing.any():
-            d2 = ((X[missing][:, None, :] - mu[None, :, :]) ** 2).sum(axis=2)
-            label[missing] = d2.argmin(axis=1)
-        return label
+    def labels_of(self, X: np.ndarray) -> np.ndarray:
+        """Geodesic cell (K-index) of each state of X (m, d): its bin's label, -1 where the
+        bin has none (an unvisited bin: the caller's Euclidean rule decides)."""
+        return self.labels[self.ground.bins(X)]

@@ -79,15 +79,18 @@ class GeodesicVODAQuantizer(ValueAwareODAQuantizer):
 
     def _assign_one(self, x: np.ndarray) -> int:
         cells = self._current_cells()
-        if cells is None:
-            return super()._assign_one(x)
-        return int(cells.assign(x[None, :], self.mu)[0])
+        label = -1 if cells is None else int(cells.labels_of(x[None, :])[0])
+        return label if label >= 0 else super()._assign_one(x)
 
     def _assign_many(self, x: np.ndarray) -> np.ndarray:
         cells = self._current_cells()
         if cells is None:
             return super()._assign_many(x)
-        return cells.assign(x, self.mu)
+        label = cells.labels_of(x)
+        unvisited = label < 0
+        if unvisited.any():  # voda's Euclidean cell
+            label[unvisited] = super()._assign_many(x[unvisited])
+        return label
 
     # ------------------------------------------------------------------ learning
     def _record(self, X: np.ndarray) -> None:
