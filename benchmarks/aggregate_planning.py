@@ -49,7 +49,7 @@ def sampled_model(agent, env, per_cell: int, rng: np.random.Generator):
     K, n = agent.q_table.shape
     positions = layout.sample_free(rng, 4 * K * per_cell,
                                    region=Rect(0.0, 0.0, layout.width, layout.depth))
-    cells = agent.quantizer.assign(positions)
+    cells = agent.cells_of(positions)
     P, R, count = np.zeros((K, n, K)), np.zeros((K, n)), np.zeros((K, n))
     for k in range(K):
         for x, y in positions[cells == k][:per_cell]:
@@ -60,7 +60,7 @@ def sampled_model(agent, env, per_cell: int, rng: np.random.Generator):
                 count[k, a] += 1
                 R[k, a] += reward
                 if not terminated:
-                    P[k, a, agent.quantizer.assign(np.asarray(obs[:2], dtype=float)[None])[0]] += 1
+                    P[k, a, agent.cells_of(np.asarray(obs, dtype=float)[None])[0]] += 1
     sampled = count > 0
     R[sampled] /= count[sampled]
     P[sampled] /= count[sampled][:, None]

@@ -82,6 +82,7 @@ CANDIDATES = {
     "k121plansel": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200", *_SELECT),
     "k121plangoalsel": (*_K121, "agent.plan_every=10", "agent.plan_sweeps=200",
                         'agent.plan_start="goal"', *_SELECT),
+    "k121box": (*_K121, "agent.box_scale=true"),
 }
 #: Candidates trained with another config than voda's.
 CANDIDATE_CONFIGS = {"kd121": "kdtree", "kd121f": "kdtree", "kd121fm": "kdtree", "k121geo": "voda_geo",

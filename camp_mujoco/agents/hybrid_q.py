@@ -6,7 +6,8 @@ codevectors. Rewards are maximised (Gymnasium convention; the thesis writes cost
 Per transition (``observe``):
 
 1. k = assign(phi(obs)), k' = assign(phi(next_obs)); phi standardises with Welford's running
-   mean / variance when ``normalize`` (Alg. 4-5; the statistics take in every ``obs``).
+   mean / variance when ``normalize`` (Alg. 4-5; the statistics take in every ``obs``), and
+   scales the observation box to a cube of the same volume when ``box_scale`` (below).
 2. ``Q[k, a] += alpha (r + gamma (1 - terminated) max_a' Q[k', a'] - Q[k, a])``;
    ``visit_counts[k, a] += 1``. Truncated episodes bootstrap (pass ``terminated=False``).
 3. With ``replay_batch > 0`` the transition is stored and ``replay_batch`` stored transitions,
@@ -92,6 +93,16 @@ goes to ``quantizer.split_at`` (a ``Split`` child: a copy of its cell's Q row), 
 quantizer's loop reserve. Unlike loop splits this needs no cycle to have been run: the
 conflict is read off the crossings, which exploration does not hide. The counts restart
 whenever the codebook changes. Per sample only.
+
+Box-scaled features (``box_scale``): the quantizer sees each state coordinate x_i times
+s_i = g / extent_i, extent the observation box's side lengths and g their geometric mean, so
+the box becomes a cube of the same volume and the quantizer's temperatures and radii keep
+their units (m^2 and m on CampNav's (x, y)). A Euclidean cell that is round in that space
+is as elongated in state space as the box, the way an n x n grid's cells are; the distance
+is a diagonal Mahalanobis one, still a Bregman divergence. On a box with equal sides s = 1
+and nothing changes, bit for bit. The quantizer's own parameters are read in feature units
+(a grid's ``low`` / ``high`` included); figures read `state_codevectors` and `cells_of`.
+Why: on a corridor the value changes slowly along it and fast across it.
 
 Planning on the aggregate (``plan_every = E >= 1``; Dyna, Sutton 1990, as certainty-
 equivalent value iteration on the aggregated MDP): at the end of every E-th episode the
@@ -339,6 +350,8 @@ class HybridQAgent:
     vq_every : int >= 0             quantizer update every n transitions; 0 disables
     vq_step, vq_step_decay          SVQ / SOM step size beta and its per-episode decay
     normalize : bool                Welford standardisation before quantizing
+    box_scale : bool                quantize states scaled to a cube of the box's volume
+                                    (module docstring)
     replay_capacity : int >= 0      replay buffer size (0: no buffer)
     replay_batch : int >= 0         replayed Q updates per transition
     vq_replay_batch : int >= 0      states drawn from the buffer per quantizer update
@@ -384,7 +397,7 @@ class HybridQAgent:
     def __init__(self, observation_space, action_space, quantizer: Quantizer, *, gamma=0.99,
                  alpha=0.5, alpha_decay=0.999, alpha_min=0.0, epsilon=1.0, epsilon_decay=0.995,
                  epsilon_min=0.01, vq_every=1, vq_step=0.05, vq_step_decay=0.99, normalize=False,
-                 replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
+                 box_scale=False, replay_capacity=0, replay_batch=0, vq_replay_batch=0, q_init=0.0,
                  vq_priority=0.0, explore_bonus=0.0, hold_action=False, hold_max=50,
                  use_action_mask=False, loop_split=False, loop_window=4, loop_tol=0.25,
                  loop_patience=10, loop_start=0, loop_detect="return", greedy_every=0,
@@ -430,6 +443,10 @@ class HybridQAgent:
                     f"alpha_decay={alpha_decay!r}, alpha_min={alpha_min!r}"
                 )
         self.normalize = bool(normalize)
+        self.box_scale = bool(box_scale)
+        if self.box_scale and self.normalize:
+            raise AgentConfigError("box_scale and normalize are two feature maps; choose one")
+        self._scale = self._box_scale(observation_space) if self.box_scale else None
         self.replay_capacity = check_int("replay_capacity", replay_capacity, minimum=0)
         self.replay_batch = check_int("replay_batch", replay_batch, minimum=0)
         self.vq_replay_batch = check_int("vq_replay_batch", vq_replay_batch, minimum=0)
@@ -528,6 +545,8 @@ class HybridQAgent:
             box_low, box_high = observation_space.low, observation_space.high
             if self.normalize:  # the feature box of standardised states is not known
                 box_low = box_high = None
+            elif self._scale is not None:
+                box_low, box_high = box_low * self._scale, box_high * self._scale
             quantizer.bind(self.n_actions, box_low, box_high)
         self.q_table = np.full((quantizer.K, self.n_actions), self.q_init)
         self.visit_counts = np.zeros((quantizer.K, self.n_actions))
@@ -574,8 +593,37 @@ class HybridQAgent:
             raise ObservationError(f"{what} contains NaN or inf: {x.tolist()}")
         return x
 
+    @staticmethod
+    def _box_scale(observation_space) -> np.ndarray | None:
+        """s (d,) with s_i = g / extent_i, g the geometric mean of the box's extents (the
+        scaled box is a cube of the box's volume); None when every extent is equal (s = 1:
+        the features are the states, bit for bit)."""
+        extent = np.asarray(observation_space.high, float) - np.asarray(observation_space.low, float)
+        if not (np.isfinite(extent).all() and (extent > 0).all()):
+            raise AgentConfigError(f"box_scale needs a finite observation box with positive "
+                                   f"extents, got low {observation_space.low.tolist()}, high "
+                                   f"{observation_space.high.tolist()}")
+        if (extent == extent[0]).all():
+            return None
+        return np.exp(np.log(extent).mean()) / extent
+
     def _features(self, x: np.ndarray) -> np.ndarray:
-        return self.normalizer.transform(x) if self.normalizer is not None else x
+        if self.normalizer is not None:
+            return self.normalizer.transform(x)
+        return x * self._scale if self._scale is not None else x
+
+    def cells_of(self, states) -> np.ndarray:
+        """The cell (Q-table row) of each state (n, obs_dim), as the agent assigns it."""
+        return self._indices(np.asarray(states, dtype=float).reshape(-1, self.obs_dim))
+
+    @property
+    def state_codevectors(self) -> np.ndarray:
+        """The codevectors (K, obs_dim) in state units (the quantizer's own are in feature
+        units: standardised with ``normalize``, scaled with ``box_scale``)."""
+        mu = np.asarray(self.quantizer.codevectors, dtype=float)
+        if self.normalizer is not None:
+            return mu / self.normalizer._inv_std + self.normalizer.mean
+        return mu / self._scale if self._scale is not None else mu.copy()
 
     def _index(self, x: np.ndarray) -> int:
         # One-entry cache: observe() computes the index of next_obs, which the next act()
@@ -1242,6 +1290,7 @@ class HybridQAgent:
             "alpha_min": self.alpha_min, "epsilon": self.epsilon0, "epsilon_decay": self.epsilon_decay,
             "epsilon_min": self.epsilon_min, "vq_every": self.vq_every, "vq_step": self.vq_step0,
             "vq_step_decay": self.vq_step_decay, "normalize": self.normalize,
+            "box_scale": self.box_scale,
             "replay_capacity": self.replay_capacity, "replay_batch": self.replay_batch,
             "vq_replay_batch": self.vq_replay_batch, "q_init": self.q_init,
             "vq_priority": self.vq_priority, "explore_bonus": self.explore_bonus,

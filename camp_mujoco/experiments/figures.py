@@ -78,9 +78,9 @@ def codebook_figure(agent, env, path: Path, plt, title: str) -> Path:
     """The agent's codevectors with their Voronoi cells and greedy actions (arrows) over
     the RSRP map (the thesis's explainability figure)."""
     u = env.unwrapped
-    mu = np.asarray(agent.quantizer.codevectors, float)
+    mu = agent.state_codevectors  # in metres, whatever the agent's feature map
     xx, yy = np.meshgrid(np.linspace(0, u.layout.width, 300), np.linspace(0, u.layout.depth, 300))
-    cells = np.asarray(agent.quantizer.assign(np.stack([xx.ravel(), yy.ravel()], 1))).reshape(xx.shape)
+    cells = agent.cells_of(np.stack([xx.ravel(), yy.ravel()], 1)).reshape(xx.shape)
     edges = np.zeros(cells.shape, bool)
     edges[:, 1:] |= cells[:, 1:] != cells[:, :-1]
     edges[1:, :] |= cells[1:, :] != cells[:-1, :]
