@@ -614,7 +614,8 @@ class HybridQAgent:
 
     def cells_of(self, states) -> np.ndarray:
         """The cell (Q-table row) of each state (n, obs_dim), as the agent assigns it."""
-        return self._indices(np.asarray(states, dtype=float).reshape(-1, self.obs_dim))
+        x = np.asarray(states, dtype=float).reshape(-1, self.obs_dim)
+        return np.asarray(self.quantizer.assign(self._features(x)))  # checked: finite, (n, d)
 
     @property
     def state_codevectors(self) -> np.ndarray:
@@ -622,7 +623,7 @@ class HybridQAgent:
         units: standardised with ``normalize``, scaled with ``box_scale``)."""
         mu = np.asarray(self.quantizer.codevectors, dtype=float)
         if self.normalizer is not None:
-            return mu / self.normalizer._inv_std + self.normalizer.mean
+            return self.normalizer.inverse_transform(mu)
         return mu / self._scale if self._scale is not None else mu.copy()
 
     def _index(self, x: np.ndarray) -> int:

@@ -63,6 +63,10 @@ class WelfordNormalizer:
         """Standardise a state (d,) or batch (n, d) with the current estimates."""
         return (np.asarray(x, dtype=float) - self.mean) * self._inv_std
 
+    def inverse_transform(self, z: np.ndarray) -> np.ndarray:
+        """The state (d,) or batch (n, d) that ``transform`` maps to ``z``."""
+        return np.asarray(z, dtype=float) / self._inv_std + self.mean
+
     def get_state(self) -> dict[str, np.ndarray]:
         return {"count": np.array(self.count), "mean": self.mean.copy(), "m2": self.m2.copy()}
 

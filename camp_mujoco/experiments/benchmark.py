@@ -86,9 +86,12 @@ REPLAY_PREFIX = "replay_"
 #: with the best agent (`camp_mujoco.experiments.selection`). Evaluation starts are unchanged.
 SELECT_LEARNERS = REPLAY_LEARNERS
 SELECT_PREFIX = "select_"
+#: Grid learners: label -> bins per axis (an n x n grid over the hall).
+GRID_BINS = {"grid_K49": 7, "grid_K81": 9, "grid_K100": 10, "grid_K121": 11, "grid_K400": 20}
 #: ODA-family runs at a grid's budget: label -> (config, K_max) (matched-budget comparisons,
 #: one per budget of `GRID_BINS` up to the issue's 150 codevectors)
-MATCHED_BUDGETS = {f"{q}_K{k}": (q, k) for q in ("oda", "voda") for k in (49, 81, 100, 121)}
+MATCHED_BUDGETS = {f"{q}_K{b * b}": (q, b * b) for q in ("oda", "voda")
+                   for b in GRID_BINS.values() if b * b <= 150}
 METHODS = ("grid_K49", "grid_K81", "grid_K100", "grid_K121", "grid_K400", "jitter_grid_K121", "jitter_linf_grid_K121", "svq", "som", "oda", "voda",
            "voda_loop", "voda_cell", "voda_conflict", "voda_relax", "voda_geo", "kdtree",
            "astar", "oracle", *MATCHED_BUDGETS,
@@ -120,7 +123,6 @@ UNBATCHED_TRACKS = {
 }
 #: Decisions each deep-RL baseline (``--methods dqn,ppo,maskable_ppo``) trains for.
 DEFAULT_DEEP_RL_STEPS = 300_000
-GRID_BINS = {"grid_K49": 7, "grid_K81": 9, "grid_K100": 10, "grid_K121": 11, "grid_K400": 20}
 #: Controls for the cells' shape: label -> (the grid of `GRID_BINS` it perturbs, jitter
 #: [cell widths], metric). That grid's K and density, its centres moved by up to jitter / 2
 #: cells and states assigned to the nearest (`GridQuantizer`) in the metric: "euclidean"

@@ -83,3 +83,9 @@ def test_settings_are_checked_and_kept_in_checkpoints(tmp_path):
     assert loaded.box_scale and loaded.get_params() == agent.get_params()
     states = np.random.default_rng(2).uniform([0.0, 0.0], [16.0, 4.0], (200, 2))
     np.testing.assert_array_equal(loaded.cells_of(states), agent.cells_of(states))
+
+
+def test_state_codevectors_undo_the_standardisation_of_normalize():
+    agent = _long_walk(_voda(LONG, normalize=True), steps=600)
+    mu = np.asarray(agent.quantizer.codevectors, dtype=float)
+    np.testing.assert_allclose(agent.normalizer.transform(agent.state_codevectors), mu, atol=1e-9)
