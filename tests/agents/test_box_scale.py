@@ -86,6 +86,9 @@ def test_settings_are_checked_and_kept_in_checkpoints(tmp_path):
 
 
 def test_state_codevectors_undo_the_standardisation_of_normalize():
-    agent = _long_walk(_voda(LONG, normalize=True), steps=600)
+    q = make_quantizer("voda", dim=2, K_max=24, anneal_K_max=2, novelty_radius=0.8)
+    agent = _long_walk(HybridQAgent(LONG, ACTIONS, q, normalize=True, vq_every=4,
+                                    alpha_decay=0.9, vq_step_decay=0.5, seed=3), steps=600)
+    assert agent.quantizer.K > 1
     mu = np.asarray(agent.quantizer.codevectors, dtype=float)
     np.testing.assert_allclose(agent.normalizer.transform(agent.state_codevectors), mu, atol=1e-9)
